@@ -1,0 +1,50 @@
+# Set-up and entry points of cdpr_workspace. Everything goes into a
+# project-local venv (.venv); nothing has to be sourced afterwards.
+#   make test   set up (if needed) and run the test suite
+#   make demo   set up (if needed) and run the node on the bundled robot and pose bag
+#   make bench  set up (if needed) and run the benchmarks
+
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMPS := $(VENV)/.stamps
+
+MSG_SOURCES := $(wildcard msg_defs/msg/*.msg msg_defs/srv/*.srv) msg_defs/CMakeLists.txt msg_defs/package.xml
+PKG_SOURCES := setup.py setup.cfg package.xml
+
+.PHONY: setup test demo bench clean
+
+setup: $(STAMPS)/package
+
+$(STAMPS)/deps: requirements.txt requirements-test.txt
+	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python 3.11+ needed, found " + sys.version' 
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt -r requirements-test.txt
+	mkdir -p $(STAMPS) && touch $@
+
+$(STAMPS)/msgs: $(STAMPS)/deps $(MSG_SOURCES)
+	rm -rf build/msg_defs && mkdir -p build
+	AMENT_PREFIX_PATH=$(abspath $(VENV)) cmake -S msg_defs -B build/msg_defs \
+	  -DCMAKE_PREFIX_PATH=$(abspath $(VENV)) -DCMAKE_INSTALL_PREFIX=$(abspath $(VENV)) \
+	  -DPython3_EXECUTABLE=$(abspath $(PY)) -DBUILD_TESTING=OFF > build/msg_defs.log 2>&1 \
+	  || (cat build/msg_defs.log; exit 1)
+	cmake --build build/msg_defs -j2 --target install >> build/msg_defs.log 2>&1 \
+	  || (tail -50 build/msg_defs.log; exit 1)
+	$(PY) -c 'import cdpr_workspace_msgs.msg, cdpr_workspace_msgs.srv'
+	touch $@
+
+$(STAMPS)/package: $(STAMPS)/msgs $(PKG_SOURCES)
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	touch $@
+
+test: setup
+	$(PY) -m pytest test -q
+
+demo: setup
+	$(VENV)/bin/cdpr-workspace demo
+
+bench: setup
+	$(PY) bench/run.py
+
+clean:
+	rm -rf build $(VENV) *.egg-info

@@ -1,0 +1,125 @@
+"""Command line `cdpr-workspace`: volume, distance, contains (and the bag tools)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from .distance import signed_distance
+from .errors import CdprError
+from .model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, build_model
+from .robot import load_robot
+from .rotation import quaternion_to_matrix, rpy_to_matrix
+
+
+def _add_robot(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--robot", required=True, help="robot YAML file (see config/)")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--rpy", nargs=3, type=float, metavar=("R", "P", "Y"),
+                       help="orientation: roll, pitch, yaw in radians about fixed x, y, z (default identity)")
+    group.add_argument("--quaternion", nargs=4, type=float, metavar=("X", "Y", "Z", "W"),
+                       help="orientation as a quaternion (normalised)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cdpr-workspace",
+                                     description="Wrench-closure translational workspace of cable robots.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    vol = sub.add_parser("volume", help="hull, volume and surface at one orientation")
+    _add_robot(vol)
+    vol.add_argument("--center", nargs="+", type=float, help="hull centre (m); automatic by default")
+    vol.add_argument("--subdivisions", type=int, default=DEFAULT_SUBDIVISIONS,
+                     help=f"octahedron subdivisions (default {DEFAULT_SUBDIVISIONS})")
+    vol.add_argument("--rays", type=int, default=DEFAULT_PLANAR_RAYS,
+                     help=f"rays of a planar boundary (default {DEFAULT_PLANAR_RAYS})")
+    for name, text in (("distance", "signed distance to the workspace boundary"),
+                       ("contains", "is the position wrench-closure")):
+        p = sub.add_parser(name, help=text)
+        _add_robot(p)
+        p.add_argument("--position", nargs="+", type=float, required=True, help="platform position (m)")
+    from . import bagtools  # the bag tools register their own sub-commands
+    bagtools.add_commands(sub)
+    return parser
+
+
+def orientation_from(args) -> np.ndarray:
+    """3 x 3 rotation from --rpy / --quaternion (identity by default)."""
+    if getattr(args, "quaternion", None):
+        return quaternion_to_matrix(*args.quaternion)
+    if getattr(args, "rpy", None):
+        return rpy_to_matrix(*args.rpy)
+    return np.eye(3)
+
+
+def _finite(value: float):
+    return value if math.isfinite(value) else None
+
+
+def run(args) -> dict:
+    """Execute one parsed command; returns the JSON-able result."""
+    if args.command in ("replay", "play", "demo", "make-bags"):
+        from . import bagtools
+        return bagtools.run(args)
+    robot = load_robot(args.robot)
+    rotation = orientation_from(args)
+    if args.command == "volume":
+        model = build_model(robot, rotation, center=args.center, subdivisions=args.subdivisions,
+                            planar_rays=args.rays)
+        hull = model.hull
+        return {
+            "robot": robot.name, "motion_pattern": robot.pattern.value,
+            "motion_pattern_inferred": robot.pattern_inferred,
+            "volume": hull.volume, "volume_polyhedron": hull.volume_polyhedron, "surface": hull.surface,
+            "center": hull.center.tolist(), "center_inside": hull.center_inside, "bounded": hull.bounded,
+            "vertices": int(hull.vertices.shape[0]),
+            "triangles": int(hull.triangles.shape[0]) if not hull.planar else 0,
+            "message": hull.message, "notes": list(robot.notes),
+        }
+    model = build_model(robot, rotation)
+    position = np.asarray(args.position, dtype=float)
+    if args.command == "contains":
+        from .model import check_position
+        return {"robot": robot.name, "position": check_position(robot, position).tolist(),
+                "inside": bool(model.contains(check_position(robot, position))[0])}
+    result = signed_distance(model, position)
+    return {"robot": robot.name, "position": position.tolist(), "distance": _finite(result.distance),
+            "inside": result.inside, "nearest": result.nearest.tolist(), "direction": result.direction.tolist(),
+            "boundary_found": result.found, "model_valid": model.valid}
+
+
+def _print_text(out: dict) -> None:
+    for key, value in out.items():
+        if isinstance(value, float):
+            value = f"{value:.6g}"
+        elif isinstance(value, list) and value and isinstance(value[0], float):
+            value = "[" + ", ".join(f"{v:.6g}" for v in value) + "]"
+        print(f"{key}: {value}")
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        out = run(args)
+    except CdprError as exc:
+        print(f"cdpr-workspace: error: {exc}", file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as exc:
+        print(f"cdpr-workspace: error: {exc}", file=sys.stderr)
+        return 2
+    if out is None:
+        return 0
+    if getattr(args, "json", False):
+        print(json.dumps(out))
+    else:
+        _print_text(out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,356 @@
+"""Signed translational distance from a position to the workspace boundary.
+
+The distance is measured to the true closure boundary (the zero sets of the
+boundary polynomials where the closure status changes), not to the
+triangulated hull, and from the query point itself, so points the
+star-shaped hull cannot see are handled too:
+
+1. cast rays from the query point p in a fixed set of directions (closed-form
+   roots, first change of the closure status) -- every hit is a boundary
+   point, so the smallest hit is an upper bound of the distance;
+2. refine the best hits: foot-point iteration onto the polynomial surface
+   that produced the hit, then a ray cast towards the foot point (which
+   keeps the result a verified boundary point);
+3. polish the direction with a shrinking pattern search on the sphere, which
+   also finds minima on edges and corners where two surfaces meet.
+
+Positive inside, negative outside.  All in scaled units inside the kernel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .closure import is_closure
+from .polynomials import monomial_values
+from .rays import first_crossing, ray_coefficients, taylor_shift
+from .sphere import circle_directions, octahedron_sphere
+
+#: Octahedron level of the first ray scan (258 directions).
+SCAN_LEVEL = 3
+#: Rays of the first scan for planar robots.
+SCAN_RAYS_PLANAR = 72
+#: Surfaces nearest the best hit tried as faces, edges and corners.
+CANDIDATE_SURFACES = 5
+
+
+@dataclass(frozen=True)
+class DistanceResult:
+    """Signed distance (m), inside flag, nearest boundary point (m) and unit direction to it."""
+
+    distance: float
+    inside: bool
+    nearest: np.ndarray
+    direction: np.ndarray
+    found: bool  # False when no boundary was reached in any direction (empty or unbounded workspace)
+
+
+@njit(cache=True)
+def _cast(shifted, exps, tdeg, direction, minor_index, sign, status0, ray, mono, roots, owner, values):
+    ray_coefficients(shifted, exps, tdeg, direction, mono, ray)
+    return first_crossing(ray, minor_index, sign, status0, roots, owner, values)
+
+
+@njit(cache=True)
+def _gradient_value(shifted, exps, w, s, grad):
+    """Value and gradient of shifted polynomial s at offset w (from the query point)."""
+    dim = w.shape[0]
+    value = 0.0
+    for j in range(dim):
+        grad[j] = 0.0
+    for k in range(exps.shape[0]):
+        c = shifted[s, k]
+        if c == 0.0:
+            continue
+        term = 1.0
+        for j in range(dim):
+            for _ in range(exps[k, j]):
+                term *= w[j]
+        value += c * term
+        for j in range(dim):
+            e = exps[k, j]
+            if e == 0:
+                continue
+            d = c * e
+            for i in range(dim):
+                p = exps[k, i] - (1 if i == j else 0)
+                for _ in range(p):
+                    d *= w[i]
+            grad[j] += d
+    return value
+
+
+@njit(cache=True)
+def _project_direction(shifted, exps, surfaces, count, start, out_dir):
+    """Direction from the query point (origin) to the nearest point on the intersection of
+    `count` (1 to dim) polynomial surfaces near `start`: face, edge or corner.
+
+    Gauss-Newton: each step projects the origin onto the intersection of the tangent
+    planes at the current point, q = G^T (G G^T)^-1 (G q - f).
+    """
+    dim = start.shape[0]
+    q = start.copy()
+    grads = np.empty((count, dim))
+    f = np.empty(count)
+    g = np.empty(dim)
+    gram = np.empty((count, count))
+    rhs = np.empty(count)
+    for _ in range(25):
+        for c in range(count):
+            f[c] = _gradient_value(shifted, exps, q, surfaces[c], g)
+            grads[c] = g
+        for a in range(count):
+            acc = -f[a]
+            for j in range(dim):
+                acc += grads[a, j] * q[j]
+            rhs[a] = acc
+            for b in range(count):
+                acc = 0.0
+                for j in range(dim):
+                    acc += grads[a, j] * grads[b, j]
+                gram[a, b] = acc
+        # solve gram * mu = rhs (count <= 3, Gaussian elimination with pivoting)
+        for k in range(count):
+            piv = k
+            for i in range(k + 1, count):
+                if abs(gram[i, k]) > abs(gram[piv, k]):
+                    piv = i
+            if gram[piv, k] == 0.0:
+                return False
+            if piv != k:
+                for j in range(count):
+                    tmp = gram[k, j]
+                    gram[k, j] = gram[piv, j]
+                    gram[piv, j] = tmp
+                tmp = rhs[k]
+                rhs[k] = rhs[piv]
+                rhs[piv] = tmp
+            for i in range(k + 1, count):
+                fac = gram[i, k] / gram[k, k]
+                for j in range(k, count):
+                    gram[i, j] -= fac * gram[k, j]
+                rhs[i] -= fac * rhs[k]
+        for k in range(count - 1, -1, -1):
+            acc = rhs[k]
+            for j in range(k + 1, count):
+                acc -= gram[k, j] * rhs[j]
+            rhs[k] = acc / gram[k, k]
+        change = 0.0
+        for j in range(dim):
+            nq = 0.0
+            for c in range(count):
+                nq += grads[c, j] * rhs[c]
+            change += (nq - q[j]) ** 2
+            q[j] = nq
+        if not np.isfinite(change):
+            return False
+        if change < 1e-26:
+            break
+    norm = 0.0
+    for j in range(dim):
+        norm += q[j] * q[j]
+    norm = math.sqrt(norm)
+    if norm == 0.0 or not np.isfinite(norm):
+        return False
+    for j in range(dim):
+        out_dir[j] = q[j] / norm
+    return True
+
+
+@njit(cache=True)
+def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, scan, extra, out_dir):
+    """Core of `signed_distance`: returns (t, inside) in scaled units; direction into out_dir."""
+    dim = u.shape[0]
+    nminors = coeffs.shape[0]
+    shifted = np.empty_like(coeffs)
+    taylor_shift(coeffs, pa, pb, pg, pf, u, shifted)
+    values = np.empty(nminors)
+    for s in range(nminors):
+        values[s] = shifted[s, 0]
+    inside = is_closure(values, minor_index, sign)
+    ray = np.empty((nminors, 4))
+    mono = np.empty(exps.shape[0])
+    roots = np.empty(3 * nminors + 3)
+    owner = np.empty(3 * nminors + 3, dtype=np.int64)
+    best_t = np.inf
+    best_s = -1
+    best_dir = np.zeros(dim)
+    keep = 8
+    top_t = np.full(keep, np.inf)
+    top_s = np.full(keep, -1, dtype=np.int64)
+    top_d = np.zeros((keep, dim))
+    for set_id in range(2):
+        dirs = scan if set_id == 0 else extra
+        for k in range(dirs.shape[0]):
+            t, s = _cast(shifted, exps, tdeg, dirs[k], minor_index, sign, inside, ray, mono, roots, owner, values)
+            if t < top_t[keep - 1]:
+                j = keep - 1
+                while j > 0 and top_t[j - 1] > t:
+                    top_t[j] = top_t[j - 1]
+                    top_s[j] = top_s[j - 1]
+                    top_d[j] = top_d[j - 1]
+                    j -= 1
+                top_t[j] = t
+                top_s[j] = s
+                top_d[j] = dirs[k]
+    best_t = top_t[0]
+    best_s = top_s[0]
+    best_dir[:] = top_d[0]
+    if not np.isfinite(best_t):
+        out_dir[:] = 0.0
+        return np.inf, inside
+    # 2. faces, edges and corners of the surfaces nearest the best hit
+    start = best_dir * best_t
+    cand = np.full(CANDIDATE_SURFACES, -1, dtype=np.int64)
+    cand_d = np.full(CANDIDATE_SURFACES, np.inf)
+    grad = np.empty(dim)
+    for s in range(nminors):
+        f = _gradient_value(shifted, exps, start, s, grad)
+        g = 0.0
+        for j in range(dim):
+            g += grad[j] * grad[j]
+        if g == 0.0:
+            continue
+        est = abs(f) / math.sqrt(g)
+        if s == best_s:
+            est = -1.0
+        if est < cand_d[CANDIDATE_SURFACES - 1]:
+            j = CANDIDATE_SURFACES - 1
+            while j > 0 and cand_d[j - 1] > est:
+                cand_d[j] = cand_d[j - 1]
+                cand[j] = cand[j - 1]
+                j -= 1
+            cand_d[j] = est
+            cand[j] = s
+    trial = np.empty(dim)
+    combo = np.empty(3, dtype=np.int64)
+    nc = 0
+    while nc < CANDIDATE_SURFACES and cand[nc] >= 0:
+        nc += 1
+    for i in range(nc):
+        for j in range(i, nc):
+            for k in range(j, nc):
+                if (j == i and k != i) or (k == j and j != i):
+                    continue
+                count = 1 + (1 if j > i else 0) + (1 if k > j else 0)
+                if count > dim:
+                    continue
+                combo[0] = cand[i]
+                combo[1] = cand[j]
+                combo[2] = cand[k]
+                if _project_direction(shifted, exps, combo, count, start, trial):
+                    t, s = _cast(shifted, exps, tdeg, trial, minor_index, sign, inside, ray, mono, roots, owner,
+                                 values)
+                    if t < best_t:
+                        best_t = t
+                        best_s = s
+                        best_dir[:] = trial
+    # 3. pattern search on the sphere around the best direction
+    e1 = np.zeros(dim)
+    e2 = np.zeros(dim)
+    if dim == 3:
+        # tangent basis
+        a = 0 if abs(best_dir[0]) < 0.9 else 1
+        helper = np.zeros(3)
+        helper[a] = 1.0
+        dot = helper[0] * best_dir[0] + helper[1] * best_dir[1] + helper[2] * best_dir[2]
+        for j in range(3):
+            e1[j] = helper[j] - dot * best_dir[j]
+        n1 = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+        for j in range(3):
+            e1[j] /= n1
+        e2[0] = best_dir[1] * e1[2] - best_dir[2] * e1[1]
+        e2[1] = best_dir[2] * e1[0] - best_dir[0] * e1[2]
+        e2[2] = best_dir[0] * e1[1] - best_dir[1] * e1[0]
+    else:
+        e1[0] = -best_dir[1]
+        e1[1] = best_dir[0]
+    step = 0.05
+    nsteps = 8 if dim == 3 else 2
+    budget = 400
+    while step > 1e-7 and budget > 0:
+        improved = False
+        for m in range(nsteps):
+            ang = 2.0 * math.pi * m / nsteps
+            ca = math.cos(ang) * step
+            sa = math.sin(ang) * step
+            norm = 0.0
+            for j in range(dim):
+                trial[j] = best_dir[j] + ca * e1[j] + sa * e2[j]
+                norm += trial[j] * trial[j]
+            norm = math.sqrt(norm)
+            for j in range(dim):
+                trial[j] /= norm
+            budget -= 1
+            t, s = _cast(shifted, exps, tdeg, trial, minor_index, sign, inside, ray, mono, roots, owner, values)
+            if t < best_t:
+                best_t = t
+                best_s = s
+                # re-orthonormalise the tangent basis around the new direction
+                for j in range(dim):
+                    best_dir[j] = trial[j]
+                if dim == 3:
+                    d1 = e1[0] * best_dir[0] + e1[1] * best_dir[1] + e1[2] * best_dir[2]
+                    for j in range(3):
+                        e1[j] -= d1 * best_dir[j]
+                    n1 = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+                    for j in range(3):
+                        e1[j] /= n1
+                    e2[0] = best_dir[1] * e1[2] - best_dir[2] * e1[1]
+                    e2[1] = best_dir[2] * e1[0] - best_dir[0] * e1[2]
+                    e2[2] = best_dir[0] * e1[1] - best_dir[1] * e1[0]
+                else:
+                    e1[0] = -best_dir[1]
+                    e1[1] = best_dir[0]
+                improved = True
+                break
+        if not improved:
+            step *= 0.5
+    out_dir[:] = best_dir
+    return best_t, inside
+
+
+def scan_directions(dim: int) -> np.ndarray:
+    """Directions of the first ray scan."""
+    return circle_directions(SCAN_RAYS_PLANAR) if dim == 2 else octahedron_sphere(SCAN_LEVEL).directions
+
+
+def signed_distance(model, position) -> DistanceResult:
+    """Signed distance (m) from `position` (m) to the workspace boundary at the model's orientation."""
+    from .model import check_position
+
+    robot = model.robot
+    pos = check_position(robot, position)
+    u = np.ascontiguousarray(model.to_scaled(pos))
+    extra = _extra_directions(model, pos)
+    direction = np.zeros(robot.dim)
+    t, inside = distance_kernel(model.polys.coeffs, *model.shift, model.polys.basis.exponents, model.tdeg,
+                                model.minor_index, model.sign, u, scan_directions(robot.dim), extra, direction)
+    if not np.isfinite(t):
+        return DistanceResult(math.inf if inside else -math.inf, bool(inside), pos.copy(), direction, False)
+    dist = t * robot.frame_scale
+    nearest = pos + dist * direction
+    return DistanceResult(dist if inside else -dist, bool(inside), nearest, direction.copy(), True)
+
+
+#: Hull vertices nearest the query point whose directions join the scan.
+NEAREST_HULL_VERTICES = 8
+
+
+def _extra_directions(model, pos: np.ndarray) -> np.ndarray:
+    """Directions towards the hull centre and the nearest hull vertices (known boundary points)."""
+    hull = model.hull
+    if hull is None or not hull.center_inside:
+        return np.zeros((0, pos.size))
+    offsets = hull.vertices - pos
+    dist = np.linalg.norm(offsets, axis=1)
+    k = min(NEAREST_HULL_VERTICES, dist.size)
+    pick = np.argpartition(dist, k - 1)[:k]
+    cand = np.vstack([hull.center - pos, offsets[pick]])
+    norms = np.linalg.norm(cand, axis=1)
+    cand = cand[norms > 0] / norms[norms > 0, None]
+    return np.ascontiguousarray(cand)

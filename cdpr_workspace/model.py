@@ -1,0 +1,151 @@
+"""One orientation's workspace model: coefficients, centre and hull, built in one place.
+
+`build_model` is the single entry point the CLI, the node and the bag tools
+use; the result is immutable, so "recompute on orientation change" is one
+swap of a reference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .closure import closure_of_values, side_tables
+from .errors import PoseError
+from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
+from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
+from .rays import shift_tables, total_degrees
+from .robot import Robot
+from .rotation import planar_yaw
+
+DEFAULT_SUBDIVISIONS = 4
+DEFAULT_PLANAR_RAYS = 360
+
+#: Rays that never leave the workspace are capped at this radius (scaled units).
+UNBOUNDED_RADIUS = 10.0
+
+
+@dataclass(frozen=True)
+class WorkspaceModel:
+    """Everything needed to answer queries at one orientation."""
+
+    robot: Robot
+    rotation: np.ndarray
+    polys: BoundaryPolynomials
+    minor_index: np.ndarray
+    sign: np.ndarray
+    shift: tuple
+    tdeg: np.ndarray
+    hull: Hull
+
+    @property
+    def dim(self) -> int:
+        return self.robot.dim
+
+    @property
+    def valid(self) -> bool:
+        """False when the workspace is empty at this orientation (no safety margin exists)."""
+        return self.hull.center_inside
+
+    def to_scaled(self, points) -> np.ndarray:
+        """Metres -> scaled frame."""
+        pts = np.asarray(points, dtype=float)
+        return (pts - self.robot.frame_center) / self.robot.frame_scale
+
+    def minor_values(self, points) -> np.ndarray:
+        """Boundary polynomial values (npts x nminors) at positions in metres."""
+        pts = np.ascontiguousarray(np.atleast_2d(self.to_scaled(points)))
+        out = np.empty((pts.shape[0], self.polys.coeffs.shape[0]))
+        evaluate_polynomials(self.polys.coeffs, self.polys.basis.exponents, pts, out)
+        return out
+
+    def contains(self, points) -> np.ndarray:
+        """Wrench closure of each position (metres), from the polynomial signs."""
+        values = self.minor_values(points)
+        out = np.empty(values.shape[0], dtype=np.bool_)
+        closure_of_values(values, self.minor_index, self.sign, out)
+        return out
+
+
+def check_position(robot: Robot, position) -> np.ndarray:
+    """A finite position of the robot's dimension, as an array (metres)."""
+    pos = np.asarray(position, dtype=float).reshape(-1)
+    if pos.size != robot.dim:
+        raise PoseError(f"position needs {robot.dim} coordinates for robot {robot.name!r}, got {pos.size}")
+    if not np.all(np.isfinite(pos)):
+        raise PoseError(f"position {pos.tolist()} is not finite; send finite x, y{', z' if robot.dim == 3 else ''}")
+    return pos
+
+
+def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DEFAULT_SUBDIVISIONS,
+                planar_rays: int = DEFAULT_PLANAR_RAYS) -> WorkspaceModel:
+    """Identify the boundary polynomials at `rotation` (3 x 3), pick the centre, cast the hull."""
+    rot = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
+    if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
+        raise PoseError("orientation must be a finite 3 x 3 rotation matrix")
+    if robot.pattern.planar:
+        planar_yaw(rot)  # rejects tilted orientations with a clear message
+    polys = identify(robot, rot)
+    minor_index, sign = side_tables(robot.num_cables, robot.pattern.dof)
+    exps = polys.basis.exponents
+    shift = shift_tables(tuple(map(tuple, exps.tolist())))
+    tdeg = total_degrees(exps)
+    directions, mesh = hull_directions(robot.dim, subdivisions, planar_rays)
+    triangles = mesh.triangles if mesh is not None else np.zeros((0, 2), dtype=np.int64)
+    partial = WorkspaceModel(robot, rot, polys, minor_index, sign, shift, tdeg, None)  # type: ignore[arg-type]
+    s, c0 = robot.frame_scale, robot.frame_center
+    if polys.rank_deficient:
+        given = c0 if center is None else check_position(robot, center)
+        hull = empty_hull(given, directions, triangles,
+                          "structure matrix is rank-deficient at this orientation: the workspace is empty")
+        return _with_hull(partial, hull)
+    if center is None:
+        chosen = _choose_center(partial)
+        if chosen is None:
+            hull = empty_hull(c0, directions, triangles,
+                              "no wrench-closure position found in the anchors' bounding box: the workspace is "
+                              "empty or very small at this orientation")
+            return _with_hull(partial, hull)
+        center_m, how = chosen, "automatic centre"
+    else:
+        center_m, how = check_position(robot, center), "given centre"
+        if not partial.contains(center_m)[0]:
+            hull = empty_hull(center_m, directions, triangles,
+                              f"the given centre {center_m.tolist()} is outside the workspace: no hull; "
+                              "omit the centre to choose one automatically")
+            return _with_hull(partial, hull)
+    radii_scaled, _ = cast_hull(polys, shift, exps, tdeg, minor_index, sign,
+                                np.ascontiguousarray(partial.to_scaled(center_m)), directions)
+    bounded = bool(np.all(np.isfinite(radii_scaled)))
+    radii = np.minimum(radii_scaled, UNBOUNDED_RADIUS) * s
+    message = f"{how}; hull is the part of the workspace star-shaped from the centre"
+    if not bounded:
+        message += f"; some rays never left the workspace and were capped at {UNBOUNDED_RADIUS * s:.3g} m"
+    if mesh is None:
+        hull = measure_planar(center_m, directions, radii, bounded, message)
+    else:
+        hull = measure_spatial(center_m, directions, radii, mesh, bounded, message)
+    return _with_hull(partial, hull)
+
+
+def _with_hull(model: WorkspaceModel, hull: Hull) -> WorkspaceModel:
+    return WorkspaceModel(model.robot, model.rotation, model.polys, model.minor_index, model.sign,
+                          model.shift, model.tdeg, hull)
+
+
+def _choose_center(model: WorkspaceModel):
+    """A point well inside the workspace: the centroid of wrench-closure grid points, or the grid point nearest it."""
+    robot = model.robot
+    lo, hi = robot.anchors.min(axis=0), robot.anchors.max(axis=0)
+    for count in (11, 21, 41) if robot.dim == 2 else (11, 21):
+        axes = [np.linspace(l, h, count)[1:-1] if h > l else np.array([l]) for l, h in zip(lo, hi)]
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, robot.dim)
+        inside = grid[model.contains(grid)]
+        if inside.shape[0] == 0:
+            continue
+        centroid = inside.mean(axis=0)
+        if model.contains(centroid)[0]:
+            return centroid
+        return inside[int(np.argmin(np.linalg.norm(inside - centroid, axis=1)))]
+    return None

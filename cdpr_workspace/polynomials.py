@@ -1,0 +1,172 @@
+"""Boundary polynomials: the maximal minors as polynomials in the position.
+
+For a fixed orientation every maximal minor of the non-normalized structure
+matrix is a polynomial in the (scaled) position u of degree <= 3 (see
+`MotionPattern.degree`).  Its coefficients follow from evaluating all minors
+at a fixed stencil of sample positions and one linear solve shared by all
+minors (paper Sec. III), done here as a product with the precomputed inverse
+of the stencil's Vandermonde matrix.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .patterns import MotionPattern
+from .structure import PATTERN_CODE, minor_subsets, minors_at_points, oriented_columns
+
+#: Stencil step in scaled units (1 = half the anchors' extent): the paper's
+#: +-1, +-2 m for a robot about 4 m wide.
+STENCIL_STEP = 0.5
+
+#: A minor whose coefficients are this small relative to the largest one is
+#: identically zero (for example four cables through one platform point).
+STRUCTURAL_ZERO_TOL = 1e-10
+
+_PAPER_STENCIL_3D = [
+    (0, 0, 0), (1, 0, 0), (-1, 0, 0), (2, 0, 0), (0, 1, 0), (0, -1, 0), (0, 2, 0),
+    (0, 0, 1), (0, 0, -1), (0, 0, 2), (1, 1, 0), (-1, -1, 0), (1, -1, 0),
+    (1, 0, 1), (-1, 0, -1), (1, 0, -1), (0, 1, 1), (0, -1, -1), (0, 1, -1), (1, 1, 1),
+]
+_PAPER_STENCIL_2D = [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1)]
+
+
+@dataclass(frozen=True)
+class PolynomialBasis:
+    """Monomials of one (dimension, degree) and the stencil that identifies them."""
+
+    dim: int
+    degree: int
+    exponents: np.ndarray      # (nmono, 3) int64, z exponent 0 for planar
+    stencil: np.ndarray        # (nmono, dim) scaled sample positions
+    vandermonde_inv: np.ndarray  # (nmono, nmono)
+
+    @property
+    def size(self) -> int:
+        return self.exponents.shape[0]
+
+
+def monomial_exponents(dim: int, degree: int) -> np.ndarray:
+    """Exponents of all monomials of total degree <= `degree`, by degree then lexicographically."""
+    rows = []
+    for total in range(degree + 1):
+        for e in itertools.product(range(total, -1, -1), repeat=dim):
+            if sum(e) == total:
+                rows.append(tuple(e) + (0,) * (3 - dim))
+    return np.array(rows, dtype=np.int64)
+
+
+@functools.lru_cache(maxsize=None)
+def basis_for(pattern: MotionPattern) -> PolynomialBasis:
+    """The polynomial basis and identification stencil of a motion pattern."""
+    dim, degree = pattern.position_dim, pattern.degree
+    exps = monomial_exponents(dim, degree)
+    if degree == 3:
+        stencil = np.array(_PAPER_STENCIL_3D, dtype=float)
+    elif degree == 2:
+        stencil = np.array(_PAPER_STENCIL_2D, dtype=float)
+    else:
+        stencil = np.vstack([np.zeros(dim), np.eye(dim)])
+    stencil = stencil * STENCIL_STEP
+    vander = monomials_at(exps, stencil)
+    return PolynomialBasis(dim, degree, exps, np.ascontiguousarray(stencil),
+                           np.ascontiguousarray(np.linalg.inv(vander)))
+
+
+@njit(cache=True)
+def monomial_values(exps, u, out):
+    """Values of all monomials at scaled position u (2 or 3 coordinates)."""
+    dim = u.shape[0]
+    for k in range(exps.shape[0]):
+        v = 1.0
+        for j in range(dim):
+            e = exps[k, j]
+            for _ in range(e):
+                v *= u[j]
+        out[k] = v
+
+
+def monomials_at(exps: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Vandermonde-type matrix: monomials (columns) at the points (rows)."""
+    out = np.empty((points.shape[0], exps.shape[0]))
+    for p in range(points.shape[0]):
+        monomial_values(exps, np.ascontiguousarray(points[p], dtype=float), out[p])
+    return out
+
+
+@njit(cache=True)
+def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, vinv, out):
+    """Coefficients out (nminors x nmono) = (V^-1 H)^T with H the minors at the stencil."""
+    ns = stencil.shape[0]
+    nminors = subsets.shape[0]
+    values = np.empty((ns, nminors))
+    minors_at_points(cs, bs, projection, code, dof, stencil, subsets, values)
+    nmono = vinv.shape[0]
+    for s in range(nminors):
+        for a in range(nmono):
+            acc = 0.0
+            for k in range(ns):
+                acc += vinv[a, k] * values[k, s]
+            out[s, a] = acc
+
+
+@njit(cache=True)
+def evaluate_polynomials(coeffs, exps, points, out):
+    """out[p, s] = value of polynomial s at scaled point p."""
+    nmono = exps.shape[0]
+    mono = np.empty(nmono)
+    for p in range(points.shape[0]):
+        monomial_values(exps, points[p], mono)
+        for s in range(coeffs.shape[0]):
+            acc = 0.0
+            for a in range(nmono):
+                acc += coeffs[s, a] * mono[a]
+            out[p, s] = acc
+
+
+@dataclass(frozen=True)
+class BoundaryPolynomials:
+    """All maximal minors at one orientation, as polynomials in the scaled position."""
+
+    pattern: MotionPattern
+    basis: PolynomialBasis
+    subsets: np.ndarray        # (nminors, n) cable indices of each minor
+    coeffs: np.ndarray         # (nminors, nmono); structural zeros set to exactly 0
+    structural_zero: np.ndarray  # (nminors,) bool
+    cs: np.ndarray
+    bs: np.ndarray
+    projection: np.ndarray
+
+    @property
+    def rank_deficient(self) -> bool:
+        """True when every minor vanishes identically (no pose can be wrench-closure)."""
+        return bool(np.all(self.structural_zero))
+
+
+def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
+    """Identify the coefficients of every maximal minor at orientation `rotation` (3 x 3)."""
+    pattern = robot.pattern
+    basis = basis_for(pattern)
+    subsets = minor_subsets_for(robot.num_cables, pattern.dof)
+    cs, bs, projection = oriented_columns(robot, rotation)
+    coeffs = np.empty((subsets.shape[0], basis.size))
+    identify_kernel(cs, bs, projection, PATTERN_CODE[pattern], pattern.dof, basis.stencil, subsets,
+                    basis.vandermonde_inv, coeffs)
+    norms = np.max(np.abs(coeffs), axis=1)
+    top = float(norms.max()) if norms.size else 0.0
+    zero = norms <= STRUCTURAL_ZERO_TOL * top if top > 0 else np.ones(norms.shape, dtype=bool)
+    coeffs[zero] = 0.0
+    return BoundaryPolynomials(pattern, basis, subsets, coeffs, zero, cs, bs, projection)
+
+
+@functools.lru_cache(maxsize=None)
+def minor_subsets_for(num_cables: int, dof: int) -> np.ndarray:
+    """Cached `minor_subsets` (read-only)."""
+    out = minor_subsets(num_cables, dof)
+    out.setflags(write=False)
+    return out

@@ -1,0 +1,199 @@
+"""Closed-form ray casting through the boundary polynomials.
+
+Along a ray u(t) = u0 + t d every boundary polynomial becomes a univariate
+polynomial of degree <= 3 in t.  After one Taylor shift of the coefficients
+to the ray origin u0, its coefficient of t^j is sum over |beta| = j of
+q_beta d^beta: 20 products per minor and ray.  Roots come in closed form
+(linear, quadratic, Cardano/trigonometric cubic, one Newton polish), and the
+first boundary crossing is the first root after which the sign-based closure
+test differs from the status at the origin.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+from numba import njit
+
+from .closure import is_closure
+
+#: A leading coefficient below this fraction of the largest one is dropped
+#: (its root lies far outside any workspace in scaled units).
+DEGREE_DROP_TOL = 1e-13
+
+#: Intervals between roots shorter than this (scaled units) carry no status.
+ROOT_MERGE_TOL = 1e-12
+
+
+@functools.lru_cache(maxsize=None)
+def shift_tables(exps_key: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (alpha, beta <= alpha) with gamma = alpha - beta and prod C(alpha_j, beta_j)."""
+    exps = np.array(exps_key, dtype=np.int64)
+    lookup = {tuple(e): i for i, e in enumerate(exps.tolist())}
+    pa, pb, pg, pf = [], [], [], []
+    for ia, alpha in enumerate(exps.tolist()):
+        for bx in range(alpha[0] + 1):
+            for by in range(alpha[1] + 1):
+                for bz in range(alpha[2] + 1):
+                    beta = (bx, by, bz)
+                    pa.append(ia)
+                    pb.append(lookup[beta])
+                    pg.append((alpha[0] - bx, alpha[1] - by, alpha[2] - bz))
+                    pf.append(math.comb(alpha[0], bx) * math.comb(alpha[1], by) * math.comb(alpha[2], bz))
+    return (np.array(pa, dtype=np.int64), np.array(pb, dtype=np.int64),
+            np.array(pg, dtype=np.int64), np.array(pf, dtype=np.float64))
+
+
+def total_degrees(exps: np.ndarray) -> np.ndarray:
+    """Total degree of each monomial."""
+    return np.ascontiguousarray(exps.sum(axis=1), dtype=np.int64)
+
+
+@njit(cache=True)
+def taylor_shift(coeffs, pair_a, pair_b, pair_g, pair_f, u0, out):
+    """Coefficients of p(u0 + w) in w, for every polynomial (row) of `coeffs`."""
+    dim = u0.shape[0]
+    out[:, :] = 0.0
+    for k in range(pair_a.shape[0]):
+        w = pair_f[k]
+        for j in range(dim):
+            for _ in range(pair_g[k, j]):
+                w *= u0[j]
+        if w == 0.0:
+            continue
+        a = pair_a[k]
+        b = pair_b[k]
+        for s in range(coeffs.shape[0]):
+            out[s, b] += w * coeffs[s, a]
+
+
+@njit(cache=True)
+def ray_coefficients(shifted, exps, tdeg, direction, mono, out):
+    """out[s, j]: coefficient of t^j of polynomial s along the ray with this direction."""
+    dim = direction.shape[0]
+    for k in range(exps.shape[0]):
+        v = 1.0
+        for j in range(dim):
+            for _ in range(exps[k, j]):
+                v *= direction[j]
+        mono[k] = v
+    out[:, :] = 0.0
+    for s in range(shifted.shape[0]):
+        for k in range(exps.shape[0]):
+            out[s, tdeg[k]] += shifted[s, k] * mono[k]
+
+
+@njit(cache=True)
+def _polish(c0, c1, c2, c3, t):
+    for _ in range(2):
+        f = ((c3 * t + c2) * t + c1) * t + c0
+        g = (3.0 * c3 * t + 2.0 * c2) * t + c1
+        if g == 0.0:
+            break
+        step = f / g
+        t -= step
+        if abs(step) <= 1e-16 * (1.0 + abs(t)):
+            break
+    return t
+
+
+@njit(cache=True)
+def real_roots(c0, c1, c2, c3, out):
+    """Real roots of c0 + c1 t + c2 t^2 + c3 t^3 into out[:3]; returns their count."""
+    big = max(abs(c0), abs(c1), abs(c2), abs(c3))
+    if big == 0.0:
+        return 0
+    tol = DEGREE_DROP_TOL * big
+    if abs(c3) > tol:
+        a = c2 / c3
+        b = c1 / c3
+        c = c0 / c3
+        p = b - a * a / 3.0
+        q = 2.0 * a * a * a / 27.0 - a * b / 3.0 + c
+        shift = -a / 3.0
+        disc = 0.25 * q * q + p * p * p / 27.0
+        if disc > 0.0:
+            sq = math.sqrt(disc)
+            w = -0.5 * q - sq if q > 0.0 else -0.5 * q + sq
+            uu = math.copysign(abs(w) ** (1.0 / 3.0), w)
+            y = uu - p / (3.0 * uu) if uu != 0.0 else 0.0
+            out[0] = _polish(c0, c1, c2, c3, y + shift)
+            return 1
+        if p == 0.0:
+            out[0] = _polish(c0, c1, c2, c3, shift)
+            return 1
+        rad = math.sqrt(-p / 3.0)
+        arg = -q / (2.0 * rad * rad * rad)
+        if arg > 1.0:
+            arg = 1.0
+        elif arg < -1.0:
+            arg = -1.0
+        phi = math.acos(arg) / 3.0
+        for k in range(3):
+            out[k] = _polish(c0, c1, c2, c3, 2.0 * rad * math.cos(phi - 2.0 * math.pi * k / 3.0) + shift)
+        return 3
+    if abs(c2) > tol:
+        disc = c1 * c1 - 4.0 * c2 * c0
+        if disc < 0.0:
+            return 0
+        sq = math.sqrt(disc)
+        qq = -0.5 * (c1 + sq) if c1 >= 0.0 else -0.5 * (c1 - sq)
+        n = 0
+        if qq != 0.0:
+            out[n] = qq / c2
+            n += 1
+            out[n] = c0 / qq
+            n += 1
+        else:
+            out[n] = 0.0
+            n += 1
+        return n
+    if abs(c1) > tol:
+        out[0] = -c0 / c1
+        return 1
+    return 0
+
+
+@njit(cache=True)
+def status_at(ray, t, minor_index, sign, values):
+    """Closure status at parameter t along a ray with univariate coefficients `ray`."""
+    for s in range(ray.shape[0]):
+        values[s] = ((ray[s, 3] * t + ray[s, 2]) * t + ray[s, 1]) * t + ray[s, 0]
+    return is_closure(values, minor_index, sign)
+
+
+@njit(cache=True)
+def first_crossing(ray, minor_index, sign, status0, roots, owner, values):
+    """First t > 0 where the closure status leaves `status0`, and the minor whose root it is.
+
+    Returns (inf, -1) when the status never changes along the ray.  Scratch:
+    `roots` (float) and `owner` (int) hold 3 * nminors + 3 values (the last
+    three are per-minor scratch), `values` nminors.
+    """
+    nminors = ray.shape[0]
+    count = 0
+    base = roots.shape[0] - 3
+    tmp = roots[base:]
+    for s in range(nminors):
+        k = real_roots(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], tmp)
+        for i in range(k):
+            if tmp[i] > 0.0:
+                # insertion sort as we go
+                j = count
+                while j > 0 and roots[j - 1] > tmp[i]:
+                    roots[j] = roots[j - 1]
+                    owner[j] = owner[j - 1]
+                    j -= 1
+                roots[j] = tmp[i]
+                owner[j] = s
+                count += 1
+    for k in range(count):
+        t = roots[k]
+        nxt = roots[k + 1] if k + 1 < count else t + 1.0 + t
+        if nxt - t <= ROOT_MERGE_TOL:
+            continue
+        if status_at(ray, 0.5 * (t + nxt), minor_index, sign, values) != status0:
+            return t, owner[k]
+    return np.inf, -1

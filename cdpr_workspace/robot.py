@@ -1,0 +1,264 @@
+"""Robot model: load a YAML description, validate it, infer its motion pattern.
+
+A robot file looks like::
+
+    name: my_robot
+    motion_pattern: 3R3T        # optional: 2T, 1R2T, 3T, 2R3T, 3R3T
+    cables:
+      - {a: [0.0, 0.0, 0.0], b: [-0.1, 0.0, 0.0]}   # frame anchor a, platform point b (m)
+      ...
+
+Every error names the field and what to change.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .errors import RobotFileError
+from .patterns import MotionPattern
+from .rotation import quaternion_to_matrix
+from .structure import PATTERN_CODE, fill_structure
+
+#: Relative tolerance for "these points coincide / lie on one line".
+GEOMETRY_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A validated cable robot: anchors a_i (frame), platform points b_i (platform frame)."""
+
+    name: str
+    pattern: MotionPattern
+    anchors: np.ndarray
+    platform: np.ndarray
+    pattern_inferred: bool = False
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def num_cables(self) -> int:
+        return self.anchors.shape[0]
+
+    @property
+    def dim(self) -> int:
+        return self.anchors.shape[1]
+
+    @property
+    def frame_center(self) -> np.ndarray:
+        """Centre of the anchors' bounding box: origin of the scaled frame."""
+        return 0.5 * (self.anchors.min(axis=0) + self.anchors.max(axis=0))
+
+    @property
+    def frame_scale(self) -> float:
+        """Half the largest extent of the anchors' bounding box (m): unit of the scaled frame."""
+        return 0.5 * float(np.max(self.anchors.max(axis=0) - self.anchors.min(axis=0)))
+
+    @property
+    def moment_scale(self) -> float:
+        """Largest platform-point radius (m), used to scale the moment rows."""
+        rho = float(np.max(np.linalg.norm(self.platform, axis=1)))
+        return rho if rho > GEOMETRY_TOL * self.frame_scale else 1.0
+
+    def platform_line(self) -> tuple[np.ndarray, np.ndarray]:
+        """Point and unit direction of the line through all platform points (2R3T)."""
+        point = self.platform[0]
+        offsets = self.platform - point
+        far = int(np.argmax(np.linalg.norm(offsets, axis=1)))
+        direction = offsets[far] / np.linalg.norm(offsets[far])
+        return point, direction
+
+    def transformed(self, scale: float = 1.0, offset=None) -> "Robot":
+        """The same robot scaled uniformly about the origin and then shifted (for studies and tests)."""
+        shift = np.zeros(self.dim) if offset is None else np.asarray(offset, dtype=float)
+        return Robot(self.name, self.pattern, self.anchors * scale + shift, self.platform * scale,
+                     self.pattern_inferred, self.notes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The YAML form of this robot."""
+        return {
+            "name": self.name,
+            "motion_pattern": self.pattern.value,
+            "cables": [{"a": a.tolist(), "b": b.tolist()} for a, b in zip(self.anchors, self.platform)],
+        }
+
+
+def load_robot(path: str | os.PathLike) -> Robot:
+    """Read and validate a robot YAML file."""
+    path = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8") as handle:
+            text = handle.read()
+    except OSError as exc:
+        raise RobotFileError(f"{path}: cannot read robot file ({exc.strerror}); check `robot_file`") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise RobotFileError(f"{path}: not valid YAML ({str(exc).splitlines()[0]}); fix the syntax") from None
+    try:
+        return robot_from_dict(data)
+    except RobotFileError as exc:
+        raise RobotFileError(f"{path}: {exc}") from None
+
+
+def _vector(value: Any, where: str) -> np.ndarray:
+    if not isinstance(value, (list, tuple)) or len(value) not in (2, 3):
+        raise RobotFileError(f"{where} must be a list of 2 (planar) or 3 (spatial) numbers in metres, got {value!r}")
+    out = []
+    for item in value:
+        if isinstance(item, bool) or not isinstance(item, (int, float)):
+            raise RobotFileError(f"{where} must hold numbers, got {item!r}")
+        if not math.isfinite(float(item)):
+            raise RobotFileError(f"{where} holds {item!r}; every coordinate must be finite (metres)")
+        out.append(float(item))
+    return np.array(out)
+
+
+def robot_from_dict(data: Any) -> Robot:
+    """Validate a parsed robot description (see module docstring)."""
+    if not isinstance(data, dict):
+        raise RobotFileError("the file must be a mapping with `name` and `cables`")
+    unknown = set(data) - {"name", "motion_pattern", "cables", "description"}
+    if unknown:
+        raise RobotFileError(f"unknown field(s) {sorted(unknown)}; allowed: name, motion_pattern, cables, description")
+    name = data.get("name")
+    if not isinstance(name, str) or not name.strip():
+        raise RobotFileError("`name` is missing or empty; give the robot a name")
+    cables = data.get("cables")
+    if not isinstance(cables, list) or not cables:
+        raise RobotFileError("`cables` is missing; give a list of {a: [...], b: [...]} entries")
+    anchors, platform = [], []
+    for i, cable in enumerate(cables):
+        where = f"cables[{i}]"
+        if not isinstance(cable, dict) or "a" not in cable or "b" not in cable:
+            raise RobotFileError(f"{where} must be a mapping with `a` (frame anchor) and `b` (platform point)")
+        extra = set(cable) - {"a", "b"}
+        if extra:
+            raise RobotFileError(f"{where} has unknown field(s) {sorted(extra)}; only `a` and `b` are allowed")
+        anchors.append(_vector(cable["a"], f"{where}.a"))
+        platform.append(_vector(cable["b"], f"{where}.b"))
+    dims = {v.size for v in anchors + platform}
+    if len(dims) != 1:
+        raise RobotFileError("all `a` and `b` vectors must have the same length: 2 for planar, 3 for spatial robots")
+    dim = dims.pop()
+    pattern = None
+    if data.get("motion_pattern") is not None:
+        try:
+            pattern = MotionPattern.parse(data["motion_pattern"])
+        except ValueError as exc:
+            raise RobotFileError(f"`motion_pattern`: {exc}") from None
+    return make_robot(name.strip(), np.array(anchors), np.array(platform), pattern)
+
+
+def make_robot(name: str, anchors, platform, pattern: MotionPattern | None = None) -> Robot:
+    """Build a validated Robot from arrays; infers the pattern when `pattern` is None."""
+    anchors = np.array(anchors, dtype=float)
+    platform = np.array(platform, dtype=float)
+    if anchors.ndim != 2 or anchors.shape != platform.shape or anchors.shape[1] not in (2, 3):
+        raise RobotFileError("anchors and platform points must be m x 2 or m x 3 arrays of the same shape")
+    if not (np.all(np.isfinite(anchors)) and np.all(np.isfinite(platform))):
+        raise RobotFileError("cable coordinates must be finite")
+    dim = anchors.shape[1]
+    extent = float(np.max(anchors.max(axis=0) - anchors.min(axis=0)))
+    if extent <= 0.0:
+        raise RobotFileError("all frame anchors `a` coincide; spread them around the workspace")
+    tol = GEOMETRY_TOL * extent
+    m = anchors.shape[0]
+    for i in range(m):
+        for j in range(i):
+            if np.linalg.norm(anchors[i] - anchors[j]) <= tol and np.linalg.norm(platform[i] - platform[j]) <= tol:
+                raise RobotFileError(f"cables[{j}] and cables[{i}] are identical (same `a` and `b`); remove one")
+    shape = _platform_shape(platform, tol)
+    inferred = _infer_pattern(dim, shape)
+    notes: list[str] = []
+    if pattern is None:
+        pattern = inferred
+        notes.append(f"motion_pattern not given: inferred {pattern.value} from the platform points ({shape})")
+        was_inferred = True
+    else:
+        was_inferred = False
+        _check_pattern_fits(pattern, dim, shape, inferred)
+    if m < pattern.min_cables:
+        raise RobotFileError(
+            f"`cables`: {pattern.value} needs at least {pattern.min_cables} cables for wrench closure "
+            f"(n + 1 with n = {pattern.dof}), the file has {m}; add cables")
+    robot = Robot(name, pattern, anchors, platform, was_inferred, tuple(notes))
+    _check_rank(robot, inferred)
+    return robot
+
+
+def _platform_shape(platform: np.ndarray, tol: float) -> str:
+    """'one point', 'one line' or 'spread' for the platform points."""
+    centred = platform - platform.mean(axis=0)
+    sv = np.linalg.svd(centred, compute_uv=False) if len(platform) > 1 else np.zeros(1)
+    scale = max(tol, float(np.max(np.abs(platform))) * GEOMETRY_TOL)
+    if sv[0] <= scale:
+        return "one point"
+    if sv.size < 2 or sv[1] <= scale * 10 + GEOMETRY_TOL * sv[0]:
+        return "one line"
+    return "spread"
+
+
+def _infer_pattern(dim: int, shape: str) -> MotionPattern:
+    if dim == 2:
+        return MotionPattern.T2 if shape == "one point" else MotionPattern.R1T2
+    if shape == "one point":
+        return MotionPattern.T3
+    return MotionPattern.R2T3 if shape == "one line" else MotionPattern.R3T3
+
+
+def _check_pattern_fits(pattern: MotionPattern, dim: int, shape: str, inferred: MotionPattern) -> None:
+    if pattern.position_dim != dim:
+        kind = "planar (2-vectors)" if pattern.planar else "spatial (3-vectors)"
+        raise RobotFileError(
+            f"`motion_pattern` {pattern.value} is {kind} but the cables have {dim}-vectors; "
+            f"use motion_pattern: {inferred.value} or change the vectors")
+    if pattern in (MotionPattern.R3T3, MotionPattern.R1T2) and shape == "one point":
+        raise RobotFileError(
+            f"`motion_pattern` {pattern.value}: all platform points `b` coincide, so no cable can exert a moment "
+            f"and the structure matrix is rank-deficient at every pose; use motion_pattern: {inferred.value}")
+    if pattern is MotionPattern.R3T3 and shape == "one line":
+        raise RobotFileError(
+            "`motion_pattern` 3R3T: all platform points `b` lie on one line, so the rotation about that line is "
+            "uncontrollable and the 6 x m structure matrix has rank 5 at every pose; use motion_pattern: 2R3T")
+    if pattern is MotionPattern.R2T3 and shape != "one line":
+        reason = "coincide" if shape == "one point" else "do not lie on one line"
+        raise RobotFileError(
+            f"`motion_pattern` 2R3T needs platform points `b` on one line, but they {reason}; "
+            f"use motion_pattern: {inferred.value}")
+
+
+def _check_rank(robot: Robot, inferred: MotionPattern) -> None:
+    """Reject geometries whose structure matrix is rank-deficient at every pose."""
+    from .structure import oriented_columns  # local: structure depends on nothing here
+
+    rng = np.random.default_rng(12345)
+    n = robot.pattern.dof
+    best = 0
+    for trial in range(4):
+        rotation = np.eye(3) if trial == 0 else _random_rotation(rng)
+        if robot.pattern.planar:
+            yaw = 0.0 if trial == 0 else rng.uniform(-0.5, 0.5)
+            rotation = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]])
+        cs, bs, projection = oriented_columns(robot, rotation)
+        mat = np.empty((n, robot.num_cables))
+        for _ in range(4):
+            u = rng.uniform(-0.5, 0.5, size=robot.dim)
+            fill_structure(cs, bs, projection, PATTERN_CODE[robot.pattern], u, mat)
+            sv = np.linalg.svd(mat, compute_uv=False)
+            best = max(best, int(np.sum(sv > 1e-9 * sv[0])) if sv[0] > 0 else 0)
+    if best < n:
+        hint = f"use motion_pattern: {inferred.value}" if inferred is not robot.pattern else \
+            "move the anchors or platform points apart (they are degenerate, for example all in one plane or line)"
+        raise RobotFileError(
+            f"`motion_pattern` {robot.pattern.value}: the structure matrix has rank {best} < {n} at every "
+            f"sampled pose, so no pose is wrench-closure; {hint}")
+
+
+def _random_rotation(rng: np.random.Generator) -> np.ndarray:
+    return quaternion_to_matrix(*rng.normal(size=4))

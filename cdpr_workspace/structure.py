@@ -1,0 +1,155 @@
+"""Non-normalized structure matrix of a cable robot and its maximal minors.
+
+Column i of the structure matrix is the wrench of a unit of cable length
+vector l_i = a_i - r - R b_i:  [l_i ; (R b_i) x l_i]  (3R3T), with the rows of
+the other motion patterns taken from it (force rows only for 2T/3T, the z
+moment for 1R2T, a projection onto the 5-D complement of the uncontrollable
+twist for 2R3T).  The core works in a *scaled frame*: positions
+u = (r - c0) / s, force rows divided by s and moment rows by s * rho, which
+multiplies every minor by one constant and keeps conditioning independent of
+where the frame origin is or how big the robot is.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from numba import njit
+
+from .patterns import MotionPattern
+
+PATTERN_CODE = {
+    MotionPattern.T2: 0,
+    MotionPattern.R1T2: 1,
+    MotionPattern.T3: 2,
+    MotionPattern.R2T3: 3,
+    MotionPattern.R3T3: 4,
+}
+
+
+def minor_subsets(num_cables: int, dof: int) -> np.ndarray:
+    """All sorted column subsets of size n (one row per maximal minor)."""
+    return np.array(list(itertools.combinations(range(num_cables), dof)), dtype=np.int64)
+
+
+@njit(cache=True)
+def fill_structure(cs, bs, projection, code, u, out):
+    """Fill `out` (n x m) with the scaled structure matrix at scaled position u."""
+    m = cs.shape[0]
+    for i in range(m):
+        if code == 0:  # 2T
+            out[0, i] = cs[i, 0] - u[0]
+            out[1, i] = cs[i, 1] - u[1]
+        elif code == 1:  # 1R2T
+            lx = cs[i, 0] - u[0]
+            ly = cs[i, 1] - u[1]
+            out[0, i] = lx
+            out[1, i] = ly
+            out[2, i] = bs[i, 0] * ly - bs[i, 1] * lx
+        else:
+            lx = cs[i, 0] - u[0]
+            ly = cs[i, 1] - u[1]
+            lz = cs[i, 2] - u[2]
+            if code == 2:  # 3T
+                out[0, i] = lx
+                out[1, i] = ly
+                out[2, i] = lz
+            else:
+                mx = bs[i, 1] * lz - bs[i, 2] * ly
+                my = bs[i, 2] * lx - bs[i, 0] * lz
+                mz = bs[i, 0] * ly - bs[i, 1] * lx
+                if code == 4:  # 3R3T
+                    out[0, i] = lx
+                    out[1, i] = ly
+                    out[2, i] = lz
+                    out[3, i] = mx
+                    out[4, i] = my
+                    out[5, i] = mz
+                else:  # 2R3T: 5 rows, projected
+                    for k in range(5):
+                        out[k, i] = (projection[k, 0] * lx + projection[k, 1] * ly
+                                     + projection[k, 2] * lz + projection[k, 3] * mx
+                                     + projection[k, 4] * my + projection[k, 5] * mz)
+
+
+@njit(cache=True)
+def det_inplace(a):
+    """Determinant by LU with partial pivoting; destroys `a`."""
+    n = a.shape[0]
+    det = 1.0
+    for k in range(n):
+        p = k
+        best = abs(a[k, k])
+        for i in range(k + 1, n):
+            v = abs(a[i, k])
+            if v > best:
+                best = v
+                p = i
+        if best == 0.0:
+            return 0.0
+        if p != k:
+            for j in range(k, n):
+                t = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = t
+            det = -det
+        pivot = a[k, k]
+        det *= pivot
+        for i in range(k + 1, n):
+            f = a[i, k] / pivot
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= f * a[k, j]
+    return det
+
+
+@njit(cache=True)
+def minors_of(mat, subsets, work, out):
+    """All maximal minors of `mat` (n x m) for the column subsets, into `out`."""
+    n = mat.shape[0]
+    for s in range(subsets.shape[0]):
+        for j in range(n):
+            col = subsets[s, j]
+            for i in range(n):
+                work[i, j] = mat[i, col]
+        out[s] = det_inplace(work)
+
+
+@njit(cache=True)
+def minors_at_points(cs, bs, projection, code, dof, points, subsets, out):
+    """Minors at many scaled positions: out[p, s] for point p and subset s."""
+    m = cs.shape[0]
+    mat = np.empty((dof, m))
+    work = np.empty((dof, dof))
+    for p in range(points.shape[0]):
+        fill_structure(cs, bs, projection, code, points[p], mat)
+        minors_of(mat, subsets, work, out[p])
+
+
+def oriented_columns(robot, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scaled per-cable data for one orientation: (cs, bs, projection).
+
+    cs_i = (a_i - R b_i - c0) / s so that l_i / s = cs_i - u, bs_i = R b_i / rho,
+    and for 2R3T the 5 x 6 projection onto the complement of the twist
+    "rotation about the platform line" (it depends on R only, so the minors
+    stay polynomials in r).  `rotation` is 3 x 3; planar robots use its
+    upper-left 2 x 2 block.
+    """
+    d = robot.dim
+    rot = np.asarray(rotation, dtype=float)[:d, :d]
+    s = robot.frame_scale
+    rho = robot.moment_scale
+    rb = robot.platform @ rot.T
+    cs = np.ascontiguousarray((robot.anchors - rb - robot.frame_center) / s)
+    bs = np.ascontiguousarray(rb / rho)
+    projection = np.zeros((5, 6))
+    if robot.pattern is MotionPattern.R2T3:
+        point, direction = robot.platform_line()
+        p = rot @ point / rho
+        e = rot @ direction
+        twist = np.concatenate([np.cross(p, e), e])
+        twist /= np.linalg.norm(twist)
+        q, _ = np.linalg.qr(np.column_stack([twist, np.eye(6)]))
+        projection = np.ascontiguousarray(q[:, 1:6].T)
+    return cs, bs, projection

@@ -1,0 +1,97 @@
+"""Signed distance against an independent ray-marching reference."""
+
+import numpy as np
+import pytest
+
+from cdpr_workspace.distance import signed_distance
+from cdpr_workspace.model import build_model
+from cdpr_workspace.robot import load_robot
+from cdpr_workspace.sphere import circle_directions
+
+from conftest import CONFIG
+
+
+def _fibonacci(n):
+    i = np.arange(n) + 0.5
+    phi = np.arccos(1 - 2 * i / n)
+    theta = np.pi * (1 + 5 ** 0.5) * i
+    return np.column_stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)])
+
+
+def _march(model, p, dirs, tmax, steps):
+    """First status change along each direction: sampled, then bisected (no roots involved)."""
+    status = model.contains(p)[0]
+    ts = np.linspace(0, tmax, steps + 1)[1:]
+    best = np.full(len(dirs), np.inf)
+    for k, d in enumerate(dirs):
+        c = model.contains(p + ts[:, None] * d)
+        idx = np.nonzero(c != status)[0]
+        if idx.size:
+            a, b = (ts[idx[0] - 1] if idx[0] else 0.0), ts[idx[0]]
+            for _ in range(40):
+                mid = 0.5 * (a + b)
+                if model.contains(p + mid * d)[0] == status:
+                    a = mid
+                else:
+                    b = mid
+            best[k] = b
+    return best
+
+
+def reference_distance(model, p, rng):
+    dim = model.dim
+    dirs = _fibonacci(3000) if dim == 3 else circle_directions(720)
+    t = _march(model, p, dirs, 4.0, 400)
+    k = int(np.argmin(t))
+    best, bd = t[k], dirs[k]
+    for spread in (0.03, 0.006, 0.0012):
+        local = bd + spread * rng.normal(size=(120, dim))
+        local /= np.linalg.norm(local, axis=1)[:, None]
+        tl = _march(model, p, local, best * 1.05, 60)
+        j = int(np.argmin(tl))
+        if tl[j] < best:
+            best, bd = tl[j], local[j]
+    return best
+
+
+@pytest.mark.parametrize("name", ["ipanema1.yaml", "planar4.yaml", "spatial8.yaml", "../bench/r7.yaml"])
+def test_interior_distance_matches_reference(name):
+    robot = load_robot(CONFIG / name)
+    model = build_model(robot)
+    rng = np.random.default_rng(21)
+    hull = model.hull
+    checked = 0
+    while checked < 6:
+        v = hull.vertices[rng.integers(len(hull.vertices))]
+        p = hull.center + rng.uniform(0.2, 0.95) * (v - hull.center)
+        res = signed_distance(model, p)
+        assert res.inside and res.distance > 0
+        ref = reference_distance(model, p, rng)
+        assert abs(res.distance - ref) < 1e-3, (name, p, res.distance, ref)
+        # the nearest point is on the boundary: the status flips across it
+        n = res.direction
+        assert model.contains(res.nearest - 1e-6 * n)[0] and not model.contains(res.nearest + 1e-6 * n)[0]
+        checked += 1
+
+
+@pytest.mark.parametrize("name", ["planar4.yaml", "spatial8.yaml", "../bench/r7.yaml"])
+def test_exterior_distance_is_a_boundary_point_and_close(name):
+    robot = load_robot(CONFIG / name)
+    model = build_model(robot)
+    rng = np.random.default_rng(4)
+    hull = model.hull
+    for _ in range(5):
+        v = hull.vertices[rng.integers(len(hull.vertices))]
+        p = v + rng.uniform(0.02, 0.15) * (v - hull.center) / np.linalg.norm(v - hull.center)
+        res = signed_distance(model, p)
+        if res.inside:
+            continue
+        assert res.distance < 0
+        ref = reference_distance(model, p, rng)
+        # never reports more margin than exists, and is close to the reference
+        assert -res.distance >= ref - 1e-3
+        assert -res.distance - ref < 5e-3, (name, p, res.distance, ref)
+        # the nearest point is on the boundary (it may be an edge or a corner seen from outside)
+        ball = res.nearest + 1e-4 * rng.normal(size=(400, model.dim))
+        status = model.contains(ball)
+        assert status.any() and not status.all()
