@@ -27,6 +27,7 @@ from visualization_msgs.msg import MarkerArray
 
 from .errors import CdprError, PoseError
 from .markers import build_marker_array
+from .messages import distance_message
 from .model import build_model
 from .resources import bundled_robot
 from .robot import load_robot
@@ -177,23 +178,8 @@ class WorkspaceNode(Node):
             return
         if self.tracker.generation != before:
             self._hull_dirty = True
-        out = WorkspaceDistance()
-        out.header.stamp = stamp_msg
-        out.header.frame_id = self._param("frame_id")
-        r = answer.result
-        out.distance = float(r.distance)
-        out.inside = bool(r.inside)
-        nearest = np.zeros(3)
-        nearest[: r.nearest.size] = r.nearest
-        direction = np.zeros(3)
-        direction[: r.direction.size] = r.direction
-        out.nearest.x, out.nearest.y, out.nearest.z = (float(v) for v in nearest)
-        out.direction.x, out.direction.y, out.direction.z = (float(v) for v in direction)
-        out.model_valid = bool(answer.model_valid)
         now = self.get_clock().now().nanoseconds * 1e-9
-        out.pose_age = float(now - pose.stamp)
-        out.stale = bool(out.pose_age > self._param("pose_timeout_s"))
-        out.model_generation = int(answer.generation) & 0xFFFFFFFF
+        out = distance_message(answer, stamp_msg, self._param("frame_id"), now, self._param("pose_timeout_s"))
         self.distance_pub.publish(out)
         self.published += 1
         self._publish_hull()

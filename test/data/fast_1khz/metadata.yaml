@@ -1,0 +1,30 @@
+rosbag2_bagfile_information:
+  compression_format: ''
+  compression_mode: ''
+  custom_data: null
+  duration:
+    nanoseconds: 1999000064
+  files:
+  - duration:
+      nanoseconds: 1999000064
+    message_count: 2000
+    path: fast_1khz.mcap
+    starting_time:
+      nanoseconds_since_epoch: 1700000000000000000
+  message_count: 2000
+  relative_file_paths:
+  - fast_1khz.mcap
+  ros_distro: rosbags
+  starting_time:
+    nanoseconds_since_epoch: 1700000000000000000
+  storage_identifier: mcap
+  topics_with_message_count:
+  - message_count: 2000
+    topic_metadata:
+      name: /platform_pose
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: geometry_msgs/msg/PoseStamped
+      type_description_hash: 
+        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
+  version: 9
