@@ -48,3 +48,9 @@ bench: setup
 
 clean:
 	rm -rf build $(VENV) *.egg-info
+
+# Numba's on-disk cache does not notice edits to a kernel called from another
+# module: clear it after changing any kernel.
+.PHONY: clean-cache
+clean-cache:
+	find cdpr_workspace -name '*.nbi' -delete -o -name '*.nbc' -delete

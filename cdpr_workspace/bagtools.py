@@ -151,8 +151,11 @@ def play(bag, rate=1.0, topic=DEFAULT_TOPIC, restamp=True, node=None, stop: thre
                                 qos_profile_sensor_data)
     sent = 0
     try:
-        if own:  # give discovery a moment so the first poses are not lost
-            time.sleep(0.5)
+        # wait for the subscriber (the node) to be discovered, so the first poses are not lost
+        deadline = time.monotonic() + 5.0
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.2)
         start_wall = time.monotonic()
         first_log = None
         for log_ns, raw in read_raw(bag, topic):

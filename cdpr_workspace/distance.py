@@ -30,12 +30,14 @@ from .polynomials import monomial_values
 from .rays import first_crossing, ray_coefficients, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
-#: Octahedron level of the first ray scan (258 directions).
-SCAN_LEVEL = 3
+#: Octahedron level of the first ray scan (66 directions).
+SCAN_LEVEL = 2
 #: Rays of the first scan for planar robots.
-SCAN_RAYS_PLANAR = 72
+SCAN_RAYS_PLANAR = 36
 #: Surfaces nearest the best hit tried as faces, edges and corners.
 CANDIDATE_SURFACES = 5
+#: Hull vertices nearest the query point whose directions join the scan.
+NEAREST_HULL_VERTICES = 8
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,7 @@ def _gradient_value(shifted, exps, w, s, grad):
 def _project_direction(shifted, exps, surfaces, count, start, out_dir):
     """Direction from the query point (origin) to the nearest point on the intersection of
     `count` (1 to dim) polynomial surfaces near `start`: face, edge or corner.
+    Returns the distance to that point (0 when the iteration failed).
 
     Gauss-Newton: each step projects the origin onto the intersection of the tangent
     planes at the current point, q = G^T (G G^T)^-1 (G q - f).
@@ -120,7 +123,7 @@ def _project_direction(shifted, exps, surfaces, count, start, out_dir):
                 if abs(gram[i, k]) > abs(gram[piv, k]):
                     piv = i
             if gram[piv, k] == 0.0:
-                return False
+                return 0.0
             if piv != k:
                 for j in range(count):
                     tmp = gram[k, j]
@@ -147,7 +150,7 @@ def _project_direction(shifted, exps, surfaces, count, start, out_dir):
             change += (nq - q[j]) ** 2
             q[j] = nq
         if not np.isfinite(change):
-            return False
+            return 0.0
         if change < 1e-26:
             break
     norm = 0.0
@@ -155,15 +158,61 @@ def _project_direction(shifted, exps, surfaces, count, start, out_dir):
         norm += q[j] * q[j]
     norm = math.sqrt(norm)
     if norm == 0.0 or not np.isfinite(norm):
-        return False
+        return 0.0
     for j in range(dim):
         out_dir[j] = q[j] / norm
-    return True
+    return norm
 
 
 @njit(cache=True)
-def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, scan, extra, out_dir):
-    """Core of `signed_distance`: returns (t, inside) in scaled units; direction into out_dir."""
+def _directions_to_nearest(points, u, count):
+    """Unit directions from u to points[0] (the centre) and to the `count` nearest of points[1:]."""
+    dim = u.shape[0]
+    n = points.shape[0]
+    if n == 0:
+        return np.zeros((0, dim))
+    k = min(count, n - 1)
+    best_i = np.full(k, -1, dtype=np.int64)
+    best_d = np.full(k, np.inf)
+    for i in range(1, n):
+        d2 = 0.0
+        for j in range(dim):
+            d2 += (points[i, j] - u[j]) ** 2
+        if k > 0 and d2 < best_d[k - 1]:
+            m = k - 1
+            while m > 0 and best_d[m - 1] > d2:
+                best_d[m] = best_d[m - 1]
+                best_i[m] = best_i[m - 1]
+                m -= 1
+            best_d[m] = d2
+            best_i[m] = i
+    out = np.zeros((k + 1, dim))
+    rows = 0
+    for c in range(k + 1):
+        idx = 0 if c == 0 else best_i[c - 1]
+        if idx < 0:
+            continue
+        norm = 0.0
+        for j in range(dim):
+            out[rows, j] = points[idx, j] - u[j]
+            norm += out[rows, j] ** 2
+        norm = math.sqrt(norm)
+        if norm > 0.0:
+            for j in range(dim):
+                out[rows, j] /= norm
+            rows += 1
+    return out[:rows]
+
+
+@njit(cache=True)
+def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, scan, hull_points, out_dir, stats):
+    """Core of `signed_distance`: returns (t, inside) in scaled units; direction into out_dir.
+
+    `hull_points` (scaled) are known boundary points, the hull centre first: the directions
+    towards the centre and the nearest few of them join the scan.  stats (int64[4]) counts
+    scan rays, projections, projection rays and pattern-search rays.
+    """
+    extra = _directions_to_nearest(hull_points, u, NEAREST_HULL_VERTICES)
     dim = u.shape[0]
     nminors = coeffs.shape[0]
     shifted = np.empty_like(coeffs)
@@ -187,6 +236,7 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, sc
         dirs = scan if set_id == 0 else extra
         for k in range(dirs.shape[0]):
             t, s = _cast(shifted, exps, tdeg, dirs[k], minor_index, sign, inside, ray, mono, roots, owner, values)
+            stats[0] += 1
             if t < top_t[keep - 1]:
                 j = keep - 1
                 while j > 0 and top_t[j - 1] > t:
@@ -228,28 +278,41 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, sc
             cand[j] = s
     trial = np.empty(dim)
     combo = np.empty(3, dtype=np.int64)
+    verified = False
     nc = 0
     while nc < CANDIDATE_SURFACES and cand[nc] >= 0:
         nc += 1
-    for i in range(nc):
-        for j in range(i, nc):
-            for k in range(j, nc):
-                if (j == i and k != i) or (k == j and j != i):
-                    continue
-                count = 1 + (1 if j > i else 0) + (1 if k > j else 0)
-                if count > dim:
-                    continue
-                combo[0] = cand[i]
-                combo[1] = cand[j]
-                combo[2] = cand[k]
-                if _project_direction(shifted, exps, combo, count, start, trial):
-                    t, s = _cast(shifted, exps, tdeg, trial, minor_index, sign, inside, ray, mono, roots, owner,
-                                 values)
-                    if t < best_t:
-                        best_t = t
-                        best_s = s
-                        best_dir[:] = trial
-    # 3. pattern search on the sphere around the best direction
+    # faces first; edges only if no face foot point was verified, then corners
+    for count in range(1, dim + 1):
+        for i in range(nc):
+            for j in range(i + 1 if count >= 2 else nc, nc if count >= 2 else nc + 1):
+                for k in range(j + 1 if count == 3 else nc, nc if count == 3 else nc + 1):
+                    combo[0] = cand[i]
+                    if count >= 2:
+                        combo[1] = cand[j]
+                    if count == 3:
+                        combo[2] = cand[k]
+                    reach = _project_direction(shifted, exps, combo, count, start, trial)
+                    stats[1] += 1
+                    if reach > 0.0:
+                        stats[2] += 1
+                        t, s = _cast(shifted, exps, tdeg, trial, minor_index, sign, inside, ray, mono, roots,
+                                     owner, values)
+                        exact = abs(t - reach) <= 1e-9 * (1.0 + reach)
+                        if t < best_t:
+                            best_t = t
+                            best_s = s
+                            best_dir[:] = trial
+                            verified = exact
+                        elif exact and t <= best_t * (1.0 + 1e-12):
+                            verified = True
+                        # exact: the ray meets the boundary at the projected point, a true local minimum
+        if verified:
+            break
+    if verified:
+        out_dir[:] = best_dir
+        return best_t, inside
+    # 3. pattern search on the sphere around the best direction (edges and corners the projection missed)
     e1 = np.zeros(dim)
     e2 = np.zeros(dim)
     if dim == 3:
@@ -286,6 +349,7 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, sc
             for j in range(dim):
                 trial[j] /= norm
             budget -= 1
+            stats[3] += 1
             t, s = _cast(shifted, exps, tdeg, trial, minor_index, sign, inside, ray, mono, roots, owner, values)
             if t < best_t:
                 best_t = t
@@ -319,17 +383,21 @@ def scan_directions(dim: int) -> np.ndarray:
     return circle_directions(SCAN_RAYS_PLANAR) if dim == 2 else octahedron_sphere(SCAN_LEVEL).directions
 
 
-def signed_distance(model, position) -> DistanceResult:
-    """Signed distance (m) from `position` (m) to the workspace boundary at the model's orientation."""
+def signed_distance(model, position, stats=None) -> DistanceResult:
+    """Signed distance (m) from `position` (m) to the workspace boundary at the model's orientation.
+
+    `stats` (optional int64[4]) accumulates the work done (see `distance_kernel`).
+    """
     from .model import check_position
 
     robot = model.robot
     pos = check_position(robot, position)
     u = np.ascontiguousarray(model.to_scaled(pos))
-    extra = _extra_directions(model, pos)
     direction = np.zeros(robot.dim)
+    stats = np.zeros(4, dtype=np.int64) if stats is None else stats
     t, inside = distance_kernel(model.polys.coeffs, *model.shift, model.polys.basis.exponents, model.tdeg,
-                                model.minor_index, model.sign, u, scan_directions(robot.dim), extra, direction)
+                                model.minor_index, model.sign, u, scan_directions(robot.dim), model.boundary_points, direction,
+                                stats)
     if not np.isfinite(t):
         return DistanceResult(math.inf if inside else -math.inf, bool(inside), pos.copy(), direction, False)
     dist = t * robot.frame_scale
@@ -337,20 +405,3 @@ def signed_distance(model, position) -> DistanceResult:
     return DistanceResult(dist if inside else -dist, bool(inside), nearest, direction.copy(), True)
 
 
-#: Hull vertices nearest the query point whose directions join the scan.
-NEAREST_HULL_VERTICES = 8
-
-
-def _extra_directions(model, pos: np.ndarray) -> np.ndarray:
-    """Directions towards the hull centre and the nearest hull vertices (known boundary points)."""
-    hull = model.hull
-    if hull is None or not hull.center_inside:
-        return np.zeros((0, pos.size))
-    offsets = hull.vertices - pos
-    dist = np.linalg.norm(offsets, axis=1)
-    k = min(NEAREST_HULL_VERTICES, dist.size)
-    pick = np.argpartition(dist, k - 1)[:k]
-    cand = np.vstack([hull.center - pos, offsets[pick]])
-    norms = np.linalg.norm(cand, axis=1)
-    cand = cand[norms > 0] / norms[norms > 0, None]
-    return np.ascontiguousarray(cand)

@@ -7,6 +7,7 @@ swap of a reference.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +48,14 @@ class WorkspaceModel:
     def valid(self) -> bool:
         """False when the workspace is empty at this orientation (no safety margin exists)."""
         return self.hull.center_inside
+
+    @functools.cached_property
+    def boundary_points(self) -> np.ndarray:
+        """Hull centre then hull vertices, in the scaled frame (empty when there is no hull)."""
+        if self.hull is None or not self.hull.center_inside:
+            return np.zeros((0, self.dim))
+        pts = np.vstack([self.hull.center, self.hull.vertices])
+        return np.ascontiguousarray(self.to_scaled(pts))
 
     def to_scaled(self, points) -> np.ndarray:
         """Metres -> scaled frame."""

@@ -76,6 +76,9 @@ class WorkspaceNode(Node):
         self.declare_parameter("pose_timeout_s", 0.1,
                                _descriptor("a pose older than this is answered with stale = true",
                                            P.PARAMETER_DOUBLE, 0.0, 3600.0))
+        self.declare_parameter("pose_queue_depth", 10,
+                               _descriptor("keep-last depth of the platform_pose subscription (best effort); "
+                                           "read at start-up", P.PARAMETER_INTEGER, 1, 1000, 1))
         self.declare_parameter("hull_max_rate_hz", 5.0,
                                _descriptor("at most this many hull publications per second",
                                            P.PARAMETER_DOUBLE, 0.01, 100.0))
@@ -105,7 +108,9 @@ class WorkspaceNode(Node):
         self.add_on_set_parameters_callback(self._on_parameters)
         self._publish_hull(force=True)
         self.timer = self.create_timer(1.0 / self._param("control_rate_hz"), self._on_timer)
-        self.pose_sub = self.create_subscription(PoseStamped, "platform_pose", self._on_pose, qos_profile_sensor_data)
+        pose_qos = QoSProfile(depth=self._param("pose_queue_depth"), reliability=qos_profile_sensor_data.reliability,
+                              durability=qos_profile_sensor_data.durability, history=qos_profile_sensor_data.history)
+        self.pose_sub = self.create_subscription(PoseStamped, "platform_pose", self._on_pose, pose_qos)
         self.get_logger().info(
             f"ready: robot {robot.name} ({robot.pattern.value}, {robot.num_cables} cables), "
             f"volume {self.tracker.model.hull.volume:.4g} at identity; mode {self._param('publish_mode')}")

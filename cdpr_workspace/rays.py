@@ -23,8 +23,9 @@ from .closure import is_closure
 #: (its root lies far outside any workspace in scaled units).
 DEGREE_DROP_TOL = 1e-13
 
-#: Intervals between roots shorter than this (scaled units) carry no status.
-ROOT_MERGE_TOL = 1e-12
+#: Intervals between roots shorter than this (scaled units) carry no status: a double root
+#: split by rounding gives two roots about sqrt(eps) apart, and the sign between them is noise.
+ROOT_MERGE_TOL = 1e-7
 
 
 @functools.lru_cache(maxsize=None)

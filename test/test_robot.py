@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 import yaml
 
@@ -92,9 +91,11 @@ def test_coincident_platform_points_reject_1r2t():
     assert robot_from_dict(data).pattern is MotionPattern.T2
 
 
-def test_degenerate_geometry_rank_deficient():
-    # all anchors and platform points on one line: rank < 2 everywhere
+def test_collinear_anchors_give_a_reported_empty_workspace():
+    """All anchors on one line: a valid robot file, but no pose is wrench-closure, and we say so."""
+    from cdpr_workspace.model import build_model
+
     data = {"name": "flat", "cables": [{"a": [float(i), 0.0], "b": [0.0, 0.0]} for i in range(4)]}
-    with pytest.raises(RobotFileError, match="rank"):
-        robot_from_dict(data)
-    assert np.isfinite(1.0)
+    robot = robot_from_dict(data)
+    hull = build_model(robot).hull
+    assert not hull.center_inside and hull.volume == 0.0 and "empty" in hull.message
