@@ -42,6 +42,28 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=text)
         _add_robot(p)
         p.add_argument("--position", nargs="+", type=float, required=True, help="platform position (m)")
+    ren = sub.add_parser("render", help="PNG picture of the workspace (several --rpy: side by side)")
+    ren.add_argument("--robot", required=True, help="robot YAML file")
+    ren.add_argument("--rpy", nargs=3, type=float, action="append", metavar=("R", "P", "Y"),
+                     help="orientation in radians; repeat for panels side by side (default identity)")
+    ren.add_argument("--subdivisions", type=int, default=DEFAULT_SUBDIVISIONS, help="hull subdivisions")
+    ren.add_argument("--out", required=True, help="output PNG")
+    ren.add_argument("--json", action="store_true", help="print one JSON object")
+    exp = sub.add_parser("export", help="hull as a watertight STL, PLY or OBJ mesh")
+    _add_robot(exp)
+    exp.add_argument("--format", required=True, choices=["stl", "ply", "obj"], help="mesh format")
+    exp.add_argument("--subdivisions", type=int, default=DEFAULT_SUBDIVISIONS, help="hull subdivisions")
+    exp.add_argument("--out", required=True, help="output file")
+    swp = sub.add_parser("sweep", help="volume over a grid of orientations and their intersection")
+    swp.add_argument("--robot", required=True, help="robot YAML file")
+    for axis in ("roll", "pitch", "yaw"):
+        swp.add_argument(f"--{axis}-deg", nargs=2, type=float, default=[0.0, 0.0], metavar=("FROM", "TO"),
+                         help=f"{axis} range in degrees (default 0 0)")
+    swp.add_argument("--steps", type=int, default=7, help="values per swept axis (default 7)")
+    swp.add_argument("--subdivisions", type=int, default=3, help="hull subdivisions (default 3)")
+    swp.add_argument("--plot", help="write a PNG plot of volume against yaw")
+    swp.add_argument("--csv", help="write the table as CSV")
+    swp.add_argument("--json", action="store_true", help="print one JSON object")
     from . import bagtools  # the bag tools register their own sub-commands
     bagtools.add_commands(sub)
     return parser
@@ -66,7 +88,42 @@ def run(args) -> dict:
         from . import bagtools
         return bagtools.run(args)
     robot = load_robot(args.robot)
+    if args.command == "render":
+        from .render import render
+
+        rpys = args.rpy or [[0.0, 0.0, 0.0]]
+        panels = [(build_model(robot, rpy_to_matrix(*r), subdivisions=args.subdivisions),
+                   f"rpy ({r[0]:.3g}, {r[1]:.3g}, {r[2]:.3g}) rad") for r in rpys]
+        out = render(panels, args.out)
+        out["volumes"] = [m.hull.volume for m, _ in panels]
+        return out
+    if args.command == "sweep":
+        from .sweep import orientation_grid, plot_sweep, sweep
+
+        grid = orientation_grid(args.roll_deg, args.pitch_deg, args.yaw_deg, args.steps)
+        result = sweep(robot, grid, subdivisions=args.subdivisions)
+        if args.plot:
+            plot_sweep(result, args.plot)
+        if args.csv:
+            with open(args.csv, "w", encoding="utf-8") as fh:
+                fh.write("roll_rad,pitch_rad,yaw_rad,volume,volume_polyhedron,center_inside\n")
+                for r in result["rows"]:
+                    fh.write(f"{r['roll']},{r['pitch']},{r['yaw']},{r['volume']},{r['volume_polyhedron']},"
+                             f"{r['center_inside']}\n")
+        if not args.json:
+            print(f"{'roll':>8} {'pitch':>8} {'yaw':>8}  volume")
+            for r in result["rows"]:
+                print(f"{np.degrees(r['roll']):8.2f} {np.degrees(r['pitch']):8.2f} {np.degrees(r['yaw']):8.2f}"
+                      f"  {r['volume']:.5g}")
+            print(f"intersection over the set: {result['intersection_volume']:.5g} "
+                  f"({result['intersection_message']})")
+            return None
+        return result
     rotation = orientation_from(args)
+    if args.command == "export":
+        from .export import write_mesh
+
+        return write_mesh(build_model(robot, rotation, subdivisions=args.subdivisions), args.out, args.format)
     if args.command == "volume":
         model = build_model(robot, rotation, center=args.center, subdivisions=args.subdivisions,
                             planar_rays=args.rays)

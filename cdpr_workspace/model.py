@@ -103,7 +103,7 @@ def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DE
     directions, mesh = hull_directions(robot.dim, subdivisions, planar_rays)
     triangles = mesh.triangles if mesh is not None else np.zeros((0, 2), dtype=np.int64)
     partial = WorkspaceModel(robot, rot, polys, minor_index, sign, shift, tdeg, None)  # type: ignore[arg-type]
-    s, c0 = robot.frame_scale, robot.frame_center
+    c0 = robot.frame_center
     if polys.rank_deficient:
         given = c0 if center is None else check_position(robot, center)
         hull = empty_hull(given, directions, triangles,
@@ -124,18 +124,26 @@ def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DE
                               f"the given centre {center_m.tolist()} is outside the workspace: no hull; "
                               "omit the centre to choose one automatically")
             return _with_hull(partial, hull)
-    radii_scaled, _ = cast_hull(polys, shift, exps, tdeg, minor_index, sign,
-                                np.ascontiguousarray(partial.to_scaled(center_m)), directions)
+    hull = hull_at(partial, center_m, how, subdivisions, planar_rays)
+    return _with_hull(partial, hull)
+
+
+def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centre",
+            subdivisions: int = DEFAULT_SUBDIVISIONS, planar_rays: int = DEFAULT_PLANAR_RAYS) -> Hull:
+    """Cast and measure the hull from a centre known to be inside (coefficients already identified)."""
+    robot, polys = model.robot, model.polys
+    directions, mesh = hull_directions(robot.dim, subdivisions, planar_rays)
+    radii_scaled, _ = cast_hull(polys, model.shift, polys.basis.exponents, model.tdeg, model.minor_index,
+                                model.sign, np.ascontiguousarray(model.to_scaled(center_m)), directions)
     bounded = bool(np.all(np.isfinite(radii_scaled)))
+    s = robot.frame_scale
     radii = np.minimum(radii_scaled, UNBOUNDED_RADIUS) * s
     message = f"{how}; hull is the part of the workspace star-shaped from the centre"
     if not bounded:
         message += f"; some rays never left the workspace and were capped at {UNBOUNDED_RADIUS * s:.3g} m"
     if mesh is None:
-        hull = measure_planar(center_m, directions, radii, bounded, message)
-    else:
-        hull = measure_spatial(center_m, directions, radii, mesh, bounded, message)
-    return _with_hull(partial, hull)
+        return measure_planar(center_m, directions, radii, bounded, message)
+    return measure_spatial(center_m, directions, radii, mesh, bounded, message)
 
 
 def _with_hull(model: WorkspaceModel, hull: Hull) -> WorkspaceModel:

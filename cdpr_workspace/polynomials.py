@@ -100,8 +100,11 @@ def monomials_at(exps: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, vinv, out):
-    """Coefficients out (nminors x nmono) = (V^-1 H)^T with H the minors at the stencil."""
+def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, vinv, out, zero):
+    """Coefficients out (nminors x nmono) = (V^-1 H)^T with H the minors at the stencil.
+
+    zero[s] marks minors that vanish identically (their coefficients are set to exactly 0).
+    """
     ns = stencil.shape[0]
     nminors = subsets.shape[0]
     values = np.empty((ns, nminors))
@@ -113,6 +116,18 @@ def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, vinv, out):
             for k in range(ns):
                 acc += vinv[a, k] * values[k, s]
             out[s, a] = acc
+    top = 0.0
+    for s in range(nminors):
+        for a in range(nmono):
+            top = max(top, abs(out[s, a]))
+    for s in range(nminors):
+        big = 0.0
+        for a in range(nmono):
+            big = max(big, abs(out[s, a]))
+        zero[s] = big <= STRUCTURAL_ZERO_TOL * top
+        if zero[s]:
+            for a in range(nmono):
+                out[s, a] = 0.0
 
 
 @njit(cache=True)
@@ -155,12 +170,9 @@ def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     subsets = minor_subsets_for(robot.num_cables, pattern.dof)
     cs, bs, projection = oriented_columns(robot, rotation)
     coeffs = np.empty((subsets.shape[0], basis.size))
+    zero = np.empty(subsets.shape[0], dtype=np.bool_)
     identify_kernel(cs, bs, projection, PATTERN_CODE[pattern], pattern.dof, basis.stencil, subsets,
-                    basis.vandermonde_inv, coeffs)
-    norms = np.max(np.abs(coeffs), axis=1)
-    top = float(norms.max()) if norms.size else 0.0
-    zero = norms <= STRUCTURAL_ZERO_TOL * top if top > 0 else np.ones(norms.shape, dtype=bool)
-    coeffs[zero] = 0.0
+                    basis.vandermonde_inv, coeffs, zero)
     return BoundaryPolynomials(pattern, basis, subsets, coeffs, zero, cs, bs, projection)
 
 

@@ -13,6 +13,7 @@ Every error names the field and what to change.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from dataclasses import dataclass, field
@@ -49,22 +50,23 @@ class Robot:
     def dim(self) -> int:
         return self.anchors.shape[1]
 
-    @property
+    @functools.cached_property
     def frame_center(self) -> np.ndarray:
         """Centre of the anchors' bounding box: origin of the scaled frame."""
         return 0.5 * (self.anchors.min(axis=0) + self.anchors.max(axis=0))
 
-    @property
+    @functools.cached_property
     def frame_scale(self) -> float:
         """Half the largest extent of the anchors' bounding box (m): unit of the scaled frame."""
         return 0.5 * float(np.max(self.anchors.max(axis=0) - self.anchors.min(axis=0)))
 
-    @property
+    @functools.cached_property
     def moment_scale(self) -> float:
         """Largest platform-point radius (m), used to scale the moment rows."""
         rho = float(np.max(np.linalg.norm(self.platform, axis=1)))
         return rho if rho > GEOMETRY_TOL * self.frame_scale else 1.0
 
+    @functools.cached_property
     def platform_line(self) -> tuple[np.ndarray, np.ndarray]:
         """Point and unit direction of the line through all platform points (2R3T)."""
         point = self.platform[0]

@@ -127,6 +127,19 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, out):
         minors_of(mat, subsets, work, out[p])
 
 
+@njit(cache=True)
+def _orient(anchors, platform, rot, center, scale, rho, cs, bs):
+    """cs_i = (a_i - R b_i - c0) / s and bs_i = R b_i / rho."""
+    m, d = anchors.shape
+    for i in range(m):
+        for r in range(d):
+            rb = 0.0
+            for c in range(d):
+                rb += rot[r, c] * platform[i, c]
+            cs[i, r] = (anchors[i, r] - rb - center[r]) / scale
+            bs[i, r] = rb / rho
+
+
 def oriented_columns(robot, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Scaled per-cable data for one orientation: (cs, bs, projection).
 
@@ -137,15 +150,14 @@ def oriented_columns(robot, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarra
     upper-left 2 x 2 block.
     """
     d = robot.dim
-    rot = np.asarray(rotation, dtype=float)[:d, :d]
-    s = robot.frame_scale
+    rot = np.ascontiguousarray(np.asarray(rotation, dtype=float)[:d, :d])
     rho = robot.moment_scale
-    rb = robot.platform @ rot.T
-    cs = np.ascontiguousarray((robot.anchors - rb - robot.frame_center) / s)
-    bs = np.ascontiguousarray(rb / rho)
+    cs = np.empty((robot.num_cables, d))
+    bs = np.empty((robot.num_cables, d))
+    _orient(robot.anchors, robot.platform, rot, robot.frame_center, robot.frame_scale, rho, cs, bs)
     projection = np.zeros((5, 6))
     if robot.pattern is MotionPattern.R2T3:
-        point, direction = robot.platform_line()
+        point, direction = robot.platform_line
         p = rot @ point / rho
         e = rot @ direction
         twist = np.concatenate([np.cross(p, e), e])

@@ -1,0 +1,263 @@
+"""Benchmarks of cdpr_workspace: prints a table, and with --json FILE one JSON object.
+
+    .venv/bin/python bench/run.py [--json FILE] [--quick] [--no-node]
+
+Medians unless named p99.  Every case is warmed up first; the node cases start
+the real node as a separate process and talk to it over DDS.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from cdpr_workspace.distance import signed_distance  # noqa: E402
+from cdpr_workspace.model import build_model, hull_at  # noqa: E402
+from cdpr_workspace.polynomials import identify  # noqa: E402
+from cdpr_workspace.robot import load_robot  # noqa: E402
+from cdpr_workspace.sphere import octahedron_sphere  # noqa: E402
+from cdpr_workspace.warmup import warm_up  # noqa: E402
+
+CONFIG = ROOT / "config"
+WIREX = {"r7_k3": (6.5, 6.0659), "r7_k4": (26.0, 6.3277), "r7_k5": (103.0, 6.3850), "grid": 6.4065}
+
+
+def timed(fn, repeat: int, warm: int = 3) -> list[float]:
+    """Seconds of each of `repeat` calls, after `warm` untimed calls."""
+    for _ in range(warm):
+        fn()
+    out = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t)
+    return out
+
+
+def med(xs) -> float:
+    return float(statistics.median(xs))
+
+
+def core_cases(quick: bool) -> dict:
+    rep = 50 if quick else 300
+    res: dict = {}
+    robots = {"1r2t_m4": load_robot(CONFIG / "planar4.yaml"), "3r3t_m7": load_robot(ROOT / "bench" / "r7.yaml"),
+              "3r3t_m8": load_robot(CONFIG / "spatial8.yaml"), "2r3t_m7": load_robot(CONFIG / "ipanema1.yaml")}
+    eye = np.eye(3)
+    for key, robot in robots.items():
+        res[f"coeff_us_{key}"] = med(timed(lambda: identify(robot, eye), rep * 4)) * 1e6
+    models = {k: build_model(r) for k, r in robots.items()}
+    m = models["1r2t_m4"]
+    res["hull_ms_1r2t_m4_n360"] = med(timed(lambda: hull_at(m, m.hull.center, planar_rays=360), rep)) * 1e3
+    for key, level in (("3r3t_m7", 4), ("3r3t_m7", 5), ("3r3t_m8", 4), ("2r3t_m7", 4)):
+        m = models[key]
+        res[f"hull_ms_{key}_k{level}"] = med(timed(lambda: hull_at(m, m.hull.center, subdivisions=level),
+                                                   rep // (4 if level == 5 else 1))) * 1e3
+    r7 = robots["3r3t_m7"]
+    r7_model = build_model(r7, center=(2, 1.5, 1))
+    for level in (3, 4, 5):
+        hull = hull_at(r7_model, np.array([2.0, 1.5, 1.0]), subdivisions=level)
+        res[f"hull_ms_r7_k{level}"] = med(timed(lambda: hull_at(r7_model, np.array([2.0, 1.5, 1.0]),
+                                                                 subdivisions=level), rep // 2)) * 1e3
+        res[f"volume_r7_k{level}"] = hull.volume
+        res[f"volume_polyhedron_r7_k{level}"] = hull.volume_polyhedron
+    # distance: random interior and exterior positions
+    rng = np.random.default_rng(0)
+    for key in ("3r3t_m7", "3r3t_m8", "2r3t_m7", "1r2t_m4"):
+        m = models[key]
+        hull = m.hull
+        pts = [hull.center + rng.uniform(0.1, 1.3) * (v - hull.center)
+               for v in hull.vertices[rng.integers(len(hull.vertices), size=400 if quick else 2000)]]
+        signed_distance(m, pts[0])
+        times = []
+        for p in pts:
+            t = time.perf_counter()
+            signed_distance(m, p)
+            times.append(time.perf_counter() - t)
+        suffix = "" if key == "3r3t_m7" else f"_{key}"
+        res[f"distance_us_p50{suffix}"] = float(np.percentile(times, 50) * 1e6)
+        res[f"distance_us_p99{suffix}"] = float(np.percentile(times, 99) * 1e6)
+    # per-point baseline on the same rays (r7, k4), bisection to 1e-4 m like WireX
+    from baseline import baseline_radii
+
+    mesh = octahedron_sphere(4)
+    center = np.array([2.0, 1.5, 1.0])
+    rb = np.ascontiguousarray(r7.platform.copy())
+    base = lambda: baseline_radii(r7.anchors, rb, center, mesh.directions, 0.1, 1e-4, 10.0)  # noqa: E731
+    res["baseline_hull_ms_3r3t_m7_k4"] = med(timed(base, 3 if quick else 10, warm=1)) * 1e3
+    ours = hull_at(r7_model, center, subdivisions=4)
+    res["baseline_max_radius_diff_m"] = float(np.max(np.abs(base() - ours.radii)))
+    ours_ms = med(timed(lambda: hull_at(r7_model, center, subdivisions=4), rep)) * 1e3
+    res["speedup_hull_vs_baseline"] = res["baseline_hull_ms_3r3t_m7_k4"] / ours_ms
+    res["speedup_hull_vs_wirex_k4"] = WIREX["r7_k4"][0] / res["hull_ms_r7_k4"]
+    # recompute: orientation change -> coefficients + centre + hull, as the node does
+    from cdpr_workspace.rotation import rpy_to_matrix
+
+    ip = robots["2r3t_m7"]
+    rots = [rpy_to_matrix(0.0, 0.0, 0.001 * k) for k in range(20)]
+    it = iter(range(10 ** 9))
+    res["recompute_ms"] = med(timed(lambda: build_model(ip, rots[next(it) % 20]), rep // 2)) * 1e3
+    return res
+
+
+def _node_cmd(*params: str) -> list[str]:
+    exe = pathlib.Path(sys.executable).parent / "cdpr-workspace-node"
+    args = [str(exe), "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return args
+
+
+def node_cases(seconds: float) -> dict:
+    """Latency and missed cycles of the real node (separate process), start-up times."""
+    import rclpy
+    from cdpr_workspace_msgs.msg import WorkspaceDistance
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import qos_profile_sensor_data
+
+    res: dict = {}
+    rclpy.init()
+    client = rclpy.create_node("cdpr_workspace_bench")
+    arrivals: list[tuple[float, float]] = []
+    client.create_subscription(WorkspaceDistance, "workspace_distance",
+                               lambda m: arrivals.append((time.time(), m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)),
+                               100)
+    pub = client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
+    ex = SingleThreadedExecutor()
+    ex.add_node(client)
+
+    def first_distance(env) -> float:
+        arrivals.clear()
+        start = time.time()
+        proc = subprocess.Popen(_node_cmd(f"robot_file:={CONFIG / 'ipanema1.yaml'}"), env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            while not arrivals and time.time() - start < 120:
+                msg = PoseStamped()
+                msg.header.stamp = client.get_clock().now().to_msg()
+                msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 1.8, 1.5, 0.8
+                msg.pose.orientation.w = 1.0
+                pub.publish(msg)
+                ex.spin_once(timeout_sec=0.005)
+            return arrivals[0][0] - start if arrivals else float("nan")
+        finally:
+            proc.send_signal(2)
+            proc.wait(timeout=10)
+
+    cache = tempfile.mkdtemp(prefix="numba-cold-")
+    env_cold = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    res["cold_start_s"] = first_distance(env_cold)
+    res["warm_start_s"] = first_distance(env_cold)
+    shutil.rmtree(cache, ignore_errors=True)
+
+    for mode in ("timer", "on_pose"):
+        proc = subprocess.Popen(_node_cmd(f"robot_file:={CONFIG / 'ipanema1.yaml'}", f"publish_mode:={mode}",
+                                          "control_rate_hz:=500.0"),
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            arrivals.clear()
+            t0 = time.time()
+            while not arrivals and time.time() - t0 < 30:  # wait until it answers
+                msg = PoseStamped()
+                msg.header.stamp = client.get_clock().now().to_msg()
+                msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 1.8, 1.5, 0.8
+                msg.pose.orientation.w = 1.0
+                pub.publish(msg)
+                ex.spin_once(timeout_sec=0.01)
+            arrivals.clear()
+            sent = 0
+            start = time.perf_counter()
+            rng = np.random.default_rng(1)
+            while time.perf_counter() - start < seconds:
+                due = start + sent * 1e-3
+                while time.perf_counter() < due:
+                    ex.spin_once(timeout_sec=max(0.0, due - time.perf_counter()))
+                msg = PoseStamped()
+                msg.header.stamp = client.get_clock().now().to_msg()
+                p = np.array([1.8, 1.5, 0.8]) + 0.2 * np.sin(np.array([1.0, 1.3, 1.7]) * sent * 1e-3)
+                msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
+                msg.pose.orientation.w = 1.0
+                pub.publish(msg)
+                sent += 1
+            end = time.perf_counter() + 0.2
+            while time.perf_counter() < end:
+                ex.spin_once(timeout_sec=0.01)
+            arr = np.array(arrivals)
+            lat = (arr[:, 0] - arr[:, 1]) * 1e3
+            key = "" if mode == "timer" else "_on_pose"
+            res[f"node_latency_ms_p50{key}"] = float(np.percentile(lat, 50))
+            res[f"node_latency_ms_p99{key}"] = float(np.percentile(lat, 99))
+            res[f"node_messages{key}"] = int(len(arr))
+            res[f"node_poses_sent{key}"] = sent
+            if mode == "timer":
+                t = np.sort(arr[:, 0])
+                cycles = np.floor((t - t[0]) / 0.002).astype(int)
+                res["node_missed_cycles"] = int(cycles[-1] + 1 - np.unique(cycles).size)
+                res["node_cycles"] = int(cycles[-1] + 1)
+            del rng
+        finally:
+            proc.send_signal(2)
+            proc.wait(timeout=10)
+    ex.shutdown()
+    client.destroy_node()
+    rclpy.shutdown()
+    return res
+
+
+def machine() -> dict:
+    cpu = "unknown"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import numba
+
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "numpy": np.__version__,
+            "numba": numba.__version__, "platform": platform.platform()}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", help="write the results as one JSON object to this file")
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions, 3 s of node load")
+    parser.add_argument("--no-node", action="store_true", help="skip the node cases")
+    args = parser.parse_args()
+    warm_up()
+    res = {"machine": machine()}
+    res.update(core_cases(args.quick))
+    if not args.no_node:
+        res.update(node_cases(3.0 if args.quick else 12.0))
+    width = max(len(k) for k in res)
+    for k, v in res.items():
+        if k == "machine":
+            for mk, mv in v.items():
+                print(f"{'machine.' + mk:<{width + 8}} {mv}")
+        else:
+            print(f"{k:<{width + 8}} {v:.4g}" if isinstance(v, float) else f"{k:<{width + 8}} {v}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(res, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
