@@ -155,7 +155,7 @@ def play(bag, rate=1.0, topic=DEFAULT_TOPIC, restamp=True, node=None, stop: thre
         deadline = time.monotonic() + 5.0
         while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
             time.sleep(0.01)
-        time.sleep(0.2)
+        time.sleep(0.5)  # matched on our side; give the other side time to match us too
         start_wall = time.monotonic()
         first_log = None
         for log_ns, raw in read_raw(bag, topic):

@@ -23,6 +23,9 @@ from .rotation import planar_yaw
 DEFAULT_SUBDIVISIONS = 4
 DEFAULT_PLANAR_RAYS = 360
 
+#: A hull centre must have every minor at least this large (relative to its coefficients).
+CENTER_MARGIN = 1e-6
+
 #: Rays that never leave the workspace are capped at this radius (scaled units).
 UNBOUNDED_RADIUS = 10.0
 
@@ -152,9 +155,17 @@ def _with_hull(model: WorkspaceModel, hull: Hull) -> WorkspaceModel:
 
 
 def _choose_center(model: WorkspaceModel):
-    """A point well inside the workspace: the centroid of wrench-closure grid points, or the grid point nearest it."""
+    """A point well inside the workspace, away from every boundary surface.
+
+    Candidates are the wrench-closure points of a grid over the anchors' box;
+    the centroid of them is taken when it is inside, else the inside grid point
+    nearest to it.  A candidate on (or within rounding of) the zero set of a
+    minor is skipped: its closure status would be decided by rounding noise.
+    """
     robot = model.robot
     lo, hi = robot.anchors.min(axis=0), robot.anchors.max(axis=0)
+    scale = np.abs(model.polys.coeffs).max(axis=1)
+    active = scale > 0
     for count in (11, 21, 41) if robot.dim == 2 else (11, 21):
         axes = [np.linspace(l, h, count)[1:-1] if h > l else np.array([l]) for l, h in zip(lo, hi)]
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, robot.dim)
@@ -162,7 +173,10 @@ def _choose_center(model: WorkspaceModel):
         if inside.shape[0] == 0:
             continue
         centroid = inside.mean(axis=0)
-        if model.contains(centroid)[0]:
-            return centroid
-        return inside[int(np.argmin(np.linalg.norm(inside - centroid, axis=1)))]
+        cand = np.vstack([centroid, inside[np.argsort(np.linalg.norm(inside - centroid, axis=1))]])
+        margin = np.min(np.abs(model.minor_values(cand)[:, active]) / scale[active], axis=1)
+        ok = (margin > CENTER_MARGIN) & model.contains(cand)
+        if np.any(ok):
+            return cand[int(np.argmax(ok))]
+        return cand[int(np.argmax(margin))]
     return None

@@ -236,7 +236,10 @@ class WorkspaceNode(Node):
 
 def main(argv=None) -> int:
     """Console script `cdpr-workspace-node` (ROS arguments such as --ros-args -p robot_file:=... work)."""
-    rclpy.init(args=argv if argv is not None else sys.argv)
+    from rclpy.signals import SignalHandlerOptions
+
+    # our own SIGINT/SIGTERM handling: stop spinning, clean up, exit 0
+    rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = WorkspaceNode()
@@ -244,16 +247,20 @@ def main(argv=None) -> int:
         print(f"cdpr-workspace-node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        executor.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
+        # spin in short slices so a signal (handled between slices) stops the node within 0.1 s
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     finally:
-        executor.shutdown()
+        node.get_logger().info("shutting down")
+        executor.remove_node(node)
         node.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
     return 0
 

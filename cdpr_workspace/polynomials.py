@@ -12,20 +12,22 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from .patterns import MotionPattern
-from .structure import PATTERN_CODE, minor_subsets, minors_at_points, oriented_columns
+from .structure import PATTERN_CODE, fill_structure, minor_subsets, minors_at_points, oriented_columns
 
 #: Stencil step in scaled units (1 = half the anchors' extent): the paper's
 #: +-1, +-2 m for a robot about 4 m wide.
 STENCIL_STEP = 0.5
 
-#: A minor whose coefficients are this small relative to the largest one is
-#: identically zero (for example four cables through one platform point).
+#: A minor whose values at every stencil point are this small relative to the
+#: Hadamard bound (product of column norms) vanishes identically (for example
+#: four cables through one platform point, or a rank-deficient orientation).
 STRUCTURAL_ZERO_TOL = 1e-10
 
 _PAPER_STENCIL_3D = [
@@ -116,15 +118,24 @@ def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, vinv, out, 
             for k in range(ns):
                 acc += vinv[a, k] * values[k, s]
             out[s, a] = acc
-    top = 0.0
-    for s in range(nminors):
-        for a in range(nmono):
-            top = max(top, abs(out[s, a]))
+    # identically zero minors: every sample value is negligible against the Hadamard bound
+    # (product of column norms, which are O(1) in the scaled frame)
+    m = cs.shape[0]
+    bound = 0.0
+    mat = np.empty((dof, m))
+    for k in range(ns):
+        fill_structure(cs, bs, projection, code, stencil[k], mat)
+        for j in range(m):
+            norm = 0.0
+            for i in range(dof):
+                norm += mat[i, j] * mat[i, j]
+            bound = max(bound, math.sqrt(norm))
+    bound = bound ** dof
     for s in range(nminors):
         big = 0.0
-        for a in range(nmono):
-            big = max(big, abs(out[s, a]))
-        zero[s] = big <= STRUCTURAL_ZERO_TOL * top
+        for k in range(ns):
+            big = max(big, abs(values[k, s]))
+        zero[s] = big <= STRUCTURAL_ZERO_TOL * bound
         if zero[s]:
             for a in range(nmono):
                 out[s, a] = 0.0

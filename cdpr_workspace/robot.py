@@ -98,6 +98,8 @@ def load_robot(path: str | os.PathLike) -> Robot:
             text = handle.read()
     except OSError as exc:
         raise RobotFileError(f"{path}: cannot read robot file ({exc.strerror}); check `robot_file`") from None
+    except UnicodeDecodeError:
+        raise RobotFileError(f"{path}: not a UTF-8 text file; a robot file is YAML text") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -92,8 +92,11 @@ def test_replay_against_independent_closure(offline):
 def test_live_replay_matches_offline(offline, name):
     rclpy.init()
     try:
+        # a deep pose queue absorbs scheduling stalls of this shared-core test process, so that
+        # every pose of the bag is answered (the node's default depth favours the newest pose)
         node = WorkspaceNode(parameter_overrides=[Parameter("robot_file", value=str(ROBOT)),
-                                                  Parameter("publish_mode", value="on_pose")])
+                                                  Parameter("publish_mode", value="on_pose"),
+                                                  Parameter("pose_queue_depth", value=1000)])
         h = Harness(node)
         got = []
         h.client.create_subscription(WorkspaceDistance, "workspace_distance", got.append, 5000)

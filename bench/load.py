@@ -1,0 +1,131 @@
+"""Flood test: poses at 10 kHz into the real node (separate process) for a while.
+
+    .venv/bin/python bench/load.py [--seconds 30] [--rate-hz 10000] [--json FILE]
+
+Reports the rate of workspace_distance (it must stay at control_rate_hz), the
+age of the answered pose when the answer arrives (the node must answer the
+newest pose, not a backlog), and the node's resident memory at start and end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def rss_kib(pid: int) -> int:
+    for line in open(f"/proc/{pid}/status"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    return -1
+
+
+def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: float = 500.0) -> dict:
+    import rclpy
+    from cdpr_workspace_msgs.msg import WorkspaceDistance
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import qos_profile_sensor_data
+
+    exe = pathlib.Path(sys.executable).parent / "cdpr-workspace-node"
+    proc = subprocess.Popen([str(exe), "--ros-args", "-p", f"robot_file:={ROOT / 'config' / 'ipanema1.yaml'}",
+                             "-p", f"control_rate_hz:={control_rate_hz}"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init()
+    node = rclpy.create_node("cdpr_workspace_flood")
+    arrivals: list[tuple[float, float]] = []
+    node.create_subscription(WorkspaceDistance, "workspace_distance",
+                             lambda m: arrivals.append((time.time(), m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)),
+                             1000)
+    pub = node.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    msg = PoseStamped()
+    msg.pose.orientation.w = 1.0
+    try:
+        deadline = time.time() + 60
+        while not arrivals and time.time() < deadline:
+            msg.header.stamp = node.get_clock().now().to_msg()
+            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 1.8, 1.5, 0.8
+            pub.publish(msg)
+            ex.spin_once(timeout_sec=0.01)
+        if not arrivals:
+            raise RuntimeError("the node never answered")
+        time.sleep(0.5)
+        rss_start = rss_kib(proc.pid)
+        arrivals.clear()
+        sent = 0
+        start_wall = time.time()
+        start = time.perf_counter()
+        period = 1.0 / rate_hz
+        while True:
+            now = time.perf_counter()
+            if now - start >= seconds:
+                break
+            if now < start + sent * period:
+                ex.spin_once(timeout_sec=0.0)  # take answers promptly, so their age is the node's
+                continue
+            if True:
+                msg.header.stamp = node.get_clock().now().to_msg()
+                phase = sent * 1e-4
+                msg.pose.position.x = 1.8 + 0.2 * np.sin(phase)
+                msg.pose.position.y = 1.5 + 0.2 * np.cos(phase)
+                msg.pose.position.z = 0.8
+                pub.publish(msg)
+                sent += 1
+        end_wall = time.time()
+        end = time.time() + 0.3
+        while time.time() < end:
+            ex.spin_once(timeout_sec=0.01)
+        rss_end = rss_kib(proc.pid)
+        t0 = time.monotonic()
+        proc.send_signal(2)
+        proc.wait(timeout=5)
+        shutdown_s = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown()
+    arr = np.array(arrivals)
+    # answers to flood poses while the flood runs (before it, and after it, the node answers an old pose
+    # and flags it stale, as it should)
+    arr = arr[(arr[:, 1] >= start_wall) & (arr[:, 0] <= end_wall)]
+    age_ms = (arr[:, 0] - arr[:, 1]) * 1e3
+    span = arr[-1, 0] - arr[0, 0]
+    windows = np.array_split(age_ms, 10)
+    per_window_p99 = [float(np.percentile(w, 99)) for w in windows if w.size]
+    return {"seconds": seconds, "poses_sent": sent, "send_rate_hz": sent / seconds,
+            "distance_messages": int(len(arr)), "distance_rate_hz": float((len(arr) - 1) / span),
+            "answer_age_ms_p50": float(np.percentile(age_ms, 50)), "answer_age_ms_p99": float(np.percentile(age_ms, 99)),
+            "answer_age_ms_max": float(age_ms.max()),
+            "answer_age_ms_p99_per_tenth": per_window_p99, "rss_start_kib": rss_start, "rss_end_kib": rss_end,
+            "rss_growth_kib": rss_end - rss_start, "shutdown_s": shutdown_s}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--rate-hz", type=float, default=10_000.0)
+    parser.add_argument("--json", help="write the figures to this file")
+    args = parser.parse_args()
+    res = flood(args.seconds, args.rate_hz)
+    for k, v in res.items():
+        print(f"{k:<22} {v:.4g}" if isinstance(v, float) else f"{k:<22} {v}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(res, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,148 @@
+"""Faults and load against the real node: dying publishers, garbage robot files, signals, staleness, flood."""
+
+import math
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from cdpr_workspace_msgs.msg import WorkspaceDistance
+from geometry_msgs.msg import PoseStamped
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+
+from cdpr_workspace.node import WorkspaceNode
+
+from conftest import CONFIG, ROOT
+from rosutil import Harness
+
+sys.path.insert(0, str(ROOT / "bench"))
+
+
+def _pose(node, xyz=(1.8, 1.5, 0.8), age=0.0):
+    m = PoseStamped()
+    now = node.get_clock().now().nanoseconds * 1e-9 - age
+    m.header.stamp.sec = int(now)
+    m.header.stamp.nanosec = int((now - int(now)) * 1e9)
+    m.pose.position.x, m.pose.position.y, m.pose.position.z = xyz
+    m.pose.orientation.w = 1.0
+    return m
+
+
+@pytest.fixture()
+def timer_node():
+    rclpy.init()
+    node = WorkspaceNode(parameter_overrides=[Parameter("robot_file", value=str(CONFIG / "ipanema1.yaml")),
+                                              Parameter("pose_timeout_s", value=0.2)])
+    h = Harness(node)
+    h.got = []
+    h.client.create_subscription(WorkspaceDistance, "workspace_distance", h.got.append, 1000)
+    yield h
+    h.close()
+    rclpy.shutdown()
+
+
+def test_stale_when_pose_old_or_missing(timer_node):
+    h = timer_node
+    pub = h.client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
+    time.sleep(0.3)
+    pub.publish(_pose(h.client, age=1.0))  # older than pose_timeout_s
+    assert h.wait_for(lambda: h.got)
+    assert h.got[-1].stale and h.got[-1].pose_age > 0.9
+    pub.publish(_pose(h.client))
+    assert h.wait_for(lambda: not h.got[-1].stale)
+    fresh = len(h.got)
+    # no new pose: the same answer keeps coming at control rate, marked stale once too old
+    assert h.wait_for(lambda: h.got[-1].stale, timeout=2.0)
+    assert len(h.got) > fresh
+    assert h.got[-1].distance == h.got[fresh - 1].distance
+
+
+def test_publisher_dies_and_comes_back(timer_node):
+    h = timer_node
+    first = rclpy.create_node("pose_source_a")
+    h.executor.add_node(first)
+    pub = first.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
+    time.sleep(0.3)
+    pub.publish(_pose(first, (1.8, 1.5, 0.8)))
+    assert h.wait_for(lambda: h.got and not h.got[-1].stale)
+    h.executor.remove_node(first)
+    first.destroy_node()
+    time.sleep(0.4)
+    assert h.got[-1].stale  # nothing new: flagged, not silently repeated as fresh
+    second = rclpy.create_node("pose_source_b")
+    h.executor.add_node(second)
+    pub2 = second.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
+    assert h.wait_for(lambda: pub2.get_subscription_count() > 0)
+    for _ in range(5):
+        pub2.publish(_pose(second, (2.0, 1.4, 0.9)))
+        time.sleep(0.02)
+    assert h.wait_for(lambda: not h.got[-1].stale and abs(h.got[-1].nearest.x - 2.0) < 5)
+    n = np.array([h.got[-1].nearest.x, h.got[-1].nearest.y, h.got[-1].nearest.z])
+    assert np.linalg.norm(n - [2.0, 1.4, 0.9]) == pytest.approx(abs(h.got[-1].distance))
+    h.executor.remove_node(second)
+    second.destroy_node()
+
+
+def test_robot_file_overwritten_with_garbage(timer_node, tmp_path):
+    h = timer_node
+    path = tmp_path / "robot.yaml"
+    path.write_text((CONFIG / "spatial8.yaml").read_text())
+    assert h.node.set_parameters([Parameter("robot_file", value=str(path))])[0].successful
+    path.write_bytes(b"\x00\xff garbage {{{")
+    result = h.node.set_parameters([Parameter("robot_file", value=str(path))])[0]
+    assert not result.successful and "robot.yaml" in result.reason
+    assert h.node.tracker.robot.name == "spatial8" and h.node.tracker.model.valid
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signals_shut_down_cleanly(sig):
+    exe = pathlib.Path(sys.executable).parent / "cdpr-workspace-node"
+    proc = subprocess.Popen([str(exe), "--ros-args", "-p", f"robot_file:={CONFIG / 'planar4.yaml'}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        start = time.monotonic()
+        lines = []
+        while time.monotonic() - start < 60:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "ready" in line:
+                break
+        assert any("ready" in l for l in lines), lines
+        t0 = time.monotonic()
+        proc.send_signal(sig)
+        rc = proc.wait(timeout=10)
+        took = time.monotonic() - t0
+        rest = proc.stdout.read()
+        assert rc == 0, rest
+        assert "shutting down" in rest
+        assert took < 3.0  # measured about 0.2 s; generous for loaded CI machines
+        assert not pathlib.Path(f"/proc/{proc.pid}").exists()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_bad_robot_file_at_start_is_one_clear_line(tmp_path):
+    exe = pathlib.Path(sys.executable).parent / "cdpr-workspace-node"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\ncables: []\n")
+    proc = subprocess.run([str(exe), "--ros-args", "-p", f"robot_file:={bad}"], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2 and "`cables` is missing" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_flood_keeps_rate_newest_pose_and_flat_memory():
+    from load import flood
+
+    res = flood(seconds=3.0, rate_hz=10_000.0)
+    assert res["poses_sent"] > 10_000
+    assert res["distance_messages"] > 0 and all(math.isfinite(v) for v in res["answer_age_ms_p99_per_tenth"])
+    # a growing queue would make answers seconds old by the end; the node answers the newest pose
+    assert res["answer_age_ms_p50"] < 100.0
+    assert res["rss_growth_kib"] < 10 * 1024
