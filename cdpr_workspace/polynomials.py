@@ -19,7 +19,8 @@ import numpy as np
 from numba import njit
 
 from .patterns import MotionPattern
-from .structure import PATTERN_CODE, fill_structure, minor_subsets, minors_at_points, oriented_columns
+from .structure import (PATTERN_CODE, basis_tables_for, fill_structure, minor_subsets, minors_at_points,
+                        oriented_columns)
 
 #: Stencil step in scaled units (1 = half the anchors' extent): the paper's
 #: +-1, +-2 m for a robot about 4 m wide.
@@ -102,7 +103,7 @@ def monomials_at(exps: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, vinv, out, zero):
+def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, vinv, out, zero):
     """Coefficients out (nminors x nmono) = (V^-1 H)^T with H the minors at the stencil.
 
     zero[s] marks minors that vanish identically (their coefficients are set to exactly 0).
@@ -110,7 +111,7 @@ def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, vinv, out, 
     ns = stencil.shape[0]
     nminors = subsets.shape[0]
     values = np.empty((ns, nminors))
-    minors_at_points(cs, bs, projection, code, dof, stencil, subsets, values)
+    minors_at_points(cs, bs, projection, code, dof, stencil, subsets, tables, values)
     nmono = vinv.shape[0]
     for s in range(nminors):
         for a in range(nmono):
@@ -183,7 +184,7 @@ def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     coeffs = np.empty((subsets.shape[0], basis.size))
     zero = np.empty(subsets.shape[0], dtype=np.bool_)
     identify_kernel(cs, bs, projection, PATTERN_CODE[pattern], pattern.dof, basis.stencil, subsets,
-                    basis.vandermonde_inv, coeffs, zero)
+                    basis_tables_for(robot.num_cables, pattern.dof), basis.vandermonde_inv, coeffs, zero)
     return BoundaryPolynomials(pattern, basis, subsets, coeffs, zero, cs, bs, projection)
 
 

@@ -12,7 +12,9 @@ where the frame origin is or how big the robot is.
 
 from __future__ import annotations
 
+import functools
 import itertools
+import math
 
 import numpy as np
 from numba import njit
@@ -117,14 +119,24 @@ def minors_of(mat, subsets, work, out):
 
 
 @njit(cache=True)
-def minors_at_points(cs, bs, projection, code, dof, points, subsets, out):
-    """Minors at many scaled positions: out[p, s] for point p and subset s."""
+def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, out):
+    """Minors at many scaled positions: out[p, s] for point p and subset s.
+
+    `tables` = (ks, rows, cols, signs) from `basis_minor_tables`, or arrays of
+    length 0 to compute every minor by its own LU.
+    """
     m = cs.shape[0]
     mat = np.empty((dof, m))
     work = np.empty((dof, dof))
+    lu = np.empty((dof, dof))
+    rhs = np.empty((dof, max(m - dof, 1)))
+    ks, rows, cols, signs = tables
     for p in range(points.shape[0]):
         fill_structure(cs, bs, projection, code, points[p], mat)
-        minors_of(mat, subsets, work, out[p])
+        if ks.shape[0] > 0:
+            minors_via_basis(mat, ks, rows, cols, signs, subsets, lu, rhs, work, out[p])
+        else:
+            minors_of(mat, subsets, work, out[p])
 
 
 @njit(cache=True)
@@ -165,3 +177,115 @@ def oriented_columns(robot, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarra
         q, _ = np.linalg.qr(np.column_stack([twist, np.eye(6)]))
         projection = np.ascontiguousarray(q[:, 1:6].T)
     return cs, bs, projection
+
+
+def no_basis_tables():
+    """Empty tables: every minor gets its own LU."""
+    return (np.zeros(0, dtype=np.int64), np.zeros((0, 2), dtype=np.int64), np.zeros((0, 2), dtype=np.int64),
+            np.zeros(0))
+
+
+def basis_minor_tables(num_cables: int, dof: int):
+    """Tables expressing every maximal minor through one basis of the first n columns.
+
+    With A = [A1 A2] and C = A1^-1 A2, the minor of the sorted subset S equals
+    det(A1) * sign * det(C[R, J]), where J are the columns of S beyond n
+    (k = |J| <= 2 here), R the rows of the first n columns *not* in S.
+    Returns (k, rows, cols, sign) arrays; empty ones when m - n > 2 (then every
+    minor gets its own LU).
+    """
+    if num_cables - dof > 2:
+        return no_basis_tables()
+    subsets = minor_subsets(num_cables, dof)
+    ks = np.zeros(len(subsets), dtype=np.int64)
+    rows = np.zeros((len(subsets), 2), dtype=np.int64)
+    cols = np.zeros((len(subsets), 2), dtype=np.int64)
+    signs = np.ones(len(subsets))
+    for s, sub in enumerate(subsets):
+        kept = [c for c in sub if c < dof]
+        extra = [c - dof for c in sub if c >= dof]
+        missing = [r for r in range(dof) if r not in kept]
+        k = len(extra)
+        ks[s] = k
+        rows[s, :k] = missing
+        cols[s, :k] = extra
+        # det([e_kept, C_extra]): move the kept rows to the top, in order
+        signs[s] = (-1.0) ** sum(kr - i for i, kr in enumerate(kept))
+    return ks, rows, cols, signs
+
+
+@functools.lru_cache(maxsize=None)
+def basis_tables_for(num_cables: int, dof: int):
+    """Cached `basis_minor_tables`."""
+    return basis_minor_tables(num_cables, dof)
+
+
+@njit(cache=True)
+def minors_via_basis(mat, ks, rows, cols, signs, subsets, lu, rhs, work, out):
+    """All maximal minors of `mat` (n x m, m - n <= 2) from one LU of its first n columns.
+
+    Falls back to one LU per minor when that basis is (nearly) singular.
+    Returns True when the basis path was used.
+    """
+    n, m = mat.shape
+    extra = m - n
+    for i in range(n):
+        for j in range(n):
+            lu[i, j] = mat[i, j]
+        for j in range(extra):
+            rhs[i, j] = mat[i, n + j]
+    # Hadamard bound of the basis block, to judge its conditioning
+    bound = 1.0
+    for j in range(n):
+        norm = 0.0
+        for i in range(n):
+            norm += lu[i, j] * lu[i, j]
+        bound *= math.sqrt(norm)
+    det = 1.0
+    for k in range(n):
+        p = k
+        best = abs(lu[k, k])
+        for i in range(k + 1, n):
+            if abs(lu[i, k]) > best:
+                best = abs(lu[i, k])
+                p = i
+        if best == 0.0:
+            det = 0.0
+            break
+        if p != k:
+            for j in range(n):
+                t = lu[k, j]
+                lu[k, j] = lu[p, j]
+                lu[p, j] = t
+            for j in range(extra):
+                t = rhs[k, j]
+                rhs[k, j] = rhs[p, j]
+                rhs[p, j] = t
+            det = -det
+        det *= lu[k, k]
+        for i in range(k + 1, n):
+            f = lu[i, k] / lu[k, k]
+            lu[i, k] = f
+            for j in range(k + 1, n):
+                lu[i, j] -= f * lu[k, j]
+            for j in range(extra):
+                rhs[i, j] -= f * rhs[k, j]
+    if not (abs(det) > 1e-6 * bound):
+        minors_of(mat, subsets, work, out)
+        return False
+    for j in range(extra):  # back substitution: rhs <- C = A1^-1 A2
+        for i in range(n - 1, -1, -1):
+            acc = rhs[i, j]
+            for c in range(i + 1, n):
+                acc -= lu[i, c] * rhs[c, j]
+            rhs[i, j] = acc / lu[i, i]
+    for s in range(ks.shape[0]):
+        k = ks[s]
+        if k == 0:
+            out[s] = det
+        elif k == 1:
+            out[s] = signs[s] * det * rhs[rows[s, 0], cols[s, 0]]
+        else:
+            out[s] = signs[s] * det * (rhs[rows[s, 0], cols[s, 0]] * rhs[rows[s, 1], cols[s, 1]]
+                                       - rhs[rows[s, 0], cols[s, 1]] * rhs[rows[s, 1], cols[s, 0]])
+    return True

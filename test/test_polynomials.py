@@ -9,7 +9,7 @@ from cdpr_workspace.model import build_model
 from cdpr_workspace.patterns import MotionPattern
 from cdpr_workspace.robot import load_robot
 from cdpr_workspace.rotation import rpy_to_matrix
-from cdpr_workspace.structure import minors_at_points
+from cdpr_workspace.structure import basis_minor_tables, minor_subsets, minors_at_points, no_basis_tables
 
 from conftest import BUNDLED, CONFIG, ROOT, structure_matrix_metres
 
@@ -42,8 +42,10 @@ def test_polynomials_match_direct_minors(name, robot, scale, offset):
         if robot.pattern is MotionPattern.R2T3:
             # projected pattern: compare with the scaled structure kernel evaluated directly
             direct = np.empty_like(poly)
+            # one LU per minor here (no shared basis), so this is a different computation
+            no_basis = no_basis_tables()
             minors_at_points(model.polys.cs, model.polys.bs, model.polys.projection, 3, 5,
-                             np.ascontiguousarray(model.to_scaled(points)), model.polys.subsets, direct)
+                             np.ascontiguousarray(model.to_scaled(points)), model.polys.subsets, no_basis, direct)
         else:
             s, rho = robot.frame_scale, robot.moment_scale
             nf = robot.dim
@@ -61,3 +63,20 @@ def test_ipanema_full_minors_vanish_identically():
         p = rng.uniform([0.5, 0.5, 0.5], [3.5, 2.5, 1.5])
         mat = structure_matrix_metres(robot, rpy_to_matrix(0.1, 0.2, 0.3), p)
         assert np.linalg.matrix_rank(mat, tol=1e-9 * np.abs(mat).max()) == 5
+
+
+@pytest.mark.parametrize("n, m", [(2, 3), (3, 4), (3, 5), (5, 7), (6, 7), (6, 8)])
+def test_shared_basis_minors_equal_one_lu_per_minor(n, m):
+    from cdpr_workspace.structure import minors_via_basis
+
+    rng = np.random.default_rng(n * 10 + m)
+    subsets = minor_subsets(m, n)
+    for trial in range(20):
+        a = rng.normal(size=(n, m))
+        if trial == 0:
+            a[:, 1] = a[:, 0]  # singular basis block: must fall back, still right
+        direct = np.array([np.linalg.det(a[:, list(s)]) for s in subsets])
+        out = np.empty(len(subsets))
+        minors_via_basis(a, *basis_minor_tables(m, n), subsets, np.empty((n, n)), np.empty((n, m - n)),
+                         np.empty((n, n)), out)
+        assert np.allclose(out, direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max())
