@@ -28,7 +28,9 @@ def rss_kib(pid: int) -> int:
     return -1
 
 
-def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: float = 500.0) -> dict:
+def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: float = 500.0,
+          publish_mode: str = "timer") -> dict:
+    """Publish poses at `rate_hz` into a fresh node process; figures of what comes back."""
     import rclpy
     from cdpr_workspace_msgs.msg import WorkspaceDistance
     from geometry_msgs.msg import PoseStamped
@@ -37,7 +39,7 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
 
     exe = pathlib.Path(sys.executable).parent / "cdpr-workspace-node"
     proc = subprocess.Popen([str(exe), "--ros-args", "-p", f"robot_file:={ROOT / 'config' / 'ipanema1.yaml'}",
-                             "-p", f"control_rate_hz:={control_rate_hz}"],
+                             "-p", f"control_rate_hz:={control_rate_hz}", "-p", f"publish_mode:={publish_mode}"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     node = rclpy.create_node("cdpr_workspace_flood")
@@ -50,6 +52,10 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
     ex.add_node(node)
     msg = PoseStamped()
     msg.pose.orientation.w = 1.0
+    import gc
+
+    gc.collect()
+    gc.freeze()  # keep the measuring side's own collections short too
     try:
         deadline = time.time() + 60
         while not arrivals and time.time() < deadline:
@@ -104,12 +110,17 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
     span = arr[-1, 0] - arr[0, 0]
     windows = np.array_split(age_ms, 10)
     per_window_p99 = [float(np.percentile(w, 99)) for w in windows if w.size]
+    t = np.sort(arr[:, 0])
+    cycle = 1.0 / control_rate_hz
+    slots = np.floor((t - t[0]) / cycle).astype(int)
+    missed = int(slots[-1] + 1 - np.unique(slots).size)
     return {"seconds": seconds, "poses_sent": sent, "send_rate_hz": sent / seconds,
             "distance_messages": int(len(arr)), "distance_rate_hz": float((len(arr) - 1) / span),
             "answer_age_ms_p50": float(np.percentile(age_ms, 50)), "answer_age_ms_p99": float(np.percentile(age_ms, 99)),
             "answer_age_ms_max": float(age_ms.max()),
             "answer_age_ms_p99_per_tenth": per_window_p99, "rss_start_kib": rss_start, "rss_end_kib": rss_end,
-            "rss_growth_kib": rss_end - rss_start, "shutdown_s": shutdown_s}
+            "rss_growth_kib": rss_end - rss_start, "shutdown_s": shutdown_s,
+            "control_cycles": int(slots[-1] + 1), "missed_cycles": missed}
 
 
 def main() -> int:

@@ -143,7 +143,7 @@ def node_cases(seconds: float) -> dict:
     ex.add_node(client)
 
     def first_distance(env) -> float:
-        arrivals.clear()
+        drain()
         start = time.time()
         proc = subprocess.Popen(_node_cmd(f"robot_file:={CONFIG / 'ipanema1.yaml'}"), env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -160,63 +160,32 @@ def node_cases(seconds: float) -> dict:
             proc.send_signal(2)
             proc.wait(timeout=10)
 
+    def drain():
+        end = time.time() + 0.5
+        while time.time() < end:
+            ex.spin_once(timeout_sec=0.01)
+        arrivals.clear()
+
     cache = tempfile.mkdtemp(prefix="numba-cold-")
     env_cold = dict(os.environ, NUMBA_CACHE_DIR=cache)
     res["cold_start_s"] = first_distance(env_cold)
     res["warm_start_s"] = first_distance(env_cold)
     shutil.rmtree(cache, ignore_errors=True)
 
-    for mode in ("timer", "on_pose"):
-        proc = subprocess.Popen(_node_cmd(f"robot_file:={CONFIG / 'ipanema1.yaml'}", f"publish_mode:={mode}",
-                                          "control_rate_hz:=500.0"),
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        try:
-            arrivals.clear()
-            t0 = time.time()
-            while not arrivals and time.time() - t0 < 30:  # wait until it answers
-                msg = PoseStamped()
-                msg.header.stamp = client.get_clock().now().to_msg()
-                msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 1.8, 1.5, 0.8
-                msg.pose.orientation.w = 1.0
-                pub.publish(msg)
-                ex.spin_once(timeout_sec=0.01)
-            arrivals.clear()
-            sent = 0
-            start = time.perf_counter()
-            rng = np.random.default_rng(1)
-            while time.perf_counter() - start < seconds:
-                due = start + sent * 1e-3
-                while time.perf_counter() < due:
-                    ex.spin_once(timeout_sec=max(0.0, due - time.perf_counter()))
-                msg = PoseStamped()
-                msg.header.stamp = client.get_clock().now().to_msg()
-                p = np.array([1.8, 1.5, 0.8]) + 0.2 * np.sin(np.array([1.0, 1.3, 1.7]) * sent * 1e-3)
-                msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
-                msg.pose.orientation.w = 1.0
-                pub.publish(msg)
-                sent += 1
-            end = time.perf_counter() + 0.2
-            while time.perf_counter() < end:
-                ex.spin_once(timeout_sec=0.01)
-            arr = np.array(arrivals)
-            lat = (arr[:, 0] - arr[:, 1]) * 1e3
-            key = "" if mode == "timer" else "_on_pose"
-            res[f"node_latency_ms_p50{key}"] = float(np.percentile(lat, 50))
-            res[f"node_latency_ms_p99{key}"] = float(np.percentile(lat, 99))
-            res[f"node_messages{key}"] = int(len(arr))
-            res[f"node_poses_sent{key}"] = sent
-            if mode == "timer":
-                t = np.sort(arr[:, 0])
-                cycles = np.floor((t - t[0]) / 0.002).astype(int)
-                res["node_missed_cycles"] = int(cycles[-1] + 1 - np.unique(cycles).size)
-                res["node_cycles"] = int(cycles[-1] + 1)
-            del rng
-        finally:
-            proc.send_signal(2)
-            proc.wait(timeout=10)
     ex.shutdown()
     client.destroy_node()
     rclpy.shutdown()
+    from load import flood
+
+    for mode, key in (("timer", ""), ("on_pose", "_on_pose")):
+        fig = flood(seconds=seconds, rate_hz=1000.0, control_rate_hz=500.0, publish_mode=mode)
+        res[f"node_latency_ms_p50{key}"] = fig["answer_age_ms_p50"]
+        res[f"node_latency_ms_p99{key}"] = fig["answer_age_ms_p99"]
+        res[f"node_messages{key}"] = fig["distance_messages"]
+        res[f"node_poses_sent{key}"] = fig["poses_sent"]
+        if mode == "timer":
+            res["node_missed_cycles"] = fig["missed_cycles"]
+            res["node_cycles"] = fig["control_cycles"]
     return res
 
 

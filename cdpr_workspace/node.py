@@ -9,6 +9,7 @@ A thin ROS 2 layer over `tracking.WorkspaceTracker`:
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import sys
@@ -247,6 +248,10 @@ def main(argv=None) -> int:
         print(f"cdpr-workspace-node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    # everything built so far lives for the whole run: keep it out of the garbage collector's
+    # scans, so collections during the control loop stay short
+    gc.collect()
+    gc.freeze()
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(True))
