@@ -28,28 +28,37 @@ def rss_kib(pid: int) -> int:
     return -1
 
 
-def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: float = 500.0,
-          publish_mode: str = "timer") -> dict:
-    """Publish poses at `rate_hz` into a fresh node process; figures of what comes back."""
+def measuring_client(name: str, depth: int):
+    """(node, arrivals, pose publisher, executor): arrivals collects (arrival time, answered pose stamp)."""
     import rclpy
     from cdpr_workspace_msgs.msg import WorkspaceDistance
     from geometry_msgs.msg import PoseStamped
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data
 
+    node = rclpy.create_node(name)
+    arrivals: list[tuple[float, float]] = []
+    node.create_subscription(WorkspaceDistance, "workspace_distance",
+                             lambda m: arrivals.append((time.time(), m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)),
+                             depth)
+    pub = node.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    return node, arrivals, pub, ex
+
+
+def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: float = 500.0,
+          publish_mode: str = "timer") -> dict:
+    """Publish poses at `rate_hz` into a fresh node process; figures of what comes back."""
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+
     exe = pathlib.Path(sys.executable).parent / "cdpr-workspace-node"
     proc = subprocess.Popen([str(exe), "--ros-args", "-p", f"robot_file:={ROOT / 'config' / 'ipanema1.yaml'}",
                              "-p", f"control_rate_hz:={control_rate_hz}", "-p", f"publish_mode:={publish_mode}"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
-    node = rclpy.create_node("cdpr_workspace_flood")
-    arrivals: list[tuple[float, float]] = []
-    node.create_subscription(WorkspaceDistance, "workspace_distance",
-                             lambda m: arrivals.append((time.time(), m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)),
-                             1000)
-    pub = node.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
+    node, arrivals, pub, ex = measuring_client("cdpr_workspace_flood", 1000)
     msg = PoseStamped()
     msg.pose.orientation.w = 1.0
     import gc
@@ -123,18 +132,29 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             "control_cycles": int(slots[-1] + 1), "missed_cycles": missed}
 
 
+def report(res: dict, json_path: str | None) -> None:
+    """Print figures as a table (nested dicts flattened with dots); optionally save them as JSON."""
+    flat = {}
+    for k, v in res.items():
+        if isinstance(v, dict):
+            flat.update({f"{k}.{mk}": mv for mk, mv in v.items()})
+        else:
+            flat[k] = v
+    width = max(len(k) for k in flat) + 2
+    for k, v in flat.items():
+        print(f"{k:<{width}} {v:.4g}" if isinstance(v, float) else f"{k:<{width}} {v}")
+    if json_path:
+        with open(json_path, "w") as fh:
+            json.dump(res, fh, indent=1)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--rate-hz", type=float, default=10_000.0)
     parser.add_argument("--json", help="write the figures to this file")
     args = parser.parse_args()
-    res = flood(args.seconds, args.rate_hz)
-    for k, v in res.items():
-        print(f"{k:<22} {v:.4g}" if isinstance(v, float) else f"{k:<22} {v}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(res, fh, indent=1)
+    report(flood(args.seconds, args.rate_hz), args.json)
     return 0
 
 

@@ -9,7 +9,6 @@ the real node as a separate process and talk to it over DDS.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import pathlib
 import platform
@@ -126,21 +125,12 @@ def _node_cmd(*params: str) -> list[str]:
 def node_cases(seconds: float) -> dict:
     """Latency and missed cycles of the real node (separate process), start-up times."""
     import rclpy
-    from cdpr_workspace_msgs.msg import WorkspaceDistance
     from geometry_msgs.msg import PoseStamped
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import qos_profile_sensor_data
+    from load import flood, measuring_client
 
     res: dict = {}
     rclpy.init()
-    client = rclpy.create_node("cdpr_workspace_bench")
-    arrivals: list[tuple[float, float]] = []
-    client.create_subscription(WorkspaceDistance, "workspace_distance",
-                               lambda m: arrivals.append((time.time(), m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)),
-                               100)
-    pub = client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
-    ex = SingleThreadedExecutor()
-    ex.add_node(client)
+    client, arrivals, pub, ex = measuring_client("cdpr_workspace_bench", 100)
 
     def first_distance(env) -> float:
         drain()
@@ -175,8 +165,6 @@ def node_cases(seconds: float) -> dict:
     ex.shutdown()
     client.destroy_node()
     rclpy.shutdown()
-    from load import flood
-
     for mode, key in (("timer", ""), ("on_pose", "_on_pose")):
         fig = flood(seconds=seconds, rate_hz=1000.0, control_rate_hz=500.0, publish_mode=mode)
         res[f"node_latency_ms_p50{key}"] = fig["answer_age_ms_p50"]
@@ -215,16 +203,9 @@ def main() -> int:
     res.update(core_cases(args.quick))
     if not args.no_node:
         res.update(node_cases(3.0 if args.quick else 12.0))
-    width = max(len(k) for k in res)
-    for k, v in res.items():
-        if k == "machine":
-            for mk, mv in v.items():
-                print(f"{'machine.' + mk:<{width + 8}} {mv}")
-        else:
-            print(f"{k:<{width + 8}} {v:.4g}" if isinstance(v, float) else f"{k:<{width + 8}} {v}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(res, fh, indent=1)
+    from load import report
+
+    report(res, args.json)
     return 0
 
 

@@ -165,6 +165,21 @@ def _project_direction(shifted, exps, surfaces, count, start, out_dir):
 
 
 @njit(cache=True)
+def _insert_smallest(keys, ids, key, ident):
+    """Keep `keys` (ascending) the smallest seen so far, with their ids; insert one candidate."""
+    k = keys.shape[0]
+    if k == 0 or not key < keys[k - 1]:
+        return
+    m = k - 1
+    while m > 0 and keys[m - 1] > key:
+        keys[m] = keys[m - 1]
+        ids[m] = ids[m - 1]
+        m -= 1
+    keys[m] = key
+    ids[m] = ident
+
+
+@njit(cache=True)
 def _directions_to_nearest(points, u, count):
     """Unit directions from u to points[0] (the centre) and to the `count` nearest of points[1:]."""
     dim = u.shape[0]
@@ -178,14 +193,7 @@ def _directions_to_nearest(points, u, count):
         d2 = 0.0
         for j in range(dim):
             d2 += (points[i, j] - u[j]) ** 2
-        if k > 0 and d2 < best_d[k - 1]:
-            m = k - 1
-            while m > 0 and best_d[m - 1] > d2:
-                best_d[m] = best_d[m - 1]
-                best_i[m] = best_i[m - 1]
-                m -= 1
-            best_d[m] = d2
-            best_i[m] = i
+        _insert_smallest(best_d, best_i, d2, i)
     out = np.zeros((k + 1, dim))
     rows = 0
     for c in range(k + 1):
@@ -265,17 +273,8 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, sc
             g += grad[j] * grad[j]
         if g == 0.0:
             continue
-        est = abs(f) / math.sqrt(g)
-        if s == best_s:
-            est = -1.0
-        if est < cand_d[CANDIDATE_SURFACES - 1]:
-            j = CANDIDATE_SURFACES - 1
-            while j > 0 and cand_d[j - 1] > est:
-                cand_d[j] = cand_d[j - 1]
-                cand[j] = cand[j - 1]
-                j -= 1
-            cand_d[j] = est
-            cand[j] = s
+        est = -1.0 if s == best_s else abs(f) / math.sqrt(g)
+        _insert_smallest(cand_d, cand, est, s)
     trial = np.empty(dim)
     combo = np.empty(3, dtype=np.int64)
     verified = False
