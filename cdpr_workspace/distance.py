@@ -31,7 +31,7 @@ from .rays import first_crossing, ray_coefficients, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
 #: Octahedron level of the first ray scan (66 directions).
-SCAN_LEVEL = 2
+SCAN_LEVEL = 1
 #: Rays of the first scan for planar robots.
 SCAN_RAYS_PLANAR = 36
 #: Surfaces nearest the best hit tried as faces, edges and corners.
@@ -333,7 +333,7 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, sc
         e1[1] = best_dir[0]
     step = 0.05
     nsteps = 8 if dim == 3 else 2
-    budget = 400
+    budget = 120
     while step > 1e-7 and budget > 0:
         improved = False
         for m in range(nsteps):

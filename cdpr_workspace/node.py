@@ -239,9 +239,12 @@ def main(argv=None) -> int:
     """Console script `cdpr-workspace-node` (ROS arguments such as --ros-args -p robot_file:=... work)."""
     from rclpy.signals import SignalHandlerOptions
 
-    # our own SIGINT/SIGTERM handling: stop spinning, clean up, exit 0
+    # our own SIGINT/SIGTERM handling, installed before anything else: a signal at any moment
+    # (even during start-up) stops the node cleanly with exit status 0
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
     rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
     try:
         node = WorkspaceNode()
     except CdprError as exc:
@@ -252,9 +255,6 @@ def main(argv=None) -> int:
     # scans, so collections during the control loop stay short
     gc.collect()
     gc.freeze()
-    stop = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.append(True))
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     try:
