@@ -5,6 +5,8 @@
 #   make bench  set up (if needed) and run the benchmarks
 
 PYTHON ?= python3
+# DDS discovery stays on this machine (loopback only)
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMPS := $(VENV)/.stamps

@@ -103,7 +103,7 @@ def replay(bag, robot_file, out, topic=DEFAULT_TOPIC, frame_id="world", orientat
                 topo = (model.hull.triangles.shape, model.hull.center_inside)
                 markers = build_marker_array(model, frame_id, (0.2, 0.6, 1.0), 0.4, delete_all=topo != topology)
                 topology = topo
-                writer.write(hconn, log_ns, serialize_message(markers))
+                writer.write(hconn, log_ns, markers)  # already CDR bytes
             out_msg = distance_message(answer, msg.header.stamp, frame_id, log_ns * 1e-9, pose_timeout)
             writer.write(dconn, log_ns, serialize_message(out_msg))
             distances.append(out_msg.distance)

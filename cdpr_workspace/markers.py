@@ -4,36 +4,46 @@ Rules followed: color.a = 1 with the transparency in per-vertex colours (RViz
 multiplies color.a into them; Foxglove ignores per-face colours), scale
 (1, 1, 1) for meshes, stamp 0 so a latched mesh never hits TF extrapolation,
 unique (ns, id), DELETEALL only when the topology changes, no NaN.
+
+A hull has thousands of points; building one geometry_msgs/Point object per
+vertex costs tens of milliseconds in Python.  The markers are therefore kept
+as numpy arrays (`MarkerSpec`) and written straight to CDR bytes
+(`serialize_marker_array`), which rclpy publishers and rosbag2 writers accept
+as they are.  `to_message` builds the same message as objects (for tests and
+for users who want objects).
 """
 
 from __future__ import annotations
 
+import struct
+from dataclasses import dataclass
+
 import numpy as np
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point
-from std_msgs.msg import ColorRGBA
-from visualization_msgs.msg import Marker, MarkerArray
+
+# visualization_msgs/Marker constants (the message's own values)
+SPHERE_LIST, LINE_LIST, TRIANGLE_LIST, CUBE = 7, 5, 11, 1
+ADD, DELETE, DELETEALL = 0, 2, 3
 
 
-def _points(xyz: np.ndarray) -> list[Point]:
-    xyz = np.asarray(xyz, dtype=float)
-    if xyz.shape[1] == 2:
-        xyz = np.column_stack([xyz, np.zeros(len(xyz))])
-    return [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in xyz.tolist()]
+@dataclass(frozen=True)
+class MarkerSpec:
+    """One marker as arrays: points (N, 3) float64, per-point colours (N, 4) float32 or empty."""
+
+    ns: str
+    id: int
+    type: int
+    action: int
+    scale: tuple
+    color: tuple
+    points: np.ndarray
+    colors: np.ndarray
 
 
-def _marker(frame_id: str, ns: str, mid: int, mtype: int) -> Marker:
-    m = Marker()
-    m.header.frame_id = frame_id
-    m.header.stamp = Time(sec=0, nanosec=0)
-    m.ns = ns
-    m.id = mid
-    m.type = mtype
-    m.action = Marker.ADD
-    m.pose.orientation.w = 1.0
-    m.scale.x = m.scale.y = m.scale.z = 1.0
-    m.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
-    return m
+def _xyz(points: np.ndarray) -> np.ndarray:
+    points = np.asarray(points, dtype=np.float64)
+    if points.shape[1] == 2:
+        points = np.column_stack([points, np.zeros(len(points))])
+    return np.ascontiguousarray(points)
 
 
 def hull_triangles(model) -> np.ndarray:
@@ -47,39 +57,111 @@ def hull_triangles(model) -> np.ndarray:
     return hull.vertices[hull.triangles]
 
 
-def build_marker_array(model, frame_id: str, rgb, alpha: float, delete_all: bool) -> MarkerArray:
-    """The MarkerArray published on `workspace_hull`."""
-    out = MarkerArray()
+def marker_specs(model, rgb, alpha: float, delete_all: bool) -> list[MarkerSpec]:
+    """The markers of `workspace_hull`: optional DELETEALL, hull mesh, anchors, cables at the centre pose."""
+    none = np.zeros((0, 3))
+    no_colors = np.zeros((0, 4), dtype=np.float32)
+    out = []
     if delete_all:
-        d = _marker(frame_id, "", 0, Marker.CUBE)
-        d.action = Marker.DELETEALL
-        out.markers.append(d)
-    hull = model.hull
-    mesh = _marker(frame_id, "workspace_hull", 0, Marker.TRIANGLE_LIST)
+        out.append(MarkerSpec("", 0, CUBE, DELETEALL, (1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), none, no_colors))
+    hull, robot = model.hull, model.robot
     if hull.center_inside:
-        tris = hull_triangles(model).reshape(-1, 3)
-        mesh.points = _points(tris)
-        color = ColorRGBA(r=float(rgb[0]), g=float(rgb[1]), b=float(rgb[2]), a=float(alpha))
-        mesh.colors = [color] * len(mesh.points)
+        pts = _xyz(hull_triangles(model).reshape(-1, 3))
+        colors = np.tile(np.array([rgb[0], rgb[1], rgb[2], alpha], dtype=np.float32), (len(pts), 1))
+        out.append(MarkerSpec("workspace_hull", 0, TRIANGLE_LIST, ADD, (1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), pts,
+                              colors))
     else:
-        mesh.action = Marker.DELETE
-    out.markers.append(mesh)
-    robot = model.robot
-    anchors = _marker(frame_id, "anchors", 0, Marker.SPHERE_LIST)
+        out.append(MarkerSpec("workspace_hull", 0, TRIANGLE_LIST, DELETE, (1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), none,
+                              no_colors))
     size = 0.02 * robot.frame_scale
-    anchors.scale.x = anchors.scale.y = anchors.scale.z = size
-    anchors.color = ColorRGBA(r=0.9, g=0.3, b=0.1, a=1.0)
-    anchors.points = _points(robot.anchors)
-    out.markers.append(anchors)
-    cables = _marker(frame_id, "cables", 0, Marker.LINE_LIST)
-    cables.scale.x = 0.25 * size
-    cables.scale.y = cables.scale.z = 0.0
-    cables.color = ColorRGBA(r=0.2, g=0.2, b=0.2, a=1.0)
+    out.append(MarkerSpec("anchors", 0, SPHERE_LIST, ADD, (size, size, size), (0.9, 0.3, 0.1, 1.0),
+                          _xyz(robot.anchors), no_colors))
     rot = model.rotation[: robot.dim, : robot.dim]
     attach = hull.center + robot.platform @ rot.T
     seg = np.empty((2 * robot.num_cables, robot.dim))
     seg[0::2] = robot.anchors
     seg[1::2] = attach
-    cables.points = _points(seg)
-    out.markers.append(cables)
+    out.append(MarkerSpec("cables", 0, LINE_LIST, ADD, (0.25 * size, 0.0, 0.0), (0.2, 0.2, 0.2, 1.0), _xyz(seg),
+                          no_colors))
     return out
+
+
+class _Cdr:
+    """Little-endian CDR writer; alignment counted from the start of the payload."""
+
+    def __init__(self):
+        self.buf = bytearray(b"\x00\x01\x00\x00")  # encapsulation: CDR_LE
+
+    def align(self, n: int) -> None:
+        pad = (-(len(self.buf) - 4)) % n
+        self.buf += b"\x00" * pad
+
+    def pack(self, fmt: str, *values, align: int) -> None:
+        self.align(align)
+        self.buf += struct.pack("<" + fmt, *values)
+
+    def string(self, text: str) -> None:
+        data = text.encode("utf-8") + b"\x00"
+        self.pack("I", len(data), align=4)
+        self.buf += data
+
+    def array(self, arr: np.ndarray, count: int, align: int) -> None:
+        self.pack("I", count, align=4)
+        if count:
+            self.align(align)
+            self.buf += arr.tobytes()
+
+
+def serialize_marker_array(specs: list[MarkerSpec], frame_id: str) -> bytes:
+    """CDR bytes of a visualization_msgs/MarkerArray (Jazzy layout), stamp 0."""
+    w = _Cdr()
+    w.pack("I", len(specs), align=4)
+    for m in specs:
+        w.pack("iI", 0, 0, align=4)              # header.stamp
+        w.string(frame_id)                        # header.frame_id
+        w.string(m.ns)
+        w.pack("iii", m.id, m.type, m.action, align=4)
+        w.pack("7d", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, align=8)  # pose: identity
+        w.pack("3d", *map(float, m.scale), align=8)
+        w.pack("4f", *map(float, m.color), align=4)
+        w.pack("iI", 0, 0, align=4)              # lifetime: forever
+        w.pack("?", False, align=1)              # frame_locked
+        w.array(np.ascontiguousarray(m.points, dtype="<f8"), len(m.points), 8)
+        w.array(np.ascontiguousarray(m.colors, dtype="<f4"), len(m.colors), 4)
+        w.string("")                              # texture_resource
+        w.pack("iI", 0, 0, align=4)              # texture.header.stamp
+        w.string("")                              # texture.header.frame_id
+        w.string("")                              # texture.format
+        w.pack("I", 0, align=4)                  # texture.data
+        w.pack("I", 0, align=4)                  # uv_coordinates
+        w.string("")                              # text
+        w.string("")                              # mesh_resource
+        w.string("")                              # mesh_file.filename
+        w.pack("I", 0, align=4)                  # mesh_file.data
+        w.pack("?", False, align=1)              # mesh_use_embedded_materials
+    return bytes(w.buf)
+
+
+def to_message(specs: list[MarkerSpec], frame_id: str):
+    """The same MarkerArray as rclpy message objects (slow for big meshes)."""
+    from geometry_msgs.msg import Point
+    from std_msgs.msg import ColorRGBA
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    out = MarkerArray()
+    for s in specs:
+        m = Marker()
+        m.header.frame_id = frame_id
+        m.ns, m.id, m.type, m.action = s.ns, s.id, s.type, s.action
+        m.pose.orientation.w = 1.0
+        m.scale.x, m.scale.y, m.scale.z = map(float, s.scale)
+        m.color = ColorRGBA(r=float(s.color[0]), g=float(s.color[1]), b=float(s.color[2]), a=float(s.color[3]))
+        m.points = [Point(x=x, y=y, z=z) for x, y, z in s.points.tolist()]
+        m.colors = [ColorRGBA(r=r, g=g, b=b, a=a) for r, g, b, a in s.colors.astype(float).tolist()]
+        out.markers.append(m)
+    return out
+
+
+def build_marker_array(model, frame_id: str, rgb, alpha: float, delete_all: bool) -> bytes:
+    """Serialised MarkerArray for `workspace_hull`."""
+    return serialize_marker_array(marker_specs(model, rgb, alpha, delete_all), frame_id)

@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import os
 import pathlib
+import random
 
-import numpy as np
-import pytest
+# Keep DDS traffic on this machine's loopback and away from other ROS users of the
+# machine (another test run, a developer's node): a domain of our own per run.
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
