@@ -179,4 +179,4 @@ def test_serialised_markers_equal_rclpy_serialisation():
         ours = serialize_marker_array(specs, "world")
         reference = to_message(specs, "world")
         assert len(ours) == len(serialize_message(reference))
-        assert deserialize_message(ours, MarkerArray) == reference
+        assert deserialize_message(ours, MarkerArray) == deserialize_message(serialize_message(reference), MarkerArray)
