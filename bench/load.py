@@ -48,14 +48,14 @@ def measuring_client(name: str, depth: int):
 
 
 def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: float = 500.0,
-          publish_mode: str = "timer") -> dict:
+          publish_mode: str = "timer", executor: str = "single_threaded") -> dict:
     """Publish poses at `rate_hz` into a fresh node process; figures of what comes back."""
     import rclpy
     from geometry_msgs.msg import PoseStamped
 
     exe = pathlib.Path(sys.executable).parent / "cdpr-workspace-node"
     proc = subprocess.Popen([str(exe), "--ros-args", "-p", f"robot_file:={ROOT / 'config' / 'ipanema1.yaml'}",
-                             "-p", f"control_rate_hz:={control_rate_hz}", "-p", f"publish_mode:={publish_mode}"],
+                             "-p", f"control_rate_hz:={control_rate_hz}", "-p", f"publish_mode:={publish_mode}", "-p", f"executor:={executor}"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     node, arrivals, pub, ex = measuring_client("cdpr_workspace_flood", 1000)
@@ -152,9 +152,11 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--rate-hz", type=float, default=10_000.0)
+    parser.add_argument("--mode", default="timer", choices=["timer", "on_pose"], help="node publish_mode")
+    parser.add_argument("--executor", default="single_threaded", choices=["single_threaded", "events"])
     parser.add_argument("--json", help="write the figures to this file")
     args = parser.parse_args()
-    report(flood(args.seconds, args.rate_hz), args.json)
+    report(flood(args.seconds, args.rate_hz, publish_mode=args.mode, executor=args.executor), args.json)
     return 0
 
 

@@ -80,6 +80,9 @@ class WorkspaceNode(Node):
         self.declare_parameter("pose_queue_depth", 10,
                                _descriptor("keep-last depth of the platform_pose subscription (best effort); "
                                            "read at start-up", P.PARAMETER_INTEGER, 1, 1000, 1))
+        self.declare_parameter("executor", "single_threaded",
+                               _descriptor("'single_threaded' (rclpy SingleThreadedExecutor) or 'events' (rclpy's "
+                                           "experimental EventsExecutor); read at start-up", P.PARAMETER_STRING))
         self.declare_parameter("hull_max_rate_hz", 5.0,
                                _descriptor("at most this many hull publications per second",
                                            P.PARAMETER_DOUBLE, 0.01, 100.0))
@@ -255,7 +258,19 @@ def main(argv=None) -> int:
     # scans, so collections during the control loop stay short
     gc.collect()
     gc.freeze()
-    executor = rclpy.executors.SingleThreadedExecutor()
+    kind = node.get_parameter("executor").value
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        executor = EventsExecutor()
+    elif kind == "single_threaded":
+        executor = rclpy.executors.SingleThreadedExecutor()
+    else:
+        print(f"cdpr-workspace-node: error: parameter executor must be 'single_threaded' or 'events', got {kind!r}",
+              file=sys.stderr)
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return 2
     executor.add_node(node)
     try:
         # spin in short slices so a signal (handled between slices) stops the node within 0.1 s

@@ -146,3 +146,10 @@ def test_flood_keeps_rate_newest_pose_and_flat_memory():
     # a growing queue would make answers seconds old by the end; the node answers the newest pose
     assert res["answer_age_ms_p50"] < 100.0
     assert res["rss_growth_kib"] < 10 * 1024
+
+
+def test_events_executor_serves_too():
+    from load import flood
+
+    res = flood(seconds=1.0, rate_hz=1000.0, executor="events")
+    assert res["distance_messages"] > 0 and res["poses_sent"] > 500
