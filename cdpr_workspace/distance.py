@@ -332,8 +332,8 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, sc
         e1[0] = -best_dir[1]
         e1[1] = best_dir[0]
     step = 0.05
-    nsteps = 8 if dim == 3 else 2
-    budget = 120
+    nsteps = 16 if dim == 3 else 2
+    budget = 240
     while step > 1e-7 and budget > 0:
         improved = False
         for m in range(nsteps):

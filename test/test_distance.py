@@ -90,7 +90,7 @@ def test_exterior_distance_is_a_boundary_point_and_close(name):
         ref = reference_distance(model, p, rng)
         # never reports more margin than exists, and is close to the reference
         assert -res.distance >= ref - 1e-3
-        assert -res.distance - ref < 5e-3, (name, p, res.distance, ref)
+        assert -res.distance - ref < 1e-3, (name, p, res.distance, ref)
         # the nearest point is on the boundary (it may be an edge or a corner seen from outside)
         ball = res.nearest + 1e-4 * rng.normal(size=(400, model.dim))
         status = model.contains(ball)
