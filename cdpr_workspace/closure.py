@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 
 import numpy as np
 from numba import njit
@@ -72,3 +73,28 @@ def closure_of_values(values, minor_index, sign, out):
     """Closure for many poses: values (npts x nminors) -> out (npts,) bool."""
     for p in range(values.shape[0]):
         out[p] = is_closure(values[p], minor_index, sign)
+
+
+#: A cable shorter than this (scaled units) exerts no force: such a pose is on the
+#: boundary, not inside, whatever the (then rounding-level) minor signs say.
+PINCH_TOL = 1e-9
+
+
+@njit(cache=True)
+def min_cable_length(cs, u):
+    """Shortest cable (scaled units) at scaled position u: min |cs_i - u|."""
+    best = np.inf
+    for i in range(cs.shape[0]):
+        d2 = 0.0
+        for j in range(u.shape[0]):
+            d2 += (cs[i, j] - u[j]) ** 2
+        best = min(best, d2)
+    return math.sqrt(best)
+
+
+@njit(cache=True)
+def clear_slack(cs, points, out):
+    """out[p] = False where a cable has (near) zero length at scaled point p."""
+    for p in range(points.shape[0]):
+        if out[p] and min_cable_length(cs, points[p]) <= PINCH_TOL:
+            out[p] = False

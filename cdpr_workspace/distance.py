@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .closure import is_closure
+from .closure import PINCH_TOL, is_closure, min_cable_length
 from .polynomials import monomial_values
 from .rays import first_crossing, ray_coefficients, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
@@ -213,7 +213,7 @@ def _directions_to_nearest(points, u, count):
 
 
 @njit(cache=True)
-def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, scan, hull_points, out_dir, stats):
+def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u, scan, hull_points, out_dir, stats):
     """Core of `signed_distance`: returns (t, inside) in scaled units; direction into out_dir.
 
     `hull_points` (scaled) are known boundary points, the hull centre first: the directions
@@ -229,6 +229,10 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, u, sc
     for s in range(nminors):
         values[s] = shifted[s, 0]
     inside = is_closure(values, minor_index, sign)
+    if inside and min_cable_length(cs, u) <= PINCH_TOL:
+        # a cable of zero length exerts no force: the pose is on the boundary, not inside
+        out_dir[:] = 0.0
+        return 0.0, False
     ray = np.empty((nminors, 4))
     mono = np.empty(exps.shape[0])
     roots = np.empty(3 * nminors + 3)
@@ -395,7 +399,8 @@ def signed_distance(model, position, stats=None) -> DistanceResult:
     direction = np.zeros(robot.dim)
     stats = np.zeros(4, dtype=np.int64) if stats is None else stats
     t, inside = distance_kernel(model.polys.coeffs, *model.shift, model.polys.basis.exponents, model.tdeg,
-                                model.minor_index, model.sign, u, scan_directions(robot.dim), model.boundary_points, direction,
+                                model.minor_index, model.sign, model.polys.cs, u, scan_directions(robot.dim),
+                                model.boundary_points, direction,
                                 stats)
     if not np.isfinite(t):
         return DistanceResult(math.inf if inside else -math.inf, bool(inside), pos.copy(), direction, False)

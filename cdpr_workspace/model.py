@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .closure import closure_of_values, side_tables
+from .closure import clear_slack, closure_of_values, side_tables
 from .errors import PoseError
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
 from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
@@ -74,9 +74,12 @@ class WorkspaceModel:
 
     def contains(self, points) -> np.ndarray:
         """Wrench closure of each position (metres), from the polynomial signs."""
-        values = self.minor_values(points)
+        pts = np.ascontiguousarray(np.atleast_2d(self.to_scaled(points)))
+        values = np.empty((pts.shape[0], self.polys.coeffs.shape[0]))
+        evaluate_polynomials(self.polys.coeffs, self.polys.basis.exponents, pts, values)
         out = np.empty(values.shape[0], dtype=np.bool_)
         closure_of_values(values, self.minor_index, self.sign, out)
+        clear_slack(self.polys.cs, pts, out)  # a zero-length cable exerts no force
         return out
 
 

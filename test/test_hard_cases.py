@@ -1,0 +1,71 @@
+"""Numerically hard cases: right, or flagged, never silently wrong."""
+
+import numpy as np
+import pytest
+
+from cdpr_workspace.distance import signed_distance
+from cdpr_workspace.model import build_model
+from cdpr_workspace.robot import load_robot, make_robot
+from cdpr_workspace.rotation import rpy_to_matrix
+
+from conftest import CONFIG, closure_reference, structure_matrix_metres
+
+R7 = CONFIG / "../bench/r7.yaml"
+
+
+def test_positions_at_anchors_and_zero_length_cables_are_not_inside():
+    robot = load_robot(R7)
+    model = build_model(robot)
+    pinches = [a - b for a, b in zip(robot.anchors, robot.platform)]  # cable i has zero length there
+    for p in list(robot.anchors) + pinches:
+        res = signed_distance(model, p)
+        assert not res.inside and res.distance <= 0 and np.isfinite(res.distance)
+        assert not model.contains(p)[0]
+        assert not closure_reference(structure_matrix_metres(robot, np.eye(3), p), 6)
+
+
+def test_coincident_platform_points_are_handled():
+    # IPAnema 1 has four cables on one platform point and three on another
+    robot = load_robot(CONFIG / "ipanema1.yaml")
+    model = build_model(robot)
+    assert model.polys.structural_zero.sum() == 3  # minors of four cables through one point
+    assert model.hull.volume > 7.0
+
+
+@pytest.mark.parametrize("yaw", [0.02, 0.05, 0.08])
+def test_shrinking_workspace_is_measured_then_reported_empty(yaw):
+    robot = load_robot(R7)
+    model = build_model(robot, rpy_to_matrix(0, 0, yaw))
+    if model.hull.center_inside:
+        assert 0 < model.hull.volume < build_model(robot).hull.volume
+        assert model.contains(model.hull.center)[0]
+    else:
+        assert model.hull.volume == 0 and "empty" in model.hull.message
+    assert not build_model(robot, rpy_to_matrix(0, 0, 0.5)).hull.center_inside
+
+
+@pytest.mark.parametrize("scale", [0.01, 1000.0])
+def test_tiny_and_huge_robots_scale_exactly(scale):
+    robot = load_robot(CONFIG / "spatial8.yaml")
+    base = build_model(robot).hull
+    big = build_model(robot.transformed(scale)).hull
+    assert big.volume == pytest.approx(base.volume * scale ** 3, rel=1e-9)
+    p = base.center + 0.3
+    assert signed_distance(build_model(robot.transformed(scale)), p * scale).distance == pytest.approx(
+        signed_distance(build_model(robot), p).distance * scale, rel=1e-7)
+
+
+def test_near_degenerate_geometry_still_matches_the_reference():
+    # platform points almost on one line: 3R3T, but barely (rotation about the line is weak)
+    anchors = [(0, 0, 0), (4, 0, 0), (4, 3, 0), (0, 3, 0), (0, 0, 2), (4, 0, 2), (2, 3, 2)]
+    platform = [(-0.125, 0, 0), (-0.125, 0, 0), (0, 0.25, 1e-4), (0, 0.25, 0), (-0.125, 0, 0), (-0.125, 0, 1e-4),
+                (0, 0.25, 0)]
+    robot = make_robot("nearly_2r3t", anchors, platform)
+    assert robot.pattern.value == "3R3T"
+    model = build_model(robot)
+    rng = np.random.default_rng(1)
+    pts = rng.uniform([0, 0, 0], [4, 3, 2], size=(300, 3))
+    ours = model.contains(pts)
+    ref = np.array([closure_reference(structure_matrix_metres(robot, np.eye(3), p), 6) for p in pts])
+    for i in np.nonzero(ours != ref)[0]:
+        assert abs(signed_distance(model, pts[i]).distance) < 1e-6
