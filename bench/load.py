@@ -122,14 +122,18 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
     t = np.sort(arr[:, 0])
     cycle = 1.0 / control_rate_hz
     slots = np.floor((t - t[0]) / cycle).astype(int)
-    missed = int(slots[-1] + 1 - np.unique(slots).size)
+    # cycles that produced no message: the deficit against one message per cycle; slots of one
+    # cycle length that hold no message are reported too (timer jitter makes them larger)
+    missed = max(0, int(slots[-1] + 1 - len(t)))
+    empty_slots = int(slots[-1] + 1 - np.unique(slots).size)
     return {"seconds": seconds, "poses_sent": sent, "send_rate_hz": sent / seconds,
             "distance_messages": int(len(arr)), "distance_rate_hz": float((len(arr) - 1) / span),
             "answer_age_ms_p50": float(np.percentile(age_ms, 50)), "answer_age_ms_p99": float(np.percentile(age_ms, 99)),
             "answer_age_ms_max": float(age_ms.max()),
             "answer_age_ms_p99_per_tenth": per_window_p99, "rss_start_kib": rss_start, "rss_end_kib": rss_end,
             "rss_growth_kib": rss_end - rss_start, "shutdown_s": shutdown_s,
-            "control_cycles": int(slots[-1] + 1), "missed_cycles": missed}
+            "control_cycles": int(slots[-1] + 1), "missed_cycles": missed, "empty_cycle_slots": empty_slots,
+            "gaps_over_two_cycles": int(np.sum(np.diff(t) > 2 * cycle))}
 
 
 def report(res: dict, json_path: str | None) -> None:

@@ -174,6 +174,8 @@ def node_cases(seconds: float) -> dict:
         if mode == "timer":
             res["node_missed_cycles"] = fig["missed_cycles"]
             res["node_cycles"] = fig["control_cycles"]
+            res["node_empty_cycle_slots"] = fig["empty_cycle_slots"]
+            res["node_gaps_over_two_cycles"] = fig["gaps_over_two_cycles"]
     return res
 
 
