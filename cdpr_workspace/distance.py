@@ -36,6 +36,9 @@ SCAN_LEVEL = 1
 SCAN_RAYS_PLANAR = 36
 #: Surfaces nearest the best hit tried as faces, edges and corners.
 CANDIDATE_SURFACES = 5
+#: After a verified face foot point, other faces are projected onto only when their
+#: first-order distance is below this multiple of the best distance so far.
+FACE_SKIP_FACTOR = 1.5
 #: Hull vertices nearest the query point whose directions join the scan.
 NEAREST_HULL_VERTICES = 8
 
@@ -162,6 +165,18 @@ def _project_direction(shifted, exps, surfaces, count, start, out_dir):
     for j in range(dim):
         out_dir[j] = q[j] / norm
     return norm
+
+
+@njit(cache=True)
+def _first_order_distance(shifted, s, dim):
+    """|f(0)| / |grad f(0)| of shifted polynomial s: first-order distance from the query point.
+
+    The linear monomials are the ones right after the constant (see `monomial_exponents`).
+    """
+    g = 0.0
+    for j in range(1, dim + 1):
+        g += shifted[s, j] * shifted[s, j]
+    return abs(shifted[s, 0]) / math.sqrt(g) if g > 0.0 else np.inf
 
 
 @njit(cache=True)
@@ -295,6 +310,9 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u
                         combo[1] = cand[j]
                     if count == 3:
                         combo[2] = cand[k]
+                    if count == 1 and i > 0 and verified and _first_order_distance(shifted, cand[i], dim) > \
+                            FACE_SKIP_FACTOR * best_t:
+                        continue  # this face is clearly farther than a verified foot point
                     reach = _project_direction(shifted, exps, combo, count, start, trial)
                     stats[1] += 1
                     if reach > 0.0:
