@@ -16,6 +16,7 @@ the same rays (no extra ray casting).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -63,13 +64,18 @@ class Hull:
         return self.center.shape[0] == 2
 
 
+@njit(cache=True)
+def _cast_from(coeffs, pa, pb, pg, pf, exps, tdeg, directions, minor_index, sign, u0, radii, owners):
+    shifted = np.empty_like(coeffs)
+    taylor_shift(coeffs, pa, pb, pg, pf, u0, shifted)
+    hull_radii(shifted, exps, tdeg, directions, minor_index, sign, radii, owners)
+
+
 def cast_hull(polys, shift_tables, exps, tdeg, minor_index, sign, u0: np.ndarray, directions: np.ndarray):
     """Scaled radii and owning minors of the first exit along each direction from scaled centre u0."""
-    shifted = np.empty_like(polys.coeffs)
-    taylor_shift(polys.coeffs, *shift_tables, u0, shifted)
     radii = np.empty(directions.shape[0])
     owners = np.empty(directions.shape[0], dtype=np.int64)
-    hull_radii(shifted, exps, tdeg, directions, minor_index, sign, radii, owners)
+    _cast_from(polys.coeffs, *shift_tables, exps, tdeg, directions, minor_index, sign, u0, radii, owners)
     return radii, owners
 
 
@@ -107,23 +113,51 @@ def _sphere_quadrature(directions, radii, triangles) -> float:
     return float(np.sum(omega * (cubes[triangles[:, 0]] + cubes[triangles[:, 1]] + cubes[triangles[:, 2]])) / 9.0)
 
 
-def measure_planar(center, directions, radii, bounded: bool, message: str) -> Hull:
-    """Area (converged and polygonal) and perimeter of a star-shaped planar boundary."""
+@njit(cache=True)
+def _planar_measures(center, directions, radii, vertices):
+    """(converged area, polygon area, perimeter) of a star-shaped boundary; fills `vertices`."""
     count = directions.shape[0]
     dtheta = 2.0 * math.pi / count
-    nxt = np.roll(np.arange(count), -1)
-    verts = center + radii[:, None] * directions
-    area_poly = float(0.5 * math.sin(dtheta) * np.sum(radii * radii[nxt]))
-    fine = 0.25 * dtheta * float(np.sum(radii ** 2 + radii[nxt] ** 2))
-    if count % 2 == 0:
-        even = radii[0::2]
-        coarse = 0.25 * 2 * dtheta * float(np.sum(even ** 2 + np.roll(even, -1) ** 2))
-        area = (4.0 * fine - coarse) / 3.0
-    else:
-        area = fine
-    perimeter = float(np.sum(np.linalg.norm(verts[nxt] - verts, axis=1)))
-    edges = np.column_stack([np.arange(count), nxt]).astype(np.int64)
+    poly = 0.0
+    fine = 0.0
+    coarse = 0.0
+    perimeter = 0.0
+    for i in range(count):
+        vertices[i, 0] = center[0] + radii[i] * directions[i, 0]
+        vertices[i, 1] = center[1] + radii[i] * directions[i, 1]
+    for i in range(count):
+        j = i + 1 if i + 1 < count else 0
+        poly += radii[i] * radii[j]
+        fine += radii[i] ** 2 + radii[j] ** 2
+        perimeter += math.hypot(vertices[j, 0] - vertices[i, 0], vertices[j, 1] - vertices[i, 1])
+        if i % 2 == 0:
+            k = i + 2 if i + 2 < count else 0
+            coarse += radii[i] ** 2 + radii[k] ** 2
+    poly *= 0.5 * math.sin(dtheta)
+    fine *= 0.25 * dtheta
+    coarse *= 0.5 * dtheta
+    area = (4.0 * fine - coarse) / 3.0 if count % 2 == 0 else fine
+    return area, poly, perimeter
+
+
+def measure_planar(center, directions, radii, bounded: bool, message: str) -> Hull:
+    """Area (converged and polygonal) and perimeter of a star-shaped planar boundary.
+
+    The converged area is the trapezoidal rule of lambda^2 / 2 over the angle, Richardson-
+    extrapolated with every second ray.
+    """
+    count = directions.shape[0]
+    verts = np.empty((count, 2))
+    area, area_poly, perimeter = _planar_measures(center, directions, radii, verts)
+    edges = _circle_edges(count)
     return Hull(center, True, directions, radii, verts, edges, area, area_poly, perimeter, bounded, message)
+
+
+@functools.lru_cache(maxsize=None)
+def _circle_edges(count: int) -> np.ndarray:
+    edges = np.column_stack([np.arange(count), np.roll(np.arange(count), -1)]).astype(np.int64)
+    edges.setflags(write=False)
+    return edges
 
 
 def empty_hull(center, directions, triangles, message: str) -> Hull:

@@ -118,7 +118,7 @@ def real_roots(c0, c1, c2, c3, out):
         if disc > 0.0:
             sq = math.sqrt(disc)
             w = -0.5 * q - sq if q > 0.0 else -0.5 * q + sq
-            uu = math.copysign(abs(w) ** (1.0 / 3.0), w)
+            uu = np.cbrt(w)
             y = uu - p / (3.0 * uu) if uu != 0.0 else 0.0
             out[0] = _polish(c0, c1, c2, c3, y + shift)
             return 1
@@ -133,7 +133,9 @@ def real_roots(c0, c1, c2, c3, out):
             arg = -1.0
         phi = math.acos(arg) / 3.0
         for k in range(3):
-            out[k] = _polish(c0, c1, c2, c3, 2.0 * rad * math.cos(phi - 2.0 * math.pi * k / 3.0) + shift)
+            t = 2.0 * rad * math.cos(phi - 2.0 * math.pi * k / 3.0) + shift
+            # only roots that can lie ahead on the ray are worth polishing
+            out[k] = _polish(c0, c1, c2, c3, t) if t > -1e-9 * (1.0 + abs(shift)) else t
         return 3
     if abs(c2) > tol:
         disc = c1 * c1 - 4.0 * c2 * c0
