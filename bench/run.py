@@ -83,14 +83,21 @@ def core_cases(quick: bool) -> dict:
         pts = [hull.center + rng.uniform(0.1, 1.3) * (v - hull.center)
                for v in hull.vertices[rng.integers(len(hull.vertices), size=400 if quick else 2000)]]
         signed_distance(m, pts[0])
-        times = []
+        times, inside = [], []
         for p in pts:
             t = time.perf_counter()
-            signed_distance(m, p)
+            r = signed_distance(m, p)
             times.append(time.perf_counter() - t)
+            inside.append(r.inside)
+        times, inside = np.array(times), np.array(inside)
         suffix = "" if key == "3r3t_m7" else f"_{key}"
         res[f"distance_us_p50{suffix}"] = float(np.percentile(times, 50) * 1e6)
         res[f"distance_us_p99{suffix}"] = float(np.percentile(times, 99) * 1e6)
+        if key == "3r3t_m7":  # the controller's usual case, and the rest
+            res["distance_us_p50_inside"] = float(np.percentile(times[inside], 50) * 1e6)
+            res["distance_us_p99_inside"] = float(np.percentile(times[inside], 99) * 1e6)
+            res["distance_us_p50_outside"] = float(np.percentile(times[~inside], 50) * 1e6)
+            res["distance_us_p99_outside"] = float(np.percentile(times[~inside], 99) * 1e6)
     # per-point baseline on the same rays (r7, k4), bisection to 1e-4 m like WireX
     from baseline import baseline_radii
 
