@@ -81,14 +81,6 @@ class Robot:
         return Robot(self.name, self.pattern, self.anchors * scale + shift, self.platform * scale,
                      self.pattern_inferred, self.notes)
 
-    def to_dict(self) -> dict[str, Any]:
-        """The YAML form of this robot."""
-        return {
-            "name": self.name,
-            "motion_pattern": self.pattern.value,
-            "cables": [{"a": a.tolist(), "b": b.tolist()} for a, b in zip(self.anchors, self.platform)],
-        }
-
 
 def load_robot(path: str | os.PathLike) -> Robot:
     """Read and validate a robot YAML file."""

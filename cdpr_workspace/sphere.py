@@ -59,11 +59,6 @@ def octahedron_sphere(level: int) -> SphereMesh:
     return mesh
 
 
-def vertex_count(level: int) -> int:
-    """Vertices of the octahedron subdivided `level` times: 4^(level+1) + 2."""
-    return 4 ** (level + 1) + 2
-
-
 @functools.lru_cache(maxsize=None)
 def circle_directions(count: int) -> np.ndarray:
     """`count` unit vectors equally spaced on the circle, counter-clockwise from +x."""

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .distance import DistanceResult, signed_distance
-from .errors import CdprError, PoseError
+from .errors import PoseError
 from .model import WorkspaceModel, build_model
 from .robot import Robot
 from .rotation import quaternion_to_matrix, rotation_angle_between
@@ -120,5 +120,3 @@ class WorkspaceTracker:
         self.generation += 1
         self.recomputations += 1
 
-
-__all__ = ["Answer", "CdprError", "Pose", "RejectCounts", "WorkspaceTracker"]
