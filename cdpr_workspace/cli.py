@@ -11,7 +11,7 @@ import numpy as np
 
 from .distance import signed_distance
 from .errors import CdprError
-from .model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, build_model
+from .model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, build_model, check_position
 from .robot import load_robot
 from .rotation import quaternion_to_matrix, rpy_to_matrix
 
@@ -137,12 +137,10 @@ def run(args) -> dict:
             "triangles": int(hull.triangles.shape[0]) if not hull.planar else 0,
             "message": hull.message, "notes": list(robot.notes),
         }
+    position = check_position(robot, args.position)  # before any work: a bad position fails fast
     model = build_model(robot, rotation)
-    position = np.asarray(args.position, dtype=float)
     if args.command == "contains":
-        from .model import check_position
-        return {"robot": robot.name, "position": check_position(robot, position).tolist(),
-                "inside": bool(model.contains(check_position(robot, position))[0])}
+        return {"robot": robot.name, "position": position.tolist(), "inside": bool(model.contains(position)[0])}
     result = signed_distance(model, position)
     return {"robot": robot.name, "position": position.tolist(), "distance": _finite(result.distance),
             "inside": result.inside, "nearest": result.nearest.tolist(), "direction": result.direction.tolist(),

@@ -26,7 +26,6 @@ import numpy as np
 from numba import njit
 
 from .closure import PINCH_TOL, is_closure, min_cable_length
-from .polynomials import monomial_values
 from .rays import first_crossing, ray_coefficients, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
@@ -180,6 +179,27 @@ def _first_order_distance(shifted, s, dim):
 
 
 @njit(cache=True)
+def _tangent_basis(d, e1, e2):
+    """Orthonormal tangent vectors of unit d: e1 from its old value by Gram-Schmidt, e2 = d x e1.
+
+    In the plane e1 is d turned by 90 degrees and e2 stays zero.
+    """
+    if d.shape[0] == 2:
+        e1[0] = -d[1]
+        e1[1] = d[0]
+        return
+    dot = e1[0] * d[0] + e1[1] * d[1] + e1[2] * d[2]
+    for j in range(3):
+        e1[j] -= dot * d[j]
+    n1 = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+    for j in range(3):
+        e1[j] /= n1
+    e2[0] = d[1] * e1[2] - d[2] * e1[1]
+    e2[1] = d[2] * e1[0] - d[0] * e1[2]
+    e2[2] = d[0] * e1[1] - d[1] * e1[0]
+
+
+@njit(cache=True)
 def _insert_smallest(keys, ids, key, ident):
     """Keep `keys` (ascending) the smallest seen so far, with their ids; insert one candidate."""
     k = keys.shape[0]
@@ -252,31 +272,19 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u
     mono = np.empty(exps.shape[0])
     roots = np.empty(3 * nminors + 3)
     owner = np.empty(3 * nminors + 3, dtype=np.int64)
+    # 1. first scan: the best hit and the surface (minor) it lies on
     best_t = np.inf
     best_s = -1
     best_dir = np.zeros(dim)
-    keep = 8
-    top_t = np.full(keep, np.inf)
-    top_s = np.full(keep, -1, dtype=np.int64)
-    top_d = np.zeros((keep, dim))
     for set_id in range(2):
         dirs = scan if set_id == 0 else extra
         for k in range(dirs.shape[0]):
             t, s = _cast(shifted, exps, tdeg, dirs[k], minor_index, sign, inside, ray, mono, roots, owner, values)
             stats[0] += 1
-            if t < top_t[keep - 1]:
-                j = keep - 1
-                while j > 0 and top_t[j - 1] > t:
-                    top_t[j] = top_t[j - 1]
-                    top_s[j] = top_s[j - 1]
-                    top_d[j] = top_d[j - 1]
-                    j -= 1
-                top_t[j] = t
-                top_s[j] = s
-                top_d[j] = dirs[k]
-    best_t = top_t[0]
-    best_s = top_s[0]
-    best_dir[:] = top_d[0]
+            if t < best_t:
+                best_t = t
+                best_s = s
+                best_dir[:] = dirs[k]
     if not np.isfinite(best_t):
         out_dir[:] = 0.0
         return np.inf, inside
@@ -337,22 +345,8 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u
     e1 = np.zeros(dim)
     e2 = np.zeros(dim)
     if dim == 3:
-        # tangent basis
-        a = 0 if abs(best_dir[0]) < 0.9 else 1
-        helper = np.zeros(3)
-        helper[a] = 1.0
-        dot = helper[0] * best_dir[0] + helper[1] * best_dir[1] + helper[2] * best_dir[2]
-        for j in range(3):
-            e1[j] = helper[j] - dot * best_dir[j]
-        n1 = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
-        for j in range(3):
-            e1[j] /= n1
-        e2[0] = best_dir[1] * e1[2] - best_dir[2] * e1[1]
-        e2[1] = best_dir[2] * e1[0] - best_dir[0] * e1[2]
-        e2[2] = best_dir[0] * e1[1] - best_dir[1] * e1[0]
-    else:
-        e1[0] = -best_dir[1]
-        e1[1] = best_dir[0]
+        e1[0 if abs(best_dir[0]) < 0.9 else 1] = 1.0  # any axis not along the direction
+    _tangent_basis(best_dir, e1, e2)
     step = 0.05
     nsteps = 16 if dim == 3 else 2
     budget = 240
@@ -378,19 +372,7 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u
                 # re-orthonormalise the tangent basis around the new direction
                 for j in range(dim):
                     best_dir[j] = trial[j]
-                if dim == 3:
-                    d1 = e1[0] * best_dir[0] + e1[1] * best_dir[1] + e1[2] * best_dir[2]
-                    for j in range(3):
-                        e1[j] -= d1 * best_dir[j]
-                    n1 = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
-                    for j in range(3):
-                        e1[j] /= n1
-                    e2[0] = best_dir[1] * e1[2] - best_dir[2] * e1[1]
-                    e2[1] = best_dir[2] * e1[0] - best_dir[0] * e1[2]
-                    e2[2] = best_dir[0] * e1[1] - best_dir[1] * e1[0]
-                else:
-                    e1[0] = -best_dir[1]
-                    e1[1] = best_dir[0]
+                _tangent_basis(best_dir, e1, e2)
                 improved = True
                 break
         if not improved:

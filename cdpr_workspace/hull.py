@@ -28,7 +28,7 @@ from .sphere import circle_directions, octahedron_sphere, solid_angles
 
 
 @njit(cache=True)
-def hull_radii(shifted, exps, tdeg, directions, minor_index, sign, radii, owners):
+def hull_radii(shifted, exps, tdeg, directions, minor_index, sign, radii):
     """Radius (scaled units) of the first closure exit along every direction from the origin of `shifted`."""
     nminors = shifted.shape[0]
     ray = np.empty((nminors, 4))
@@ -38,9 +38,7 @@ def hull_radii(shifted, exps, tdeg, directions, minor_index, sign, radii, owners
     values = np.empty(nminors)
     for k in range(directions.shape[0]):
         ray_coefficients(shifted, exps, tdeg, directions[k], mono, ray)
-        t, who = first_crossing(ray, minor_index, sign, True, roots, owner, values)
-        radii[k] = t
-        owners[k] = who
+        radii[k] = first_crossing(ray, minor_index, sign, True, roots, owner, values)[0]
 
 
 @dataclass(frozen=True)
@@ -65,18 +63,18 @@ class Hull:
 
 
 @njit(cache=True)
-def _cast_from(coeffs, pa, pb, pg, pf, exps, tdeg, directions, minor_index, sign, u0, radii, owners):
+def _cast_from(coeffs, pa, pb, pg, pf, exps, tdeg, directions, minor_index, sign, u0, radii):
     shifted = np.empty_like(coeffs)
     taylor_shift(coeffs, pa, pb, pg, pf, u0, shifted)
-    hull_radii(shifted, exps, tdeg, directions, minor_index, sign, radii, owners)
+    hull_radii(shifted, exps, tdeg, directions, minor_index, sign, radii)
 
 
-def cast_hull(polys, shift_tables, exps, tdeg, minor_index, sign, u0: np.ndarray, directions: np.ndarray):
-    """Scaled radii and owning minors of the first exit along each direction from scaled centre u0."""
+def cast_hull(polys, minor_index, sign, u0: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Scaled radius of the first exit along each direction from scaled centre u0."""
+    basis = polys.basis
     radii = np.empty(directions.shape[0])
-    owners = np.empty(directions.shape[0], dtype=np.int64)
-    _cast_from(polys.coeffs, *shift_tables, exps, tdeg, directions, minor_index, sign, u0, radii, owners)
-    return radii, owners
+    _cast_from(polys.coeffs, *basis.shift, basis.exponents, basis.tdeg, directions, minor_index, sign, u0, radii)
+    return radii
 
 
 def hull_directions(dim: int, subdivisions: int, planar_rays: int):

@@ -7,6 +7,7 @@ swap of a reference.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -16,7 +17,6 @@ from .closure import clear_slack, closure_of_values, side_tables
 from .errors import PoseError
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
 from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
-from .rays import shift_tables, total_degrees
 from .robot import Robot
 from .rotation import planar_yaw
 
@@ -39,13 +39,21 @@ class WorkspaceModel:
     polys: BoundaryPolynomials
     minor_index: np.ndarray
     sign: np.ndarray
-    shift: tuple
-    tdeg: np.ndarray
     hull: Hull
 
     @property
     def dim(self) -> int:
         return self.robot.dim
+
+    @property
+    def shift(self) -> tuple:
+        """Taylor-shift tables of the polynomial basis."""
+        return self.polys.basis.shift
+
+    @property
+    def tdeg(self) -> np.ndarray:
+        """Total degree of each monomial of the basis."""
+        return self.polys.basis.tdeg
 
     @property
     def valid(self) -> bool:
@@ -65,18 +73,20 @@ class WorkspaceModel:
         pts = np.asarray(points, dtype=float)
         return (pts - self.robot.frame_center) / self.robot.frame_scale
 
-    def minor_values(self, points) -> np.ndarray:
-        """Boundary polynomial values (npts x nminors) at positions in metres."""
-        pts = np.ascontiguousarray(np.atleast_2d(self.to_scaled(points)))
-        out = np.empty((pts.shape[0], self.polys.coeffs.shape[0]))
-        evaluate_polynomials(self.polys.coeffs, self.polys.basis.exponents, pts, out)
-        return out
-
-    def contains(self, points) -> np.ndarray:
-        """Wrench closure of each position (metres), from the polynomial signs."""
+    def _scaled_values(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(scaled points, polynomial values) for positions in metres."""
         pts = np.ascontiguousarray(np.atleast_2d(self.to_scaled(points)))
         values = np.empty((pts.shape[0], self.polys.coeffs.shape[0]))
         evaluate_polynomials(self.polys.coeffs, self.polys.basis.exponents, pts, values)
+        return pts, values
+
+    def minor_values(self, points) -> np.ndarray:
+        """Boundary polynomial values (npts x nminors) at positions in metres."""
+        return self._scaled_values(points)[1]
+
+    def contains(self, points) -> np.ndarray:
+        """Wrench closure of each position (metres), from the polynomial signs."""
+        pts, values = self._scaled_values(points)
         out = np.empty(values.shape[0], dtype=np.bool_)
         closure_of_values(values, self.minor_index, self.sign, out)
         clear_slack(self.polys.cs, pts, out)  # a zero-length cable exerts no force
@@ -103,12 +113,9 @@ def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DE
         planar_yaw(rot)  # rejects tilted orientations with a clear message
     polys = identify(robot, rot)
     minor_index, sign = side_tables(robot.num_cables, robot.pattern.dof)
-    exps = polys.basis.exponents
-    shift = shift_tables(tuple(map(tuple, exps.tolist())))
-    tdeg = total_degrees(exps)
     directions, mesh = hull_directions(robot.dim, subdivisions, planar_rays)
     triangles = mesh.triangles if mesh is not None else np.zeros((0, 2), dtype=np.int64)
-    partial = WorkspaceModel(robot, rot, polys, minor_index, sign, shift, tdeg, None)  # type: ignore[arg-type]
+    partial = WorkspaceModel(robot, rot, polys, minor_index, sign, None)  # type: ignore[arg-type]
     c0 = robot.frame_center
     if polys.rank_deficient:
         given = c0 if center is None else check_position(robot, center)
@@ -139,8 +146,8 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
     """Cast and measure the hull from a centre known to be inside (coefficients already identified)."""
     robot, polys = model.robot, model.polys
     directions, mesh = hull_directions(robot.dim, subdivisions, planar_rays)
-    radii_scaled, _ = cast_hull(polys, model.shift, polys.basis.exponents, model.tdeg, model.minor_index,
-                                model.sign, np.ascontiguousarray(model.to_scaled(center_m)), directions)
+    radii_scaled = cast_hull(polys, model.minor_index, model.sign,
+                             np.ascontiguousarray(model.to_scaled(center_m)), directions)
     bounded = bool(np.all(np.isfinite(radii_scaled)))
     s = robot.frame_scale
     radii = np.minimum(radii_scaled, UNBOUNDED_RADIUS) * s
@@ -153,8 +160,7 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
 
 
 def _with_hull(model: WorkspaceModel, hull: Hull) -> WorkspaceModel:
-    return WorkspaceModel(model.robot, model.rotation, model.polys, model.minor_index, model.sign,
-                          model.shift, model.tdeg, hull)
+    return dataclasses.replace(model, hull=hull)
 
 
 def _choose_center(model: WorkspaceModel):

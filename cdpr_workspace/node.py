@@ -102,7 +102,6 @@ class WorkspaceNode(Node):
         self._hull_topology = None
         self._last_hull_pub = -math.inf
         self._warn_times: dict[str, float] = {}
-        self.published = 0
 
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -190,7 +189,6 @@ class WorkspaceNode(Node):
         now = self.get_clock().now().nanoseconds * 1e-9
         out = distance_message(answer, stamp_msg, self._param("frame_id"), now, self._param("pose_timeout_s"))
         self.distance_pub.publish(out)
-        self.published += 1
         self._publish_hull()
 
     # -- hull and volume --------------------------------------------------

@@ -12,15 +12,14 @@ from __future__ import annotations
 
 import functools
 import itertools
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from .patterns import MotionPattern
-from .structure import (PATTERN_CODE, basis_tables_for, fill_structure, minor_subsets, minors_at_points,
-                        oriented_columns)
+from .rays import shift_tables, total_degrees
+from .structure import PATTERN_CODE, basis_tables_for, minor_subsets_for, minors_at_points, oriented_columns
 
 #: Stencil step in scaled units (1 = half the anchors' extent): the paper's
 #: +-1, +-2 m for a robot about 4 m wide.
@@ -48,6 +47,8 @@ class PolynomialBasis:
     exponents: np.ndarray      # (nmono, 3) int64, z exponent 0 for planar
     stencil: np.ndarray        # (nmono, dim) scaled sample positions
     vandermonde_inv: np.ndarray  # (nmono, nmono)
+    shift: tuple               # Taylor-shift tables (see `rays.shift_tables`)
+    tdeg: np.ndarray           # total degree of each monomial
 
     @property
     def size(self) -> int:
@@ -78,7 +79,7 @@ def basis_for(pattern: MotionPattern) -> PolynomialBasis:
     stencil = stencil * STENCIL_STEP
     vander = monomials_at(exps, stencil)
     return PolynomialBasis(dim, degree, exps, np.ascontiguousarray(stencil),
-                           np.ascontiguousarray(np.linalg.inv(vander)))
+                           np.ascontiguousarray(np.linalg.inv(vander)), shift_tables(exps), total_degrees(exps))
 
 
 @njit(cache=True)
@@ -111,7 +112,7 @@ def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, vin
     ns = stencil.shape[0]
     nminors = subsets.shape[0]
     values = np.empty((ns, nminors))
-    minors_at_points(cs, bs, projection, code, dof, stencil, subsets, tables, values)
+    largest_column = minors_at_points(cs, bs, projection, code, dof, stencil, subsets, tables, values)
     nmono = vinv.shape[0]
     for s in range(nminors):
         for a in range(nmono):
@@ -121,17 +122,7 @@ def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, vin
             out[s, a] = acc
     # identically zero minors: every sample value is negligible against the Hadamard bound
     # (product of column norms, which are O(1) in the scaled frame)
-    m = cs.shape[0]
-    bound = 0.0
-    mat = np.empty((dof, m))
-    for k in range(ns):
-        fill_structure(cs, bs, projection, code, stencil[k], mat)
-        for j in range(m):
-            norm = 0.0
-            for i in range(dof):
-                norm += mat[i, j] * mat[i, j]
-            bound = max(bound, math.sqrt(norm))
-    bound = bound ** dof
+    bound = largest_column ** dof
     for s in range(nminors):
         big = 0.0
         for k in range(ns):
@@ -187,10 +178,3 @@ def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
                     basis_tables_for(robot.num_cables, pattern.dof), basis.vandermonde_inv, coeffs, zero)
     return BoundaryPolynomials(pattern, basis, subsets, coeffs, zero, cs, bs, projection)
 
-
-@functools.lru_cache(maxsize=None)
-def minor_subsets_for(num_cables: int, dof: int) -> np.ndarray:
-    """Cached `minor_subsets` (read-only)."""
-    out = minor_subsets(num_cables, dof)
-    out.setflags(write=False)
-    return out

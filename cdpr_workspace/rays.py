@@ -11,7 +11,6 @@ test differs from the status at the origin.
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -28,10 +27,8 @@ DEGREE_DROP_TOL = 1e-13
 ROOT_MERGE_TOL = 1e-7
 
 
-@functools.lru_cache(maxsize=None)
-def shift_tables(exps_key: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def shift_tables(exps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pairs (alpha, beta <= alpha) with gamma = alpha - beta and prod C(alpha_j, beta_j)."""
-    exps = np.array(exps_key, dtype=np.int64)
     lookup = {tuple(e): i for i, e in enumerate(exps.tolist())}
     pa, pb, pg, pf = [], [], [], []
     for ia, alpha in enumerate(exps.tolist()):

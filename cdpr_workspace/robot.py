@@ -141,7 +141,6 @@ def robot_from_dict(data: Any) -> Robot:
     dims = {v.size for v in anchors + platform}
     if len(dims) != 1:
         raise RobotFileError("all `a` and `b` vectors must have the same length: 2 for planar, 3 for spatial robots")
-    dim = dims.pop()
     pattern = None
     if data.get("motion_pattern") is not None:
         try:

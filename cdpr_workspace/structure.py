@@ -35,6 +35,14 @@ def minor_subsets(num_cables: int, dof: int) -> np.ndarray:
     return np.array(list(itertools.combinations(range(num_cables), dof)), dtype=np.int64)
 
 
+@functools.lru_cache(maxsize=None)
+def minor_subsets_for(num_cables: int, dof: int) -> np.ndarray:
+    """Cached `minor_subsets` (read-only)."""
+    out = minor_subsets(num_cables, dof)
+    out.setflags(write=False)
+    return out
+
+
 @njit(cache=True)
 def fill_structure(cs, bs, projection, code, u, out):
     """Fill `out` (n x m) with the scaled structure matrix at scaled position u."""
@@ -123,7 +131,8 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, out
     """Minors at many scaled positions: out[p, s] for point p and subset s.
 
     `tables` = (ks, rows, cols, signs) from `basis_minor_tables`, or arrays of
-    length 0 to compute every minor by its own LU.
+    length 0 to compute every minor by its own LU.  Returns the largest column
+    norm met (the scale of the Hadamard bound of every minor).
     """
     m = cs.shape[0]
     mat = np.empty((dof, m))
@@ -131,12 +140,19 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, out
     lu = np.empty((dof, dof))
     rhs = np.empty((dof, max(m - dof, 1)))
     ks, rows, cols, signs = tables
+    largest = 0.0
     for p in range(points.shape[0]):
         fill_structure(cs, bs, projection, code, points[p], mat)
+        for j in range(m):
+            norm = 0.0
+            for i in range(dof):
+                norm += mat[i, j] * mat[i, j]
+            largest = max(largest, norm)
         if ks.shape[0] > 0:
             minors_via_basis(mat, ks, rows, cols, signs, subsets, lu, rhs, work, out[p])
         else:
             minors_of(mat, subsets, work, out[p])
+    return math.sqrt(largest)
 
 
 @njit(cache=True)

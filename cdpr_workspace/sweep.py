@@ -46,12 +46,12 @@ def sweep(robot, orientations, subdivisions: int = DEFAULT_SUBDIVISIONS, progres
                   flush=True)
     if progress:
         print(file=sys.stderr)
-    inter = intersection(models)
+    inter = intersection(models, subdivisions)
     return {"robot": robot.name, "rows": rows, "intersection_volume": inter["volume"],
             "intersection_center": inter["center"], "intersection_message": inter["message"]}
 
 
-def intersection(models) -> dict:
+def intersection(models, subdivisions: int = DEFAULT_SUBDIVISIONS) -> dict:
     """Star-shaped intersection of several orientations' workspaces from one common centre."""
     centre = None
     for model in models:
@@ -62,23 +62,15 @@ def intersection(models) -> dict:
         return {"volume": 0.0, "center": None,
                 "message": "no common centre inside every orientation's workspace: the intersection is empty "
                            "or too small to find"}
-    hulls = [hull_at(m, centre, subdivisions=_level(models[0])) for m in models]
+    hulls = [hull_at(m, centre, subdivisions=subdivisions) for m in models]
     radii = np.min(np.vstack([h.radii for h in hulls]), axis=0)
     first = hulls[0]
     if first.planar:
         hull = measure_planar(centre, first.directions, radii, True, "intersection")
     else:
-        hull = measure_spatial(centre, first.directions, radii, octahedron_sphere(_level(models[0])), True,
+        hull = measure_spatial(centre, first.directions, radii, octahedron_sphere(subdivisions), True,
                                "intersection")
     return {"volume": hull.volume, "center": centre.tolist(), "message": "star-shaped from the common centre"}
-
-
-def _level(model) -> int:
-    n = model.hull.directions.shape[0]
-    level = 0
-    while 4 ** (level + 1) + 2 < n:
-        level += 1
-    return level
 
 
 def plot_sweep(result: dict, path: str) -> None:

@@ -11,7 +11,7 @@ from cdpr_workspace.robot import load_robot
 from cdpr_workspace.rotation import rpy_to_matrix
 from cdpr_workspace.structure import basis_minor_tables, minor_subsets, minors_at_points, no_basis_tables
 
-from conftest import BUNDLED, CONFIG, ROOT, structure_matrix_metres
+from conftest import BUNDLED, CONFIG, structure_matrix_metres
 
 ORIENTATIONS = [(0, 0, 0), (0.05, -0.03, 0.1), (-0.1, 0.08, -0.2)]
 VARIANTS = [(1.0, 0.0), (1.0, 1000.0), (50.0 / 4.0, 0.0), (0.5 / 4.0, -3.0)]  # scale, offset

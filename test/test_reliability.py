@@ -81,9 +81,12 @@ def test_publisher_dies_and_comes_back(timer_node):
     for _ in range(5):
         pub2.publish(_pose(second, (2.0, 1.4, 0.9)))
         time.sleep(0.02)
-    assert h.wait_for(lambda: not h.got[-1].stale and abs(h.got[-1].nearest.x - 2.0) < 5)
-    n = np.array([h.got[-1].nearest.x, h.got[-1].nearest.y, h.got[-1].nearest.z])
-    assert np.linalg.norm(n - [2.0, 1.4, 0.9]) == pytest.approx(abs(h.got[-1].distance))
+    def answers_new_pose():
+        m = h.got[-1]
+        n = np.array([m.nearest.x, m.nearest.y, m.nearest.z])
+        return not m.stale and abs(np.linalg.norm(n - [2.0, 1.4, 0.9]) - abs(m.distance)) < 1e-9
+
+    assert h.wait_for(answers_new_pose)
     h.executor.remove_node(second)
     second.destroy_node()
 
