@@ -20,13 +20,15 @@ Positive inside, negative outside.  All in scaled units inside the kernel.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from .closure import PINCH_TOL, is_closure, min_cable_length
-from .rays import first_crossing, ray_coefficients, taylor_shift
+from .model import check_position
+from .monomials import derivative_rows
+from .rays import ROOT_MERGE_TOL, first_crossing, ray_coefficients, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
 #: Octahedron level of the first ray scan (66 directions).
@@ -34,17 +36,26 @@ SCAN_LEVEL = 1
 #: Rays of the first scan for planar robots.
 SCAN_RAYS_PLANAR = 36
 #: Surfaces nearest the best hit tried as faces, edges and corners.
-CANDIDATE_SURFACES = 5
+CANDIDATE_SURFACES = 4
 #: After a verified face foot point, other faces are projected onto only when their
 #: first-order distance is below this multiple of the best distance so far.
 FACE_SKIP_FACTOR = 1.5
+#: Gauss-Newton steps of one projection (quadratic convergence needs 4 to 6 from a near start).
+PROJECTION_ITERATIONS = 25
+#: A ray meets a projected foot point when its hit is this close (scaled units, relative):
+#: twice the root-merge tolerance, since roots closer than that are not told apart.
+VERIFY_TOL = 2.0 * ROOT_MERGE_TOL
+#: Scan hits up to this multiple of the best so far are kept as their surface's own seed.
+SEED_SLACK = 1.25
 #: Hull vertices nearest the query point whose directions join the scan.
-NEAREST_HULL_VERTICES = 8
+NEAREST_HULL_VERTICES = 4
 
 
-@dataclass(frozen=True)
-class DistanceResult:
-    """Signed distance (m), inside flag, nearest boundary point (m) and unit direction to it."""
+class DistanceResult(NamedTuple):
+    """Signed distance (m), inside flag, nearest boundary point (m) and unit direction to it.
+
+    A named tuple: built once per query at control rate, it must cost next to nothing.
+    """
 
     distance: float
     inside: bool
@@ -54,60 +65,69 @@ class DistanceResult:
 
 
 @njit(cache=True)
-def _cast(shifted, exps, tdeg, direction, minor_index, sign, status0, ray, mono, roots, owner, values):
-    ray_coefficients(shifted, exps, tdeg, direction, mono, ray)
-    return first_crossing(ray, minor_index, sign, status0, roots, owner, values)
+def _cast(shifted, tree, tdeg, direction, minor_index, sign, status0, ray, mono, roots, owner, values, limit):
+    """First boundary crossing before `limit` along one direction from the query point."""
+    ray_coefficients(shifted, tree, tdeg, direction, mono, ray)
+    return first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit)
 
 
 @njit(cache=True)
-def _gradient_value(shifted, exps, w, s, grad):
-    """Value and gradient of shifted polynomial s at offset w (from the query point)."""
+def _monomial_jet(tree, w, mono, dmono):
+    """Every monomial of the basis and its partial derivatives at offset w, shared by all surfaces.
+
+    mono[k] = w^alpha_k, dmono[k, j] = d mono[k] / d w_j, by the product rule along the
+    monomial tree (see `monomials.monomial_tree`).
+    """
     dim = w.shape[0]
-    value = 0.0
+    mono[0] = 1.0
     for j in range(dim):
+        dmono[0, j] = 0.0
+    for k in range(1, tree.shape[0]):
+        parent = tree[k, 0]
+        var = tree[k, 1]
+        mono[k] = mono[parent] * w[var]
+        for j in range(dim):
+            dmono[k, j] = dmono[parent, j] * w[var]
+        dmono[k, var] += mono[parent]
+
+
+@njit(cache=True)
+def _value_gradient(shifted, s, mono, dmono, grad):
+    """Value and gradient of shifted polynomial s from a monomial jet (see `_monomial_jet`)."""
+    value = 0.0
+    for j in range(grad.shape[0]):
         grad[j] = 0.0
-    for k in range(exps.shape[0]):
+    for k in range(mono.shape[0]):
         c = shifted[s, k]
         if c == 0.0:
             continue
-        term = 1.0
-        for j in range(dim):
-            for _ in range(exps[k, j]):
-                term *= w[j]
-        value += c * term
-        for j in range(dim):
-            e = exps[k, j]
-            if e == 0:
-                continue
-            d = c * e
-            for i in range(dim):
-                p = exps[k, i] - (1 if i == j else 0)
-                for _ in range(p):
-                    d *= w[i]
-            grad[j] += d
+        value += c * mono[k]
+        for j in range(grad.shape[0]):
+            grad[j] += c * dmono[k, j]
     return value
 
 
 @njit(cache=True)
-def _project_direction(shifted, exps, surfaces, count, start, out_dir):
+def _project_direction(shifted, tree, surfaces, count, start, cap, out_dir, jet, scratch):
     """Direction from the query point (origin) to the nearest point on the intersection of
     `count` (1 to dim) polynomial surfaces near `start`: face, edge or corner.
-    Returns the distance to that point (0 when the iteration failed).
+    Returns the distance to that point, or 0 when the iteration failed or the point is
+    farther than `cap` (it could not improve on a known hit, so it is not worth a ray).
 
     Gauss-Newton: each step projects the origin onto the intersection of the tangent
-    planes at the current point, q = G^T (G G^T)^-1 (G q - f).
+    planes at the current point, q = G^T (G G^T)^-1 (G q - f).  Scratch reused across
+    calls: `jet` = (mono, dmono) of `_monomial_jet`, `scratch` = (q (dim), gradients
+    (3 x dim), values (3), Gram matrix (3 x 3), right-hand side (3)).
     """
+    mono, dmono = jet
+    q, grads, f, gram, rhs = scratch
     dim = start.shape[0]
-    q = start.copy()
-    grads = np.empty((count, dim))
-    f = np.empty(count)
-    g = np.empty(dim)
-    gram = np.empty((count, count))
-    rhs = np.empty(count)
-    for _ in range(25):
+    q[:] = start
+    far = 4.0 * cap * cap
+    for it in range(PROJECTION_ITERATIONS):
+        _monomial_jet(tree, q, mono, dmono)
         for c in range(count):
-            f[c] = _gradient_value(shifted, exps, q, surfaces[c], g)
-            grads[c] = g
+            f[c] = _value_gradient(shifted, surfaces[c], mono, dmono, grads[c])
         for a in range(count):
             acc = -f[a]
             for j in range(dim):
@@ -155,11 +175,17 @@ def _project_direction(shifted, exps, surfaces, count, start, out_dir):
             return 0.0
         if change < 1e-26:
             break
+        if it >= 3:
+            size = 0.0
+            for j in range(dim):
+                size += q[j] * q[j]
+            if size > far:
+                return 0.0  # still wandering twice as far as the best hit: give up early
     norm = 0.0
     for j in range(dim):
         norm += q[j] * q[j]
     norm = math.sqrt(norm)
-    if norm == 0.0 or not np.isfinite(norm):
+    if norm == 0.0 or not np.isfinite(norm) or norm > cap:
         return 0.0
     for j in range(dim):
         out_dir[j] = q[j] / norm
@@ -167,10 +193,59 @@ def _project_direction(shifted, exps, surfaces, count, start, out_dir):
 
 
 @njit(cache=True)
+def _confirm(shifted, tree, tdeg, trial, reach, minor_index, sign, inside, ray, mono, roots, owner, values, best_t,
+             best_s, verified, best_dir):
+    """Cast towards a projected foot point at distance `reach`; returns the updated (best_t, best_s, verified).
+
+    Verified: the ray meets the boundary at the foot point itself (a true local minimum of
+    the distance), and no hit found so far is closer.  Only hits no farther than the best
+    matter, so the cast stops looking just beyond it.
+    """
+    t, s = _cast(shifted, tree, tdeg, trial, minor_index, sign, inside, ray, mono, roots, owner, values,
+                 best_t * (1.0 + 1e-9))
+    exact = abs(t - reach) <= VERIFY_TOL * (1.0 + reach)
+    if t < best_t:
+        best_dir[:] = trial
+        return t, s, exact
+    if exact and t <= best_t * (1.0 + 1e-12):
+        return best_t, best_s, True
+    return best_t, best_s, verified
+
+
+@njit(cache=True)
+def _project_nodal(shifted, s, tree, dindex, dfactor, start, cap, out_dir, jet, scratch, derived, grad, pair):
+    """Like `_project_direction` onto the nodal curve of surface s nearest `start`: where its
+    gradient vanishes.  Of the partial derivatives, the two whose gradients (Hessian rows)
+    at `start` span the largest area are the constraints (the Hessian has rank 2 there).
+    """
+    dim = start.shape[0]
+    derivative_rows(shifted, s, dindex, dfactor, derived)
+    _monomial_jet(tree, start, jet[0], jet[1])
+    hess = scratch[1]
+    for j in range(dim):
+        _value_gradient(derived, j, jet[0], jet[1], grad)
+        hess[j] = grad
+    best = -1.0
+    for a in range(dim):
+        for b in range(a + 1, dim):
+            area = 0.0
+            for i in range(dim):
+                for k in range(i + 1, dim):
+                    area += (hess[a, i] * hess[b, k] - hess[a, k] * hess[b, i]) ** 2
+            if area > best:
+                best = area
+                pair[0] = a
+                pair[1] = b
+    if best <= 0.0:
+        return 0.0
+    return _project_direction(derived, tree, pair, 2, start, cap, out_dir, jet, scratch)
+
+
+@njit(cache=True)
 def _first_order_distance(shifted, s, dim):
     """|f(0)| / |grad f(0)| of shifted polynomial s: first-order distance from the query point.
 
-    The linear monomials are the ones right after the constant (see `monomial_exponents`).
+    The linear monomials are the ones right after the constant (graded order, see `monomials`).
     """
     g = 0.0
     for j in range(1, dim + 1):
@@ -248,13 +323,39 @@ def _directions_to_nearest(points, u, count):
 
 
 @njit(cache=True)
-def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u, scan, hull_points, out_dir, stats):
-    """Core of `signed_distance`: returns (t, inside) in scaled units; direction into out_dir.
+def distance_kernel(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs, hull_points, frame_center,
+                    frame_scale, scan, position, out, stats):
+    """Core of `signed_distance`, from a position in metres to everything in metres.
 
-    `hull_points` (scaled) are known boundary points, the hull centre first: the directions
-    towards the centre and the nearest few of them join the scan.  stats (int64[4]) counts
-    scan rays, projections, projection rays and pattern-search rays.
+    Returns (signed distance, inside, code): code 0 found, 1 no boundary in any direction
+    (distance +-inf), 2 position not finite.  out[0] = nearest boundary point, out[1] = unit
+    direction to it.  `hull_points` (scaled) are known boundary points, the hull centre
+    first: the directions towards the centre and the nearest few of them are cast first, so
+    the fixed scan after them only looks for closer hits (cheap: see `first_crossing`).
+    stats (int64[4]) counts scan rays, projections, projection rays and pattern-search rays.
     """
+    dim = position.shape[0]
+    u = np.empty(dim)
+    for j in range(dim):
+        if not np.isfinite(position[j]):
+            return np.nan, False, 2
+        u[j] = (position[j] - frame_center[j]) / frame_scale
+    t, inside = _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs,
+                                 hull_points, scan, u, out[1], stats)
+    if not np.isfinite(t):
+        out[0] = position
+        out[1] = 0.0
+        return (np.inf if inside else -np.inf), inside, 1
+    dist = t * frame_scale
+    for j in range(dim):
+        out[0, j] = position[j] + dist * out[1, j]
+    return (dist if inside else -dist), inside, 0
+
+
+@njit(cache=True)
+def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs, hull_points, scan,
+                     u, out_dir, stats):
+    """Unsigned distance t (scaled units) and inside flag at scaled u; the direction into out_dir."""
     extra = _directions_to_nearest(hull_points, u, NEAREST_HULL_VERTICES)
     dim = u.shape[0]
     nminors = coeffs.shape[0]
@@ -269,18 +370,28 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u
         out_dir[:] = 0.0
         return 0.0, False
     ray = np.empty((nminors, 4))
-    mono = np.empty(exps.shape[0])
+    nmono = tree.shape[0]
+    mono = np.empty(nmono)
     roots = np.empty(3 * nminors + 3)
     owner = np.empty(3 * nminors + 3, dtype=np.int64)
-    # 1. first scan: the best hit and the surface (minor) it lies on
+    jet = (np.empty(nmono), np.empty((nmono, dim)))
+    scratch = (np.empty(dim), np.empty((3, dim)), np.empty(3), np.empty((3, 3)), np.empty(3))
+    # 1. directions to known boundary points, then the scan: the best hit and the surface (minor) it lies on
+    # each surface's own best hit too (up to SEED_SLACK x the best): its face projection starts there
     best_t = np.inf
     best_s = -1
     best_dir = np.zeros(dim)
+    own_t = np.full(nminors, np.inf)
+    own_dir = np.empty((nminors, dim))
     for set_id in range(2):
-        dirs = scan if set_id == 0 else extra
+        dirs = extra if set_id == 0 else scan
         for k in range(dirs.shape[0]):
-            t, s = _cast(shifted, exps, tdeg, dirs[k], minor_index, sign, inside, ray, mono, roots, owner, values)
+            t, s = _cast(shifted, tree, tdeg, dirs[k], minor_index, sign, inside, ray, mono, roots, owner, values,
+                         SEED_SLACK * best_t)
             stats[0] += 1
+            if t < own_t[s]:
+                own_t[s] = t
+                own_dir[s] = dirs[k]
             if t < best_t:
                 best_t = t
                 best_s = s
@@ -293,8 +404,9 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u
     cand = np.full(CANDIDATE_SURFACES, -1, dtype=np.int64)
     cand_d = np.full(CANDIDATE_SURFACES, np.inf)
     grad = np.empty(dim)
+    _monomial_jet(tree, start, jet[0], jet[1])
     for s in range(nminors):
-        f = _gradient_value(shifted, exps, start, s, grad)
+        f = _value_gradient(shifted, s, jet[0], jet[1], grad)
         g = 0.0
         for j in range(dim):
             g += grad[j] * grad[j]
@@ -321,27 +433,36 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u
                     if count == 1 and i > 0 and verified and _first_order_distance(shifted, cand[i], dim) > \
                             FACE_SKIP_FACTOR * best_t:
                         continue  # this face is clearly farther than a verified foot point
-                    reach = _project_direction(shifted, exps, combo, count, start, trial)
+                    origin = start
+                    if count == 1 and own_t[cand[i]] < np.inf:
+                        origin = own_dir[cand[i]] * own_t[cand[i]]
+                    reach = _project_direction(shifted, tree, combo, count, origin, best_t * (1.0 + 1e-9), trial, jet,
+                                               scratch)
                     stats[1] += 1
                     if reach > 0.0:
                         stats[2] += 1
-                        t, s = _cast(shifted, exps, tdeg, trial, minor_index, sign, inside, ray, mono, roots,
-                                     owner, values)
-                        exact = abs(t - reach) <= 1e-9 * (1.0 + reach)
-                        if t < best_t:
-                            best_t = t
-                            best_s = s
-                            best_dir[:] = trial
-                            verified = exact
-                        elif exact and t <= best_t * (1.0 + 1e-12):
-                            verified = True
-                        # exact: the ray meets the boundary at the projected point, a true local minimum
+                        best_t, best_s, verified = _confirm(shifted, tree, tdeg, trial, reach, minor_index, sign,
+                                                            inside, ray, mono, roots, owner, values, best_t, best_s,
+                                                            verified, best_dir)
         if verified:
             break
+    if not verified:
+        # 3. nodal curves: two sheets of one minor's surface crossing (a factored minor, as when
+        # four cables lie in one plane); there the surface is singular and the edge projection
+        # above cannot see it, but the two partial derivatives that vary most vanish on it
+        derived = np.empty((dim, nmono))
+        for i in range(nc):
+            reach = _project_nodal(shifted, cand[i], tree, dindex, dfactor, start, best_t * (1.0 + 1e-9), trial, jet,
+                                   scratch, derived, grad, combo)
+            stats[1] += 1
+            if reach > 0.0:
+                stats[2] += 1
+                best_t, best_s, verified = _confirm(shifted, tree, tdeg, trial, reach, minor_index, sign, inside, ray,
+                                                    mono, roots, owner, values, best_t, best_s, verified, best_dir)
     if verified:
         out_dir[:] = best_dir
         return best_t, inside
-    # 3. pattern search on the sphere around the best direction (edges and corners the projection missed)
+    # 4. pattern search on the sphere around the best direction (edges and corners the projection missed)
     e1 = np.zeros(dim)
     e2 = np.zeros(dim)
     if dim == 3:
@@ -365,7 +486,8 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u
                 trial[j] /= norm
             budget -= 1
             stats[3] += 1
-            t, s = _cast(shifted, exps, tdeg, trial, minor_index, sign, inside, ray, mono, roots, owner, values)
+            t, s = _cast(shifted, tree, tdeg, trial, minor_index, sign, inside, ray, mono, roots, owner, values,
+                         best_t)
             if t < best_t:
                 best_t = t
                 best_s = s
@@ -381,31 +503,24 @@ def distance_kernel(coeffs, pa, pb, pg, pf, exps, tdeg, minor_index, sign, cs, u
     return best_t, inside
 
 
-def scan_directions(dim: int) -> np.ndarray:
-    """Directions of the first ray scan."""
-    return circle_directions(SCAN_RAYS_PLANAR) if dim == 2 else octahedron_sphere(SCAN_LEVEL).directions
+#: Directions of the first ray scan, by dimension.
+SCAN_DIRECTIONS = {2: circle_directions(SCAN_RAYS_PLANAR), 3: octahedron_sphere(SCAN_LEVEL).directions}
 
 
 def signed_distance(model, position, stats=None) -> DistanceResult:
     """Signed distance (m) from `position` (m) to the workspace boundary at the model's orientation.
 
-    `stats` (optional int64[4]) accumulates the work done (see `distance_kernel`).
+    `stats` (optional int64[4]) accumulates the work done (see `distance_kernel`).  The
+    arrays of the model come as one prepared tuple (`WorkspaceModel.query_tables`), so a
+    query costs one Numba call and two small arrays besides the kernel itself.
     """
-    from .model import check_position
-
-    robot = model.robot
-    pos = check_position(robot, position)
-    u = np.ascontiguousarray(model.to_scaled(pos))
-    direction = np.zeros(robot.dim)
-    stats = np.zeros(4, dtype=np.int64) if stats is None else stats
-    t, inside = distance_kernel(model.polys.coeffs, *model.shift, model.polys.basis.exponents, model.tdeg,
-                                model.minor_index, model.sign, model.polys.cs, u, scan_directions(robot.dim),
-                                model.boundary_points, direction,
-                                stats)
-    if not np.isfinite(t):
-        return DistanceResult(math.inf if inside else -math.inf, bool(inside), pos.copy(), direction, False)
-    dist = t * robot.frame_scale
-    nearest = pos + dist * direction
-    return DistanceResult(dist if inside else -dist, bool(inside), nearest, direction.copy(), True)
-
-
+    dim = model.robot.dim
+    pos = np.asarray(position, dtype=np.float64)
+    if pos.shape != (dim,):
+        pos = check_position(model.robot, position)  # reshapes, or names what is wrong
+    out = np.empty((2, dim))
+    dist, inside, code = distance_kernel(*model.query_tables, SCAN_DIRECTIONS[dim], pos, out,
+                                         np.zeros(4, dtype=np.int64) if stats is None else stats)
+    if code == 2:
+        check_position(model.robot, pos)  # raises the error that names the bad coordinate
+    return DistanceResult(dist, inside, out[0], out[1], code == 0)

@@ -28,17 +28,17 @@ from .sphere import circle_directions, octahedron_sphere, solid_angles
 
 
 @njit(cache=True)
-def hull_radii(shifted, exps, tdeg, directions, minor_index, sign, radii):
+def hull_radii(shifted, tree, tdeg, directions, minor_index, sign, radii):
     """Radius (scaled units) of the first closure exit along every direction from the origin of `shifted`."""
     nminors = shifted.shape[0]
     ray = np.empty((nminors, 4))
-    mono = np.empty(exps.shape[0])
+    mono = np.empty(tree.shape[0])
     roots = np.empty(3 * nminors + 3)
     owner = np.empty(3 * nminors + 3, dtype=np.int64)
     values = np.empty(nminors)
     for k in range(directions.shape[0]):
-        ray_coefficients(shifted, exps, tdeg, directions[k], mono, ray)
-        radii[k] = first_crossing(ray, minor_index, sign, True, roots, owner, values)[0]
+        ray_coefficients(shifted, tree, tdeg, directions[k], mono, ray)
+        radii[k] = first_crossing(ray, minor_index, sign, True, roots, owner, values, np.inf)[0]
 
 
 @dataclass(frozen=True)
@@ -63,17 +63,17 @@ class Hull:
 
 
 @njit(cache=True)
-def _cast_from(coeffs, pa, pb, pg, pf, exps, tdeg, directions, minor_index, sign, u0, radii):
+def _cast_from(coeffs, pa, pb, pg, pf, tree, tdeg, directions, minor_index, sign, u0, radii):
     shifted = np.empty_like(coeffs)
     taylor_shift(coeffs, pa, pb, pg, pf, u0, shifted)
-    hull_radii(shifted, exps, tdeg, directions, minor_index, sign, radii)
+    hull_radii(shifted, tree, tdeg, directions, minor_index, sign, radii)
 
 
 def cast_hull(polys, minor_index, sign, u0: np.ndarray, directions: np.ndarray) -> np.ndarray:
     """Scaled radius of the first exit along each direction from scaled centre u0."""
     basis = polys.basis
     radii = np.empty(directions.shape[0])
-    _cast_from(polys.coeffs, *basis.shift, basis.exponents, basis.tdeg, directions, minor_index, sign, u0, radii)
+    _cast_from(polys.coeffs, *basis.shift, basis.tree, basis.tdeg, directions, minor_index, sign, u0, radii)
     return radii
 
 

@@ -26,6 +26,10 @@ DEFAULT_PLANAR_RAYS = 360
 #: A hull centre must have every minor at least this large (relative to its coefficients).
 CENTER_MARGIN = 1e-6
 
+#: Hull vertices kept as distance seeds: octahedron level 3 (spatial), and planar.
+SEED_VERTICES = 258
+SEED_VERTICES_PLANAR = 90
+
 #: Rays that never leave the workspace are capped at this radius (scaled units).
 UNBOUNDED_RADIUS = 10.0
 
@@ -62,11 +66,30 @@ class WorkspaceModel:
 
     @functools.cached_property
     def boundary_points(self) -> np.ndarray:
-        """Hull centre then hull vertices, in the scaled frame (empty when there is no hull)."""
+        """Hull centre then up to `SEED_VERTICES` hull vertices, in the scaled frame (empty when
+        there is no hull): seeds of the distance queries, whose cost must not grow with the
+        hull's subdivisions.  Spatial hulls give their first vertices (the octahedron levels are
+        nested, so these are the vertices of a coarser level), planar ones every k-th vertex.
+        """
         if self.hull is None or not self.hull.center_inside:
             return np.zeros((0, self.dim))
-        pts = np.vstack([self.hull.center, self.hull.vertices])
+        verts = self.hull.vertices
+        if self.dim == 3:
+            verts = verts[:SEED_VERTICES]
+        else:
+            verts = verts[::-(-len(verts) // SEED_VERTICES_PLANAR)]
+        pts = np.vstack([self.hull.center, verts])
         return np.ascontiguousarray(self.to_scaled(pts))
+
+    @functools.cached_property
+    def query_tables(self) -> tuple:
+        """The model's arrays a distance query needs, in kernel argument order, built once.
+
+        (coefficients, 4 Taylor-shift tables, monomial tree, degrees, 2 derivative tables,
+        minor index, signs, scaled cable centres, boundary points, frame centre, frame scale).
+        """
+        return (self.polys.coeffs, *self.shift, self.polys.basis.tree, self.tdeg, *self.polys.basis.derivative,
+                self.minor_index, self.sign, self.polys.cs, self.boundary_points, self.robot.frame_center, float(self.robot.frame_scale))
 
     def to_scaled(self, points) -> np.ndarray:
         """Metres -> scaled frame."""
@@ -77,7 +100,7 @@ class WorkspaceModel:
         """(scaled points, polynomial values) for positions in metres."""
         pts = np.ascontiguousarray(np.atleast_2d(self.to_scaled(points)))
         values = np.empty((pts.shape[0], self.polys.coeffs.shape[0]))
-        evaluate_polynomials(self.polys.coeffs, self.polys.basis.exponents, pts, values)
+        evaluate_polynomials(self.polys.coeffs, self.polys.basis.tree, pts, values)
         return pts, values
 
     def minor_values(self, points) -> np.ndarray:

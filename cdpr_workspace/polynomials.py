@@ -11,14 +11,13 @@ of the stencil's Vandermonde matrix.
 from __future__ import annotations
 
 import functools
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from .patterns import MotionPattern
-from .rays import shift_tables, total_degrees
+from .monomials import derivative_tables, monomial_exponents, monomial_tree, monomials_at, monomial_values, shift_tables, total_degrees
 from .structure import PATTERN_CODE, basis_tables_for, minor_subsets_for, minors_at_points, oriented_columns
 
 #: Stencil step in scaled units (1 = half the anchors' extent): the paper's
@@ -49,20 +48,12 @@ class PolynomialBasis:
     vandermonde_inv: np.ndarray  # (nmono, nmono)
     shift: tuple               # Taylor-shift tables (see `rays.shift_tables`)
     tdeg: np.ndarray           # total degree of each monomial
+    tree: np.ndarray           # (nmono, 2) parent monomial and variable (see `monomial_tree`)
+    derivative: tuple          # (index, factor) tables of d/du_j (see `derivative_tables`)
 
     @property
     def size(self) -> int:
         return self.exponents.shape[0]
-
-
-def monomial_exponents(dim: int, degree: int) -> np.ndarray:
-    """Exponents of all monomials of total degree <= `degree`, by degree then lexicographically."""
-    rows = []
-    for total in range(degree + 1):
-        for e in itertools.product(range(total, -1, -1), repeat=dim):
-            if sum(e) == total:
-                rows.append(tuple(e) + (0,) * (3 - dim))
-    return np.array(rows, dtype=np.int64)
 
 
 @functools.lru_cache(maxsize=None)
@@ -77,30 +68,11 @@ def basis_for(pattern: MotionPattern) -> PolynomialBasis:
     else:
         stencil = np.vstack([np.zeros(dim), np.eye(dim)])
     stencil = stencil * STENCIL_STEP
-    vander = monomials_at(exps, stencil)
+    tree = monomial_tree(exps)
+    vander = monomials_at(tree, stencil)
     return PolynomialBasis(dim, degree, exps, np.ascontiguousarray(stencil),
-                           np.ascontiguousarray(np.linalg.inv(vander)), shift_tables(exps), total_degrees(exps))
-
-
-@njit(cache=True)
-def monomial_values(exps, u, out):
-    """Values of all monomials at scaled position u (2 or 3 coordinates)."""
-    dim = u.shape[0]
-    for k in range(exps.shape[0]):
-        v = 1.0
-        for j in range(dim):
-            e = exps[k, j]
-            for _ in range(e):
-                v *= u[j]
-        out[k] = v
-
-
-def monomials_at(exps: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Vandermonde-type matrix: monomials (columns) at the points (rows)."""
-    out = np.empty((points.shape[0], exps.shape[0]))
-    for p in range(points.shape[0]):
-        monomial_values(exps, np.ascontiguousarray(points[p], dtype=float), out[p])
-    return out
+                           np.ascontiguousarray(np.linalg.inv(vander)), shift_tables(exps), total_degrees(exps), tree,
+                           derivative_tables(exps))
 
 
 @njit(cache=True)
@@ -134,12 +106,12 @@ def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, vin
 
 
 @njit(cache=True)
-def evaluate_polynomials(coeffs, exps, points, out):
+def evaluate_polynomials(coeffs, tree, points, out):
     """out[p, s] = value of polynomial s at scaled point p."""
-    nmono = exps.shape[0]
+    nmono = tree.shape[0]
     mono = np.empty(nmono)
     for p in range(points.shape[0]):
-        monomial_values(exps, points[p], mono)
+        monomial_values(tree, points[p], mono)
         for s in range(coeffs.shape[0]):
             acc = 0.0
             for a in range(nmono):

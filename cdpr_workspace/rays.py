@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from .closure import is_closure
+from .monomials import monomial_values
 
 #: A leading coefficient below this fraction of the largest one is dropped
 #: (its root lies far outside any workspace in scaled units).
@@ -25,28 +26,6 @@ DEGREE_DROP_TOL = 1e-13
 #: Intervals between roots shorter than this (scaled units) carry no status: a double root
 #: split by rounding gives two roots about sqrt(eps) apart, and the sign between them is noise.
 ROOT_MERGE_TOL = 1e-7
-
-
-def shift_tables(exps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Pairs (alpha, beta <= alpha) with gamma = alpha - beta and prod C(alpha_j, beta_j)."""
-    lookup = {tuple(e): i for i, e in enumerate(exps.tolist())}
-    pa, pb, pg, pf = [], [], [], []
-    for ia, alpha in enumerate(exps.tolist()):
-        for bx in range(alpha[0] + 1):
-            for by in range(alpha[1] + 1):
-                for bz in range(alpha[2] + 1):
-                    beta = (bx, by, bz)
-                    pa.append(ia)
-                    pb.append(lookup[beta])
-                    pg.append((alpha[0] - bx, alpha[1] - by, alpha[2] - bz))
-                    pf.append(math.comb(alpha[0], bx) * math.comb(alpha[1], by) * math.comb(alpha[2], bz))
-    return (np.array(pa, dtype=np.int64), np.array(pb, dtype=np.int64),
-            np.array(pg, dtype=np.int64), np.array(pf, dtype=np.float64))
-
-
-def total_degrees(exps: np.ndarray) -> np.ndarray:
-    """Total degree of each monomial."""
-    return np.ascontiguousarray(exps.sum(axis=1), dtype=np.int64)
 
 
 @njit(cache=True)
@@ -68,18 +47,15 @@ def taylor_shift(coeffs, pair_a, pair_b, pair_g, pair_f, u0, out):
 
 
 @njit(cache=True)
-def ray_coefficients(shifted, exps, tdeg, direction, mono, out):
-    """out[s, j]: coefficient of t^j of polynomial s along the ray with this direction."""
-    dim = direction.shape[0]
-    for k in range(exps.shape[0]):
-        v = 1.0
-        for j in range(dim):
-            for _ in range(exps[k, j]):
-                v *= direction[j]
-        mono[k] = v
+def ray_coefficients(shifted, tree, tdeg, direction, mono, out):
+    """out[s, j]: coefficient of t^j of polynomial s along the ray with this direction.
+
+    `tree` is the basis' monomial tree (see `polynomials.monomial_tree`), `mono` scratch.
+    """
+    monomial_values(tree, direction, mono)
     out[:, :] = 0.0
     for s in range(shifted.shape[0]):
-        for k in range(exps.shape[0]):
+        for k in range(tree.shape[0]):
             out[s, tdeg[k]] += shifted[s, k] * mono[k]
 
 
@@ -165,21 +141,28 @@ def status_at(ray, t, minor_index, sign, values):
 
 
 @njit(cache=True)
-def first_crossing(ray, minor_index, sign, status0, roots, owner, values):
-    """First t > 0 where the closure status leaves `status0`, and the minor whose root it is.
+def first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit):
+    """First t in (0, limit) where the closure status leaves `status0`, and the minor whose root it is.
 
-    Returns (inf, -1) when the status never changes along the ray.  Scratch:
-    `roots` (float) and `owner` (int) hold 3 * nminors + 3 values (the last
-    three are per-minor scratch), `values` nminors.
+    Returns (inf, -1) when the status does not change before `limit` (np.inf: anywhere on the
+    ray).  A finite limit lets minors be skipped without solving them: when
+    |c0| > |c1| R + |c2| R^2 + |c3| R^3 the cubic has no root in [0, R].  R = 2 limit, so
+    the status just after a root below the limit is still sampled before any root of a
+    skipped minor.  Scratch: `roots` (float) and `owner` (int) hold 3 * nminors + 3 values
+    (the last three are per-minor scratch), `values` nminors.
     """
     nminors = ray.shape[0]
     count = 0
     base = roots.shape[0] - 3
     tmp = roots[base:]
+    bounded = limit < np.inf
+    reach = 2.0 * limit
     for s in range(nminors):
+        if bounded and abs(ray[s, 0]) > reach * (abs(ray[s, 1]) + reach * (abs(ray[s, 2]) + reach * abs(ray[s, 3]))):
+            continue  # no root of this minor before 2 x limit
         k = real_roots(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], tmp)
         for i in range(k):
-            if tmp[i] > 0.0:
+            if 0.0 < tmp[i] < reach:
                 # insertion sort as we go
                 j = count
                 while j > 0 and roots[j - 1] > tmp[i]:
@@ -191,7 +174,10 @@ def first_crossing(ray, minor_index, sign, status0, roots, owner, values):
                 count += 1
     for k in range(count):
         t = roots[k]
-        nxt = roots[k + 1] if k + 1 < count else t + 1.0 + t
+        if t >= limit:
+            break
+        # the next root of any minor: the skipped ones have none before 2 x limit
+        nxt = roots[k + 1] if k + 1 < count else (reach if bounded else t + 1.0 + t)
         if nxt - t <= ROOT_MERGE_TOL:
             continue
         if status_at(ray, 0.5 * (t + nxt), minor_index, sign, values) != status0:

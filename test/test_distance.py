@@ -95,3 +95,19 @@ def test_exterior_distance_is_a_boundary_point_and_close(name):
         ball = res.nearest + 1e-4 * rng.normal(size=(400, model.dim))
         status = model.contains(ball)
         assert status.any() and not status.all()
+
+
+def test_nearest_point_on_a_nodal_edge_of_a_factored_minor():
+    """r7 has four coplanar cables at z = 0, so three minors share a linear factor and the nearest
+    boundary point of these positions lies where two sheets of one minor's surface cross (its
+    gradient vanishes there).  The first version stopped a pattern search 5 to 7 mm short of it;
+    1971 is an interior one whose nearest surface was not the one of the best first hit."""
+    model = build_model(load_robot(CONFIG / "../bench/r7.yaml"), center=(2, 1.5, 1))
+    rng = np.random.default_rng(12)
+    for p in ([2.82456, 1.932099, 0.032255], [2.428668, 2.318014, 0.039937], [1.795331, 1.655377, 0.570245]):
+        res = signed_distance(model, p)
+        ref = reference_distance(model, np.array(p), rng)
+        assert abs(abs(res.distance) - ref) < 1e-4, (p, res.distance, ref)
+        ball = res.nearest + 1e-5 * rng.normal(size=(400, 3))
+        status = model.contains(ball)
+        assert status.any() and not status.all()

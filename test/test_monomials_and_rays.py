@@ -1,0 +1,80 @@
+"""Monomial tables and the bounded ray crossing, against direct formulas."""
+
+import numpy as np
+import pytest
+
+from cdpr_workspace.model import build_model
+from cdpr_workspace.monomials import (derivative_rows, derivative_tables, monomial_exponents, monomial_tree,
+                                      monomial_values)
+from cdpr_workspace.rays import first_crossing, ray_coefficients, taylor_shift
+from cdpr_workspace.robot import load_robot
+from cdpr_workspace.sphere import octahedron_sphere
+
+from conftest import CONFIG
+
+
+@pytest.mark.parametrize("dim,degree", [(2, 2), (3, 3), (3, 1)])
+def test_monomial_tree_gives_the_powers(dim, degree):
+    exps = monomial_exponents(dim, degree)
+    tree = monomial_tree(exps)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        u = rng.normal(size=dim)
+        out = np.empty(len(exps))
+        monomial_values(tree, u, out)
+        direct = np.prod(u[None, :] ** exps[:, :dim], axis=1)
+        assert np.allclose(out, direct, rtol=1e-13, atol=1e-15)
+
+
+def test_derivative_tables_match_finite_differences():
+    exps = monomial_exponents(3, 3)
+    tree = monomial_tree(exps)
+    index, factor = derivative_tables(exps)
+    rng = np.random.default_rng(5)
+    coeffs = rng.normal(size=(4, len(exps)))
+    derived = np.empty((3, len(exps)))
+    mono = np.empty(len(exps))
+
+    def value(c, u):
+        monomial_values(tree, u, mono)
+        return float(c @ mono)
+
+    for s in range(4):
+        derivative_rows(coeffs, s, index, factor, derived)
+        u = rng.normal(size=3)
+        for j in range(3):
+            h = np.zeros(3)
+            h[j] = 1e-6
+            fd = (value(coeffs[s], u + h) - value(coeffs[s], u - h)) / 2e-6
+            assert value(derived[j], u) == pytest.approx(fd, rel=1e-6, abs=1e-8)
+
+
+def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
+    """Skipping minors with no root before 2 x limit never changes a crossing before the limit."""
+    model = build_model(load_robot(CONFIG / "../bench/r7.yaml"), center=(2, 1.5, 1))
+    coeffs, pa, pb, pg, pf, tree, tdeg = model.query_tables[:7]
+    n = coeffs.shape[0]
+    shifted = np.empty_like(coeffs)
+    ray = np.empty((n, 4))
+    mono = np.empty(tree.shape[0])
+    roots = np.empty(3 * n + 3)
+    owner = np.empty(3 * n + 3, dtype=np.int64)
+    values = np.empty(n)
+    rng = np.random.default_rng(8)
+    dirs = octahedron_sphere(2).directions
+    compared = 0
+    for _ in range(30):
+        p = model.to_scaled(model.hull.center + rng.uniform(-1.5, 1.5, size=3))
+        taylor_shift(coeffs, pa, pb, pg, pf, np.ascontiguousarray(p), shifted)
+        status = bool(model.contains(model.robot.frame_center + p * model.robot.frame_scale)[0])
+        for d in dirs:
+            ray_coefficients(shifted, tree, tdeg, d, mono, ray)
+            t_all, s_all = first_crossing(ray, model.minor_index, model.sign, status, roots, owner, values, np.inf)
+            for limit in (0.02, 0.1, 0.4):
+                t, s = first_crossing(ray, model.minor_index, model.sign, status, roots, owner, values, limit)
+                if t_all < limit * (1 - 1e-9):
+                    assert (t, s) == (t_all, s_all)
+                    compared += 1
+                elif t_all > limit * (1 + 1e-9):
+                    assert t == np.inf and s == -1
+    assert compared > 500
