@@ -290,6 +290,57 @@ def _insert_smallest(keys, ids, key, ident):
 
 
 @njit(cache=True)
+def _candidate_surfaces(shifted, tree, start, best_s, jet):
+    """(faces, distinct): up to CANDIDATE_SURFACES minors whose surfaces pass nearest `start`
+    (first-order distance), the hit's own first; and the same with minors of the same zero
+    set there (a common factor: equal distance, parallel normals) counted once, for edges
+    and corners, which are never sought between a surface and itself.  Faces keep them
+    all: a factored minor's other sheet may hold the nearest point.
+    """
+    dim = start.shape[0]
+    nminors = shifted.shape[0]
+    est = np.full(nminors, np.inf)
+    normals = np.zeros((nminors, dim))
+    grad = np.empty(dim)
+    _monomial_jet(tree, start, jet[0], jet[1])
+    for s in range(nminors):
+        f = _value_gradient(shifted, s, jet[0], jet[1], grad)
+        g = math.sqrt(np.sum(grad * grad))
+        if g == 0.0:
+            continue
+        est[s] = abs(f) / g
+        normals[s] = grad / g
+    order = np.argsort(est)
+    if best_s >= 0:
+        for k in range(nminors):  # the hit's own surface first
+            if order[k] == best_s:
+                order[1:k + 1] = order[:k].copy()
+                order[0] = best_s
+                break
+    faces = np.empty(CANDIDATE_SURFACES, dtype=np.int64)
+    nfaces = 0
+    while nfaces < min(CANDIDATE_SURFACES, nminors) and est[order[nfaces]] < np.inf:
+        faces[nfaces] = order[nfaces]
+        nfaces += 1
+    chosen = np.empty(CANDIDATE_SURFACES, dtype=np.int64)
+    count = 0
+    for k in range(nminors):
+        s = order[k]
+        if count == CANDIDATE_SURFACES or est[s] == np.inf:
+            break
+        same = False
+        for c in range(count):
+            o = chosen[c]
+            if abs(est[s] - est[o]) <= 1e-10 and abs(np.sum(normals[s] * normals[o])) > 1.0 - 1e-9:
+                same = True
+                break
+        if not same:
+            chosen[count] = s
+            count += 1
+    return faces[:nfaces], chosen[:count]
+
+
+@njit(cache=True)
 def _directions_to_nearest(points, u, count):
     """Unit directions from u to points[0] (the centre) and to the `count` nearest of points[1:]."""
     dim = u.shape[0]
@@ -401,27 +452,15 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
         return np.inf, inside
     # 2. faces, edges and corners of the surfaces nearest the best hit
     start = best_dir * best_t
-    cand = np.full(CANDIDATE_SURFACES, -1, dtype=np.int64)
-    cand_d = np.full(CANDIDATE_SURFACES, np.inf)
-    grad = np.empty(dim)
-    _monomial_jet(tree, start, jet[0], jet[1])
-    for s in range(nminors):
-        f = _value_gradient(shifted, s, jet[0], jet[1], grad)
-        g = 0.0
-        for j in range(dim):
-            g += grad[j] * grad[j]
-        if g == 0.0:
-            continue
-        est = -1.0 if s == best_s else abs(f) / math.sqrt(g)
-        _insert_smallest(cand_d, cand, est, s)
+    faces, distinct = _candidate_surfaces(shifted, tree, start, best_s, jet)
     trial = np.empty(dim)
     combo = np.empty(3, dtype=np.int64)
     verified = False
-    nc = 0
-    while nc < CANDIDATE_SURFACES and cand[nc] >= 0:
-        nc += 1
+    grad = np.empty(dim)
     # faces first; edges only if no face foot point was verified, then corners
     for count in range(1, dim + 1):
+        cand = faces if count == 1 else distinct
+        nc = cand.shape[0]
         for i in range(nc):
             for j in range(i + 1 if count >= 2 else nc, nc if count >= 2 else nc + 1):
                 for k in range(j + 1 if count == 3 else nc, nc if count == 3 else nc + 1):
@@ -451,8 +490,8 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
         # four cables lie in one plane); there the surface is singular and the edge projection
         # above cannot see it, but the two partial derivatives that vary most vanish on it
         derived = np.empty((dim, nmono))
-        for i in range(nc):
-            reach = _project_nodal(shifted, cand[i], tree, dindex, dfactor, start, best_t * (1.0 + 1e-9), trial, jet,
+        for i in range(faces.shape[0]):
+            reach = _project_nodal(shifted, faces[i], tree, dindex, dfactor, start, best_t * (1.0 + 1e-9), trial, jet,
                                    scratch, derived, grad, combo)
             stats[1] += 1
             if reach > 0.0:

@@ -26,8 +26,8 @@ DEFAULT_PLANAR_RAYS = 360
 #: A hull centre must have every minor at least this large (relative to its coefficients).
 CENTER_MARGIN = 1e-6
 
-#: Hull vertices kept as distance seeds: octahedron level 3 (spatial), and planar.
-SEED_VERTICES = 258
+#: Hull vertices kept as distance seeds: octahedron level 4 (spatial, the default hull), and planar.
+SEED_VERTICES = 1026
 SEED_VERTICES_PLANAR = 90
 
 #: Rays that never leave the workspace are capped at this radius (scaled units).

@@ -180,6 +180,8 @@ def first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit)
         nxt = roots[k + 1] if k + 1 < count else (reach if bounded else t + 1.0 + t)
         if nxt - t <= ROOT_MERGE_TOL:
             continue
-        if status_at(ray, 0.5 * (t + nxt), minor_index, sign, values) != status0:
+        # any point between two roots has the status of the interval; one near t keeps away from
+        # the huge spurious roots of a nearly vanishing leading coefficient (status noise there)
+        if status_at(ray, t + min(0.5 * (nxt - t), 0.5 * (1.0 + t)), minor_index, sign, values) != status0:
             return t, owner[k]
     return np.inf, -1

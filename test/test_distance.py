@@ -111,3 +111,17 @@ def test_nearest_point_on_a_nodal_edge_of_a_factored_minor():
         ball = res.nearest + 1e-5 * rng.normal(size=(400, 3))
         status = model.contains(ball)
         assert status.any() and not status.all()
+
+
+@pytest.mark.parametrize("name,p", [("spatial8.yaml", [-0.453515, 0.879974, 2.715672]),
+                                    ("ipanema1.yaml", [1.426535, 2.750242, 0.071612])])
+def test_no_false_crossing_where_two_minors_vanish_together(name, p):
+    """Along some rays two minors change sign at the same point (the status stays), and a
+    nearly vanishing cubic coefficient puts a spurious root near 1e12.  The status after the
+    double root was sampled half-way to that root, in rounding noise, and reported a crossing:
+    0.046 m instead of 0.335 m (spatial8), 0.5 mm instead of 66 mm (IPAnema 1)."""
+    model = build_model(load_robot(CONFIG / name))
+    res = signed_distance(model, p)
+    ref = reference_distance(model, np.array(p), np.random.default_rng(2))
+    assert not res.inside
+    assert abs(-res.distance - ref) < 1e-3, (p, res.distance, ref)
