@@ -64,14 +64,14 @@ class DistanceResult(NamedTuple):
     found: bool  # False when no boundary was reached in any direction (empty or unbounded workspace)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cast(shifted, tree, tdeg, direction, minor_index, sign, status0, ray, mono, roots, owner, values, limit):
     """First boundary crossing before `limit` along one direction from the query point."""
     ray_coefficients(shifted, tree, tdeg, direction, mono, ray)
     return first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _monomial_jet(tree, w, mono, dmono):
     """Every monomial of the basis and its partial derivatives at offset w, shared by all surfaces.
 
@@ -91,7 +91,7 @@ def _monomial_jet(tree, w, mono, dmono):
         dmono[k, var] += mono[parent]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _value_gradient(shifted, s, mono, dmono, grad):
     """Value and gradient of shifted polynomial s from a monomial jet (see `_monomial_jet`)."""
     value = 0.0
@@ -342,19 +342,25 @@ def _candidate_surfaces(shifted, tree, start, best_s, jet):
 
 @njit(cache=True)
 def _directions_to_nearest(points, u, count):
-    """Unit directions from u to points[0] (the centre) and to the `count` nearest of points[1:]."""
+    """Unit directions from u to points[:, 0] (the centre) and to the `count` nearest of the
+    other columns of points (dim x n).  Squared distances first in one pass over contiguous
+    rows, then a selection that rarely has to insert."""
     dim = u.shape[0]
-    n = points.shape[0]
+    n = points.shape[1]
     if n == 0:
         return np.zeros((0, dim))
+    d2 = np.zeros(n)
+    for j in range(dim):
+        row = points[j]
+        c = u[j]
+        for i in range(n):
+            d2[i] += (row[i] - c) ** 2
     k = min(count, n - 1)
     best_i = np.full(k, -1, dtype=np.int64)
     best_d = np.full(k, np.inf)
-    for i in range(1, n):
-        d2 = 0.0
-        for j in range(dim):
-            d2 += (points[i, j] - u[j]) ** 2
-        _insert_smallest(best_d, best_i, d2, i)
+    for i in range(1, n if k > 0 else 1):
+        if d2[i] < best_d[k - 1]:
+            _insert_smallest(best_d, best_i, d2[i], i)
     out = np.zeros((k + 1, dim))
     rows = 0
     for c in range(k + 1):
@@ -363,7 +369,7 @@ def _directions_to_nearest(points, u, count):
             continue
         norm = 0.0
         for j in range(dim):
-            out[rows, j] = points[idx, j] - u[j]
+            out[rows, j] = points[j, idx] - u[j]
             norm += out[rows, j] ** 2
         norm = math.sqrt(norm)
         if norm > 0.0:
@@ -374,14 +380,14 @@ def _directions_to_nearest(points, u, count):
 
 
 @njit(cache=True)
-def distance_kernel(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs, hull_points, frame_center,
+def distance_kernel(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs, seeds, frame_center,
                     frame_scale, scan, position, out, stats):
     """Core of `signed_distance`, from a position in metres to everything in metres.
 
     Returns (signed distance, inside, code): code 0 found, 1 no boundary in any direction
     (distance +-inf), 2 position not finite.  out[0] = nearest boundary point, out[1] = unit
-    direction to it.  `hull_points` (scaled) are known boundary points, the hull centre
-    first: the directions towards the centre and the nearest few of them are cast first, so
+    direction to it.  `seeds` (scaled, one per column) are known boundary points, the hull
+    centre first: the directions towards the centre and the nearest few of them are cast first, so
     the fixed scan after them only looks for closer hits (cheap: see `first_crossing`).
     stats (int64[4]) counts scan rays, projections, projection rays and pattern-search rays.
     """
@@ -392,7 +398,7 @@ def distance_kernel(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_i
             return np.nan, False, 2
         u[j] = (position[j] - frame_center[j]) / frame_scale
     t, inside = _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs,
-                                 hull_points, scan, u, out[1], stats)
+                                 seeds, scan, u, out[1], stats)
     if not np.isfinite(t):
         out[0] = position
         out[1] = 0.0
@@ -404,10 +410,10 @@ def distance_kernel(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_i
 
 
 @njit(cache=True)
-def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs, hull_points, scan,
+def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs, seeds, scan,
                      u, out_dir, stats):
     """Unsigned distance t (scaled units) and inside flag at scaled u; the direction into out_dir."""
-    extra = _directions_to_nearest(hull_points, u, NEAREST_HULL_VERTICES)
+    extra = _directions_to_nearest(seeds, u, NEAREST_HULL_VERTICES)
     dim = u.shape[0]
     nminors = coeffs.shape[0]
     shifted = np.empty_like(coeffs)

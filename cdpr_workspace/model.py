@@ -65,31 +65,33 @@ class WorkspaceModel:
         return self.hull.center_inside
 
     @functools.cached_property
-    def boundary_points(self) -> np.ndarray:
-        """Hull centre then up to `SEED_VERTICES` hull vertices, in the scaled frame (empty when
-        there is no hull): seeds of the distance queries, whose cost must not grow with the
-        hull's subdivisions.  Spatial hulls give their first vertices (the octahedron levels are
+    def seed_points(self) -> np.ndarray:
+        """Hull centre then up to `SEED_VERTICES` hull vertices, scaled, one point per column
+        (dim x n, so the nearest-point search runs over contiguous rows); no columns when there
+        is no hull.  Seeds of the distance queries, whose cost must not grow with the hull's
+        subdivisions: spatial hulls give their first vertices (the octahedron levels are
         nested, so these are the vertices of a coarser level), planar ones every k-th vertex.
         """
         if self.hull is None or not self.hull.center_inside:
-            return np.zeros((0, self.dim))
+            return np.zeros((self.dim, 0))
         verts = self.hull.vertices
         if self.dim == 3:
             verts = verts[:SEED_VERTICES]
         else:
             verts = verts[::-(-len(verts) // SEED_VERTICES_PLANAR)]
         pts = np.vstack([self.hull.center, verts])
-        return np.ascontiguousarray(self.to_scaled(pts))
+        return np.ascontiguousarray(self.to_scaled(pts).T)
 
     @functools.cached_property
     def query_tables(self) -> tuple:
         """The model's arrays a distance query needs, in kernel argument order, built once.
 
         (coefficients, 4 Taylor-shift tables, monomial tree, degrees, 2 derivative tables,
-        minor index, signs, scaled cable centres, boundary points, frame centre, frame scale).
+        minor index, signs, scaled cable centres, seed points, frame centre, frame scale).
         """
         return (self.polys.coeffs, *self.shift, self.polys.basis.tree, self.tdeg, *self.polys.basis.derivative,
-                self.minor_index, self.sign, self.polys.cs, self.boundary_points, self.robot.frame_center, float(self.robot.frame_scale))
+                self.minor_index, self.sign, self.polys.cs, self.seed_points, self.robot.frame_center,
+                float(self.robot.frame_scale))
 
     def to_scaled(self, points) -> np.ndarray:
         """Metres -> scaled frame."""

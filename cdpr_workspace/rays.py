@@ -46,7 +46,7 @@ def taylor_shift(coeffs, pair_a, pair_b, pair_g, pair_f, u0, out):
             out[s, b] += w * coeffs[s, a]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ray_coefficients(shifted, tree, tdeg, direction, mono, out):
     """out[s, j]: coefficient of t^j of polynomial s along the ray with this direction.
 
@@ -141,14 +141,24 @@ def status_at(ray, t, minor_index, sign, values):
 
 
 @njit(cache=True)
+def _root_free(c0, c1, c2, c3, limit):
+    """True when c0 + c1 t + c2 t^2 + c3 t^3 has no root in [0, limit]: the terms that can pull
+    the value towards zero, each at its largest, cannot outweigh c0."""
+    if c0 > 0.0:
+        return c0 + limit * (min(c1, 0.0) + limit * (min(c2, 0.0) + limit * min(c3, 0.0))) > 0.0
+    if c0 < 0.0:
+        return c0 + limit * (max(c1, 0.0) + limit * (max(c2, 0.0) + limit * max(c3, 0.0))) < 0.0
+    return False
+
+
+@njit(cache=True, inline="always")
 def first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit):
     """First t in (0, limit) where the closure status leaves `status0`, and the minor whose root it is.
 
     Returns (inf, -1) when the status does not change before `limit` (np.inf: anywhere on the
-    ray).  A finite limit lets minors be skipped without solving them: when
-    |c0| > |c1| R + |c2| R^2 + |c3| R^3 the cubic has no root in [0, R].  R = 2 limit, so
-    the status just after a root below the limit is still sampled before any root of a
-    skipped minor.  Scratch: `roots` (float) and `owner` (int) hold 3 * nminors + 3 values
+    ray).  A finite limit lets minors be skipped without solving them when a sign bound
+    shows the cubic has no root in [0, limit] (`_root_free`), and the status after a root
+    is then sampled before the limit, where the skipped minors keep their sign.  Scratch: `roots` (float) and `owner` (int) hold 3 * nminors + 3 values
     (the last three are per-minor scratch), `values` nminors.
     """
     nminors = ray.shape[0]
@@ -156,13 +166,12 @@ def first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit)
     base = roots.shape[0] - 3
     tmp = roots[base:]
     bounded = limit < np.inf
-    reach = 2.0 * limit
     for s in range(nminors):
-        if bounded and abs(ray[s, 0]) > reach * (abs(ray[s, 1]) + reach * (abs(ray[s, 2]) + reach * abs(ray[s, 3]))):
-            continue  # no root of this minor before 2 x limit
+        if bounded and _root_free(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], limit):
+            continue  # no root of this minor before the limit
         k = real_roots(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], tmp)
         for i in range(k):
-            if 0.0 < tmp[i] < reach:
+            if tmp[i] > 0.0:
                 # insertion sort as we go
                 j = count
                 while j > 0 and roots[j - 1] > tmp[i]:
@@ -176,12 +185,15 @@ def first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit)
         t = roots[k]
         if t >= limit:
             break
-        # the next root of any minor: the skipped ones have none before 2 x limit
-        nxt = roots[k + 1] if k + 1 < count else (reach if bounded else t + 1.0 + t)
+        nxt = roots[k + 1] if k + 1 < count else t + 1.0 + t
         if nxt - t <= ROOT_MERGE_TOL:
             continue
-        # any point between two roots has the status of the interval; one near t keeps away from
+        # any point between two roots has the status of the interval: one near t keeps away from
         # the huge spurious roots of a nearly vanishing leading coefficient (status noise there)
-        if status_at(ray, t + min(0.5 * (nxt - t), 0.5 * (1.0 + t)), minor_index, sign, values) != status0:
+        # and, with a limit, before it (a skipped minor may change sign beyond)
+        step = min(0.5 * (nxt - t), 0.5 * (1.0 + t))
+        if bounded:
+            step = min(step, 0.5 * (limit - t))
+        if status_at(ray, t + step, minor_index, sign, values) != status0:
             return t, owner[k]
     return np.inf, -1
