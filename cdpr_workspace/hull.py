@@ -69,11 +69,15 @@ def _cast_from(coeffs, pa, pb, pg, pf, tree, tdeg, directions, minor_index, sign
     hull_radii(shifted, tree, tdeg, directions, minor_index, sign, radii)
 
 
-def cast_hull(polys, minor_index, sign, u0: np.ndarray, directions: np.ndarray) -> np.ndarray:
-    """Scaled radius of the first exit along each direction from scaled centre u0."""
-    basis = polys.basis
+def cast_hull(surfaces, basis, u0: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Scaled radius of the first exit along each direction from scaled centre u0.
+
+    `surfaces` are the model's distinct boundary surfaces (see `surfaces`), `basis` their
+    polynomial basis.
+    """
     radii = np.empty(directions.shape[0])
-    _cast_from(polys.coeffs, *basis.shift, basis.tree, basis.tdeg, directions, minor_index, sign, u0, radii)
+    _cast_from(surfaces.coeffs, *basis.shift, basis.tree, basis.tdeg, directions, surfaces.index, surfaces.sign, u0,
+               radii)
     return radii
 
 

@@ -18,6 +18,7 @@ from .errors import PoseError
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
 from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
 from .robot import Robot
+from .surfaces import BoundarySurfaces, distinct_surfaces
 from .rotation import planar_yaw
 
 DEFAULT_SUBDIVISIONS = 4
@@ -41,8 +42,7 @@ class WorkspaceModel:
     robot: Robot
     rotation: np.ndarray
     polys: BoundaryPolynomials
-    minor_index: np.ndarray
-    sign: np.ndarray
+    surfaces: BoundarySurfaces
     hull: Hull
 
     @property
@@ -86,11 +86,13 @@ class WorkspaceModel:
     def query_tables(self) -> tuple:
         """The model's arrays a distance query needs, in kernel argument order, built once.
 
-        (coefficients, 4 Taylor-shift tables, monomial tree, degrees, 2 derivative tables,
-        minor index, signs, scaled cable centres, seed points, frame centre, frame scale).
+        (surface coefficients, 4 Taylor-shift tables, monomial tree, degrees, 2 derivative
+        tables, closure index and signs over the surfaces, scaled cable centres, seed points,
+        frame centre, frame scale).
         """
-        return (self.polys.coeffs, *self.shift, self.polys.basis.tree, self.tdeg, *self.polys.basis.derivative,
-                self.minor_index, self.sign, self.polys.cs, self.seed_points, self.robot.frame_center,
+        sf = self.surfaces
+        return (sf.coeffs, *self.shift, self.polys.basis.tree, self.tdeg, *self.polys.basis.derivative,
+                sf.index, sf.sign, self.polys.cs, self.seed_points, self.robot.frame_center,
                 float(self.robot.frame_scale))
 
     def to_scaled(self, points) -> np.ndarray:
@@ -98,22 +100,22 @@ class WorkspaceModel:
         pts = np.asarray(points, dtype=float)
         return (pts - self.robot.frame_center) / self.robot.frame_scale
 
-    def _scaled_values(self, points) -> tuple[np.ndarray, np.ndarray]:
-        """(scaled points, polynomial values) for positions in metres."""
+    def _scaled_values(self, points, coeffs) -> tuple[np.ndarray, np.ndarray]:
+        """(scaled points, values of the polynomials `coeffs`) for positions in metres."""
         pts = np.ascontiguousarray(np.atleast_2d(self.to_scaled(points)))
-        values = np.empty((pts.shape[0], self.polys.coeffs.shape[0]))
-        evaluate_polynomials(self.polys.coeffs, self.polys.basis.tree, pts, values)
+        values = np.empty((pts.shape[0], coeffs.shape[0]))
+        evaluate_polynomials(coeffs, self.polys.basis.tree, pts, values)
         return pts, values
 
     def minor_values(self, points) -> np.ndarray:
         """Boundary polynomial values (npts x nminors) at positions in metres."""
-        return self._scaled_values(points)[1]
+        return self._scaled_values(points, self.polys.coeffs)[1]
 
     def contains(self, points) -> np.ndarray:
-        """Wrench closure of each position (metres), from the polynomial signs."""
-        pts, values = self._scaled_values(points)
+        """Wrench closure of each position (metres), from the signs of the surfaces."""
+        pts, values = self._scaled_values(points, self.surfaces.coeffs)
         out = np.empty(values.shape[0], dtype=np.bool_)
-        closure_of_values(values, self.minor_index, self.sign, out)
+        closure_of_values(values, self.surfaces.index, self.surfaces.sign, out)
         clear_slack(self.polys.cs, pts, out)  # a zero-length cable exerts no force
         return out
 
@@ -137,10 +139,10 @@ def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DE
     if robot.pattern.planar:
         planar_yaw(rot)  # rejects tilted orientations with a clear message
     polys = identify(robot, rot)
-    minor_index, sign = side_tables(robot.num_cables, robot.pattern.dof)
+    surfaces = distinct_surfaces(polys.coeffs, *side_tables(robot.num_cables, robot.pattern.dof))
     directions, mesh = hull_directions(robot.dim, subdivisions, planar_rays)
     triangles = mesh.triangles if mesh is not None else np.zeros((0, 2), dtype=np.int64)
-    partial = WorkspaceModel(robot, rot, polys, minor_index, sign, None)  # type: ignore[arg-type]
+    partial = WorkspaceModel(robot, rot, polys, surfaces, None)  # type: ignore[arg-type]
     c0 = robot.frame_center
     if polys.rank_deficient:
         given = c0 if center is None else check_position(robot, center)
@@ -171,8 +173,8 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
     """Cast and measure the hull from a centre known to be inside (coefficients already identified)."""
     robot, polys = model.robot, model.polys
     directions, mesh = hull_directions(robot.dim, subdivisions, planar_rays)
-    radii_scaled = cast_hull(polys, model.minor_index, model.sign,
-                             np.ascontiguousarray(model.to_scaled(center_m)), directions)
+    radii_scaled = cast_hull(model.surfaces, polys.basis, np.ascontiguousarray(model.to_scaled(center_m)),
+                             directions)
     bounded = bool(np.all(np.isfinite(radii_scaled)))
     s = robot.frame_scale
     radii = np.minimum(radii_scaled, UNBOUNDED_RADIUS) * s

@@ -69,9 +69,9 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
         status = bool(model.contains(model.robot.frame_center + p * model.robot.frame_scale)[0])
         for d in dirs:
             ray_coefficients(shifted, tree, tdeg, d, mono, ray)
-            t_all, s_all = first_crossing(ray, model.minor_index, model.sign, status, roots, owner, values, np.inf)
+            t_all, s_all = first_crossing(ray, model.surfaces.index, model.surfaces.sign, status, roots, owner, values, np.inf)
             for limit in (0.02, 0.1, 0.4):
-                t, s = first_crossing(ray, model.minor_index, model.sign, status, roots, owner, values, limit)
+                t, s = first_crossing(ray, model.surfaces.index, model.surfaces.sign, status, roots, owner, values, limit)
                 if t_all < limit * (1 - 1e-9):
                     assert (t, s) == (t_all, s_all)
                     compared += 1
