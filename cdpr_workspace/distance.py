@@ -343,12 +343,13 @@ def _candidate_surfaces(shifted, tree, start, best_s, jet):
 @njit(cache=True)
 def _directions_to_nearest(points, u, count):
     """Unit directions from u to points[:, 0] (the centre) and to the `count` nearest of the
-    other columns of points (dim x n).  Squared distances first in one pass over contiguous
-    rows, then a selection that rarely has to insert."""
+    other columns of points (dim x n), and the distance to the nearest of those (inf if none):
+    they are boundary points, so that bounds the distance sought.  Squared distances first in
+    one pass over contiguous rows, then a selection that rarely has to insert."""
     dim = u.shape[0]
     n = points.shape[1]
     if n == 0:
-        return np.zeros((0, dim))
+        return np.zeros((0, dim)), np.inf
     d2 = np.zeros(n)
     for j in range(dim):
         row = points[j]
@@ -376,7 +377,7 @@ def _directions_to_nearest(points, u, count):
             for j in range(dim):
                 out[rows, j] /= norm
             rows += 1
-    return out[:rows]
+    return out[:rows], (math.sqrt(best_d[0]) if k > 0 else np.inf)
 
 
 @njit(cache=True)
@@ -413,7 +414,7 @@ def distance_kernel(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_i
 def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs, seeds, scan,
                      u, out_dir, stats):
     """Unsigned distance t (scaled units) and inside flag at scaled u; the direction into out_dir."""
-    extra = _directions_to_nearest(seeds, u, NEAREST_HULL_VERTICES)
+    extra, bound = _directions_to_nearest(seeds, u, NEAREST_HULL_VERTICES)
     dim = u.shape[0]
     nminors = coeffs.shape[0]
     shifted = np.empty_like(coeffs)
@@ -444,7 +445,7 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
         dirs = extra if set_id == 0 else scan
         for k in range(dirs.shape[0]):
             t, s = _cast(shifted, tree, tdeg, dirs[k], minor_index, sign, inside, ray, mono, roots, owner, values,
-                         SEED_SLACK * best_t)
+                         SEED_SLACK * min(best_t, bound))
             stats[0] += 1
             if t < own_t[s]:
                 own_t[s] = t

@@ -70,15 +70,15 @@ class WorkspaceModel:
         (dim x n, so the nearest-point search runs over contiguous rows); no columns when there
         is no hull.  Seeds of the distance queries, whose cost must not grow with the hull's
         subdivisions: spatial hulls give their first vertices (the octahedron levels are
-        nested, so these are the vertices of a coarser level), planar ones every k-th vertex.
+        nested, so these are the vertices of a coarser level), planar ones every k-th vertex;
+        vertices of rays capped at `UNBOUNDED_RADIUS` are no boundary points and are left out.
         """
         if self.hull is None or not self.hull.center_inside:
             return np.zeros((self.dim, 0))
-        verts = self.hull.vertices
-        if self.dim == 3:
-            verts = verts[:SEED_VERTICES]
-        else:
-            verts = verts[::-(-len(verts) // SEED_VERTICES_PLANAR)]
+        verts, radii = self.hull.vertices, self.hull.radii
+        keep = slice(SEED_VERTICES) if self.dim == 3 else slice(None, None, -(-len(verts) // SEED_VERTICES_PLANAR))
+        verts, radii = verts[keep], radii[keep]
+        verts = verts[radii < UNBOUNDED_RADIUS * self.robot.frame_scale * (1.0 - 1e-12)]  # capped: no boundary
         pts = np.vstack([self.hull.center, verts])
         return np.ascontiguousarray(self.to_scaled(pts).T)
 
