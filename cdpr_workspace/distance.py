@@ -171,7 +171,7 @@ def _project_direction(shifted, tree, surfaces, count, start, cap, out_dir, jet,
                 nq += grads[c, j] * rhs[c]
             change += (nq - q[j]) ** 2
             q[j] = nq
-        if not np.isfinite(change):
+        if not math.isfinite(change):
             return 0.0
         if change < 1e-26:
             break
@@ -185,7 +185,7 @@ def _project_direction(shifted, tree, surfaces, count, start, cap, out_dir, jet,
     for j in range(dim):
         norm += q[j] * q[j]
     norm = math.sqrt(norm)
-    if norm == 0.0 or not np.isfinite(norm) or norm > cap:
+    if norm == 0.0 or not math.isfinite(norm) or norm > cap:
         return 0.0
     for j in range(dim):
         out_dir[j] = q[j] / norm
@@ -305,18 +305,24 @@ def _candidate_surfaces(shifted, tree, start, best_s, jet):
     _monomial_jet(tree, start, jet[0], jet[1])
     for s in range(nminors):
         f = _value_gradient(shifted, s, jet[0], jet[1], grad)
-        g = math.sqrt(np.sum(grad * grad))
+        g = 0.0
+        for j in range(dim):
+            g += grad[j] * grad[j]
         if g == 0.0:
             continue
+        g = math.sqrt(g)
         est[s] = abs(f) / g
-        normals[s] = grad / g
-    order = np.argsort(est)
-    if best_s >= 0:
-        for k in range(nminors):  # the hit's own surface first
-            if order[k] == best_s:
-                order[1:k + 1] = order[:k].copy()
-                order[0] = best_s
-                break
+        for j in range(dim):
+            normals[s, j] = grad[j] / g
+    # order by distance, the hit's own surface first (insertion sort: a few dozen minors)
+    order = np.empty(nminors, dtype=np.int64)
+    for s in range(nminors):
+        key = -1.0 if s == best_s else est[s]
+        m = s
+        while m > 0 and (-1.0 if order[m - 1] == best_s else est[order[m - 1]]) > key:
+            order[m] = order[m - 1]
+            m -= 1
+        order[m] = s
     faces = np.empty(CANDIDATE_SURFACES, dtype=np.int64)
     nfaces = 0
     while nfaces < min(CANDIDATE_SURFACES, nminors) and est[order[nfaces]] < np.inf:
@@ -331,7 +337,10 @@ def _candidate_surfaces(shifted, tree, start, best_s, jet):
         same = False
         for c in range(count):
             o = chosen[c]
-            if abs(est[s] - est[o]) <= 1e-10 and abs(np.sum(normals[s] * normals[o])) > 1.0 - 1e-9:
+            dot = 0.0
+            for j in range(dim):
+                dot += normals[s, j] * normals[o, j]
+            if abs(est[s] - est[o]) <= 1e-10 and abs(dot) > 1.0 - 1e-9:
                 same = True
                 break
         if not same:
@@ -395,12 +404,12 @@ def distance_kernel(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_i
     dim = position.shape[0]
     u = np.empty(dim)
     for j in range(dim):
-        if not np.isfinite(position[j]):
+        if not math.isfinite(position[j]):
             return np.nan, False, 2
         u[j] = (position[j] - frame_center[j]) / frame_scale
     t, inside = _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs,
                                  seeds, scan, u, out[1], stats)
-    if not np.isfinite(t):
+    if not math.isfinite(t):
         out[0] = position
         out[1] = 0.0
         return (np.inf if inside else -np.inf), inside, 1
@@ -454,7 +463,7 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
                 best_t = t
                 best_s = s
                 best_dir[:] = dirs[k]
-    if not np.isfinite(best_t):
+    if not math.isfinite(best_t):
         out_dir[:] = 0.0
         return np.inf, inside
     # 2. faces, edges and corners of the surfaces nearest the best hit
