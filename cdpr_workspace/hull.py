@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from .rays import first_crossing, ray_coefficients, taylor_shift
-from .sphere import circle_directions, octahedron_sphere, solid_angles
+from .sphere import circle_directions, octahedron_sphere
 
 
 @njit(cache=True)
@@ -89,30 +89,48 @@ def hull_directions(dim: int, subdivisions: int, planar_rays: int):
     return mesh.directions, mesh
 
 
+@njit(cache=True)
+def _spatial_measures(center, directions, radii, tri, omega, triple, coarse_tri, coarse_omega, vertices):
+    """(converged volume, polyhedron volume, surface) of a star-shaped hull; fills `vertices`.
+
+    The mesh-only factors (solid angles, unit triple products) come precomputed with the mesh.
+    """
+    for i in range(directions.shape[0]):
+        for j in range(3):
+            vertices[i, j] = center[j] + radii[i] * directions[i, j]
+    poly = 0.0
+    fine = 0.0
+    surface = 0.0
+    for t in range(tri.shape[0]):
+        a, b, c = tri[t, 0], tri[t, 1], tri[t, 2]
+        ra, rb, rc = radii[a], radii[b], radii[c]
+        poly += ra * rb * rc * triple[t]
+        fine += omega[t] * (ra ** 3 + rb ** 3 + rc ** 3)
+        e1x = vertices[b, 0] - vertices[a, 0]
+        e1y = vertices[b, 1] - vertices[a, 1]
+        e1z = vertices[b, 2] - vertices[a, 2]
+        e2x = vertices[c, 0] - vertices[a, 0]
+        e2y = vertices[c, 1] - vertices[a, 1]
+        e2z = vertices[c, 2] - vertices[a, 2]
+        surface += math.sqrt((e1y * e2z - e1z * e2y) ** 2 + (e1z * e2x - e1x * e2z) ** 2 + (e1x * e2y - e1y * e2x) ** 2)
+    coarse = 0.0
+    for t in range(coarse_tri.shape[0]):
+        coarse += coarse_omega[t] * (radii[coarse_tri[t, 0]] ** 3 + radii[coarse_tri[t, 1]] ** 3 +
+                                     radii[coarse_tri[t, 2]] ** 3)
+    fine /= 9.0
+    coarse /= 9.0
+    volume = (4.0 * fine - coarse) / 3.0 if coarse_tri.shape[0] else fine
+    return volume, poly / 6.0, 0.5 * surface
+
+
 def measure_spatial(center, directions, radii, mesh, bounded: bool, message: str) -> Hull:
     """Volume (converged and polyhedral) and surface of a star-shaped spatial hull."""
-    tri = mesh.triangles
-    verts = center + radii[:, None] * directions
-    ra, rb, rc = radii[tri[:, 0]], radii[tri[:, 1]], radii[tri[:, 2]]
-    da, db, dc = directions[tri[:, 0]], directions[tri[:, 1]], directions[tri[:, 2]]
-    triple = np.einsum("ij,ij->i", np.cross(da, db), dc)
-    volume_poly = float(np.sum(ra * rb * rc * triple) / 6.0)
-    fine = _sphere_quadrature(directions, radii, tri)
-    if mesh.coarse_triangles.shape[0]:
-        coarse = _sphere_quadrature(directions, radii, mesh.coarse_triangles)
-        volume = (4.0 * fine - coarse) / 3.0
-    else:
-        volume = fine
-    edge1 = verts[tri[:, 1]] - verts[tri[:, 0]]
-    edge2 = verts[tri[:, 2]] - verts[tri[:, 0]]
-    surface = float(0.5 * np.sum(np.linalg.norm(np.cross(edge1, edge2), axis=1)))
-    return Hull(center, True, directions, radii, verts, tri, float(volume), volume_poly, surface, bounded, message)
-
-
-def _sphere_quadrature(directions, radii, triangles) -> float:
-    omega = solid_angles(directions, triangles)
-    cubes = radii ** 3
-    return float(np.sum(omega * (cubes[triangles[:, 0]] + cubes[triangles[:, 1]] + cubes[triangles[:, 2]])) / 9.0)
+    verts = np.empty((directions.shape[0], 3))
+    volume, volume_poly, surface = _spatial_measures(center, directions, radii, mesh.triangles, mesh.solid_angle,
+                                                     mesh.triple, mesh.coarse_triangles, mesh.coarse_solid_angle,
+                                                     verts)
+    return Hull(center, True, directions, radii, verts, mesh.triangles, volume, volume_poly, surface, bounded,
+                message)
 
 
 @njit(cache=True)

@@ -20,6 +20,9 @@ class SphereMesh:
     directions: np.ndarray      # (V, 3) unit vectors
     triangles: np.ndarray       # (T, 3) vertex indices, counter-clockwise seen from outside
     coarse_triangles: np.ndarray  # (T/4, 3) triangles of level - 1 (same vertex numbering); empty at level 0
+    solid_angle: np.ndarray     # (T,) of each triangle (radius-independent, so computed once)
+    coarse_solid_angle: np.ndarray  # (T/4,) of each coarse triangle
+    triple: np.ndarray          # (T,) (a x b) . c of each triangle's unit vertices (6 x its unit tetrahedron)
 
 
 _OCTA_VERTICES = np.array([[1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
@@ -53,8 +56,13 @@ def octahedron_sphere(level: int) -> SphereMesh:
         faces = new_faces
     directions = np.ascontiguousarray(np.array(verts))
     tris = np.array(faces, dtype=np.int64)
-    mesh = SphereMesh(level, directions, tris, np.array(coarse, dtype=np.int64).reshape(-1, 3))
-    for arr in (mesh.directions, mesh.triangles, mesh.coarse_triangles):
+    coarse_tris = np.array(coarse, dtype=np.int64).reshape(-1, 3)
+    d = directions
+    triple = np.einsum("ij,ij->i", np.cross(d[tris[:, 0]], d[tris[:, 1]]), d[tris[:, 2]])
+    mesh = SphereMesh(level, directions, tris, coarse_tris, solid_angles(d, tris), solid_angles(d, coarse_tris),
+                      np.ascontiguousarray(triple))
+    for arr in (mesh.directions, mesh.triangles, mesh.coarse_triangles, mesh.solid_angle, mesh.coarse_solid_angle,
+                mesh.triple):
         arr.setflags(write=False)
     return mesh
 
