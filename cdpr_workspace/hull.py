@@ -27,9 +27,19 @@ from .rays import first_crossing, ray_coefficients, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
 
+#: A ray first looks for its exit within this multiple of its neighbours' radii (see `hull_radii`).
+NEIGHBOUR_SLACK = 1.5
+
+
 @njit(cache=True)
-def hull_radii(shifted, tree, tdeg, directions, minor_index, sign, radii):
-    """Radius (scaled units) of the first closure exit along every direction from the origin of `shifted`."""
+def hull_radii(shifted, tree, tdeg, directions, neighbours, minor_index, sign, radii):
+    """Radius (scaled units) of the first closure exit along every direction from the origin of `shifted`.
+
+    neighbours[k] are two earlier rays next to ray k (-1: none).  Their radii bound where this
+    exit is likely, so the ray first looks within NEIGHBOUR_SLACK times the larger, where
+    most polynomials are shown root-free without being solved (see `rays.first_crossing`);
+    only when nothing is found there is it solved to any range.  Same radii either way.
+    """
     nminors = shifted.shape[0]
     ray = np.empty((nminors, 4))
     mono = np.empty(tree.shape[0])
@@ -38,7 +48,15 @@ def hull_radii(shifted, tree, tdeg, directions, minor_index, sign, radii):
     values = np.empty(nminors)
     for k in range(directions.shape[0]):
         ray_coefficients(shifted, tree, tdeg, directions[k], mono, ray)
-        radii[k] = first_crossing(ray, minor_index, sign, True, roots, owner, values, np.inf)[0]
+        limit = np.inf
+        a = neighbours[k, 0]
+        b = neighbours[k, 1]
+        if a >= 0 and b >= 0:
+            limit = NEIGHBOUR_SLACK * max(radii[a], radii[b])
+        t = first_crossing(ray, minor_index, sign, True, roots, owner, values, limit)[0]
+        if t == np.inf and limit < np.inf:
+            t = first_crossing(ray, minor_index, sign, True, roots, owner, values, np.inf)[0]
+        radii[k] = t
 
 
 @dataclass(frozen=True)
@@ -63,30 +81,42 @@ class Hull:
 
 
 @njit(cache=True)
-def _cast_from(coeffs, pa, pb, pg, pf, tree, tdeg, directions, minor_index, sign, u0, radii):
+def _cast_from(coeffs, pa, pb, pg, pf, tree, tdeg, directions, neighbours, minor_index, sign, u0, radii):
     shifted = np.empty_like(coeffs)
     taylor_shift(coeffs, pa, pb, pg, pf, u0, shifted)
-    hull_radii(shifted, tree, tdeg, directions, minor_index, sign, radii)
+    hull_radii(shifted, tree, tdeg, directions, neighbours, minor_index, sign, radii)
 
 
-def cast_hull(surfaces, basis, u0: np.ndarray, directions: np.ndarray) -> np.ndarray:
+def cast_hull(surfaces, basis, u0: np.ndarray, directions: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
     """Scaled radius of the first exit along each direction from scaled centre u0.
 
     `surfaces` are the model's distinct boundary surfaces (see `surfaces`), `basis` their
-    polynomial basis.
+    polynomial basis, `neighbours` two earlier rays next to each (see `hull_directions`).
     """
     radii = np.empty(directions.shape[0])
-    _cast_from(surfaces.coeffs, *basis.shift, basis.tree, basis.tdeg, directions, surfaces.index, surfaces.sign, u0,
-               radii)
+    _cast_from(surfaces.coeffs, *basis.shift, basis.tree, basis.tdeg, directions, neighbours, surfaces.index,
+               surfaces.sign, u0, radii)
     return radii
 
 
 def hull_directions(dim: int, subdivisions: int, planar_rays: int):
-    """Directions and mesh for a hull: octahedron level or circle."""
+    """(directions, mesh, neighbours) for a hull: octahedron level or circle (mesh None).
+
+    neighbours[k]: two earlier rays next to ray k, -1 where there are none: the midpoint
+    parents on the octahedron, the previous ray twice on the circle.
+    """
     if dim == 2:
-        return circle_directions(planar_rays), None
+        return circle_directions(planar_rays), None, _circle_neighbours(planar_rays)
     mesh = octahedron_sphere(subdivisions)
-    return mesh.directions, mesh
+    return mesh.directions, mesh, mesh.parents
+
+
+@functools.lru_cache(maxsize=None)
+def _circle_neighbours(count: int) -> np.ndarray:
+    prev = np.arange(count, dtype=np.int64) - 1
+    out = np.column_stack([prev, prev])
+    out.setflags(write=False)
+    return out
 
 
 @njit(cache=True)

@@ -140,7 +140,7 @@ def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DE
         planar_yaw(rot)  # rejects tilted orientations with a clear message
     polys = identify(robot, rot)
     surfaces = distinct_surfaces(polys.coeffs, *side_tables(robot.num_cables, robot.pattern.dof))
-    directions, mesh = hull_directions(robot.dim, subdivisions, planar_rays)
+    directions, mesh, _ = hull_directions(robot.dim, subdivisions, planar_rays)
     triangles = mesh.triangles if mesh is not None else np.zeros((0, 2), dtype=np.int64)
     partial = WorkspaceModel(robot, rot, polys, surfaces, None)  # type: ignore[arg-type]
     c0 = robot.frame_center
@@ -172,9 +172,9 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
             subdivisions: int = DEFAULT_SUBDIVISIONS, planar_rays: int = DEFAULT_PLANAR_RAYS) -> Hull:
     """Cast and measure the hull from a centre known to be inside (coefficients already identified)."""
     robot, polys = model.robot, model.polys
-    directions, mesh = hull_directions(robot.dim, subdivisions, planar_rays)
+    directions, mesh, neighbours = hull_directions(robot.dim, subdivisions, planar_rays)
     radii_scaled = cast_hull(model.surfaces, polys.basis, np.ascontiguousarray(model.to_scaled(center_m)),
-                             directions)
+                             directions, neighbours)
     bounded = bool(np.all(np.isfinite(radii_scaled)))
     s = robot.frame_scale
     radii = np.minimum(radii_scaled, UNBOUNDED_RADIUS) * s

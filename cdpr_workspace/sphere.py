@@ -23,6 +23,7 @@ class SphereMesh:
     solid_angle: np.ndarray     # (T,) of each triangle (radius-independent, so computed once)
     coarse_solid_angle: np.ndarray  # (T/4,) of each coarse triangle
     triple: np.ndarray          # (T,) (a x b) . c of each triangle's unit vertices (6 x its unit tetrahedron)
+    parents: np.ndarray         # (V, 2) the two vertices each one is the midpoint of (-1 for the octahedron's)
 
 
 _OCTA_VERTICES = np.array([[1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
@@ -35,6 +36,7 @@ def octahedron_sphere(level: int) -> SphereMesh:
     if level < 0 or level > 8:
         raise ValueError(f"subdivisions must be between 0 and 8, got {level}")
     verts = [v for v in _OCTA_VERTICES]
+    parents = [(-1, -1)] * len(verts)
     faces = list(_OCTA_FACES)
     coarse: list[tuple[int, int, int]] = []
     for _ in range(level):
@@ -45,6 +47,7 @@ def octahedron_sphere(level: int) -> SphereMesh:
             if key not in midpoint:
                 v = verts[i] + verts[j]
                 verts.append(v / np.linalg.norm(v))
+                parents.append(key)
                 midpoint[key] = len(verts) - 1
             return midpoint[key]
 
@@ -60,9 +63,9 @@ def octahedron_sphere(level: int) -> SphereMesh:
     d = directions
     triple = np.einsum("ij,ij->i", np.cross(d[tris[:, 0]], d[tris[:, 1]]), d[tris[:, 2]])
     mesh = SphereMesh(level, directions, tris, coarse_tris, solid_angles(d, tris), solid_angles(d, coarse_tris),
-                      np.ascontiguousarray(triple))
+                      np.ascontiguousarray(triple), np.array(parents, dtype=np.int64))
     for arr in (mesh.directions, mesh.triangles, mesh.coarse_triangles, mesh.solid_angle, mesh.coarse_solid_angle,
-                mesh.triple):
+                mesh.triple, mesh.parents):
         arr.setflags(write=False)
     return mesh
 

@@ -78,3 +78,17 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
                 elif t_all > limit * (1 + 1e-9):
                     assert t == np.inf and s == -1
     assert compared > 500
+
+
+@pytest.mark.parametrize("name", ["../bench/r7.yaml", "ipanema1.yaml", "spatial8.yaml", "planar4.yaml"])
+def test_hull_radii_with_neighbour_limits_equal_unlimited_casts(name):
+    """Looking first within 1.5 x the neighbours' radii is only a shortcut: same radii."""
+    from cdpr_workspace.hull import cast_hull, hull_directions
+
+    model = build_model(load_robot(CONFIG / name))
+    directions, _, neighbours = hull_directions(model.dim, 4, 360)
+    u0 = np.ascontiguousarray(model.to_scaled(model.hull.center))
+    hinted = cast_hull(model.surfaces, model.polys.basis, u0, directions, neighbours)
+    plain = cast_hull(model.surfaces, model.polys.basis, u0, directions, np.full_like(neighbours, -1))
+    assert np.array_equal(hinted, plain)
+    assert np.all(np.isfinite(plain)) and np.all(plain > 0)

@@ -34,7 +34,8 @@ def harness():
     h.distances = []
     h.client.create_subscription(WorkspaceDistance, "workspace_distance", h.distances.append, 100)
     h.pub = h.client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
-    time.sleep(0.3)
+    # both directions discovered before any test publishes (a fixed sleep is not enough on a loaded machine)
+    assert h.wait_for(lambda: h.pub.get_subscription_count() > 0 and node.distance_pub.get_subscription_count() > 0)
     yield h
     h.close()
     rclpy.shutdown()

@@ -33,6 +33,17 @@ def _pose(node, xyz=(1.8, 1.5, 0.8), age=0.0):
     return m
 
 
+def _publish_until(h, pub, make, predicate, timeout=5.0):
+    """Publish `make()` every 20 ms until `predicate` holds: sensor-data QoS is best effort, so
+    on a loaded machine a single message (or one sent before discovery) may be lost."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        pub.publish(make())
+        if h.wait_for(predicate, timeout=0.02):
+            return True
+    return predicate()
+
+
 @pytest.fixture()
 def timer_node():
     rclpy.init()
@@ -41,6 +52,7 @@ def timer_node():
     h = Harness(node)
     h.got = []
     h.client.create_subscription(WorkspaceDistance, "workspace_distance", h.got.append, 1000)
+    assert h.wait_for(lambda: node.distance_pub.get_subscription_count() > 0)
     yield h
     h.close()
     rclpy.shutdown()
@@ -49,12 +61,10 @@ def timer_node():
 def test_stale_when_pose_old_or_missing(timer_node):
     h = timer_node
     pub = h.client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
-    time.sleep(0.3)
-    pub.publish(_pose(h.client, age=1.0))  # older than pose_timeout_s
-    assert h.wait_for(lambda: h.got)
+    assert h.wait_for(lambda: pub.get_subscription_count() > 0)
+    assert _publish_until(h, pub, lambda: _pose(h.client, age=1.0), lambda: h.got)  # older than pose_timeout_s
     assert h.got[-1].stale and h.got[-1].pose_age > 0.9
-    pub.publish(_pose(h.client))
-    assert h.wait_for(lambda: not h.got[-1].stale)
+    assert _publish_until(h, pub, lambda: _pose(h.client), lambda: not h.got[-1].stale)
     fresh = len(h.got)
     # no new pose: the same answer keeps coming at control rate, marked stale once too old
     assert h.wait_for(lambda: h.got[-1].stale, timeout=2.0)
@@ -67,26 +77,23 @@ def test_publisher_dies_and_comes_back(timer_node):
     first = rclpy.create_node("pose_source_a")
     h.executor.add_node(first)
     pub = first.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
-    time.sleep(0.3)
-    pub.publish(_pose(first, (1.8, 1.5, 0.8)))
-    assert h.wait_for(lambda: h.got and not h.got[-1].stale)
+    assert h.wait_for(lambda: pub.get_subscription_count() > 0)
+    assert _publish_until(h, pub, lambda: _pose(first, (1.8, 1.5, 0.8)), lambda: h.got and not h.got[-1].stale)
     h.executor.remove_node(first)
     first.destroy_node()
-    time.sleep(0.4)
-    assert h.got[-1].stale  # nothing new: flagged, not silently repeated as fresh
+    # nothing new: flagged stale after pose_timeout_s, not silently repeated as fresh
+    assert h.wait_for(lambda: h.got[-1].stale, timeout=2.0)
     second = rclpy.create_node("pose_source_b")
     h.executor.add_node(second)
     pub2 = second.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
     assert h.wait_for(lambda: pub2.get_subscription_count() > 0)
-    for _ in range(5):
-        pub2.publish(_pose(second, (2.0, 1.4, 0.9)))
-        time.sleep(0.02)
+
     def answers_new_pose():
         m = h.got[-1]
         n = np.array([m.nearest.x, m.nearest.y, m.nearest.z])
         return not m.stale and abs(np.linalg.norm(n - [2.0, 1.4, 0.9]) - abs(m.distance)) < 1e-9
 
-    assert h.wait_for(answers_new_pose)
+    assert _publish_until(h, pub2, lambda: _pose(second, (2.0, 1.4, 0.9)), answers_new_pose)
     h.executor.remove_node(second)
     second.destroy_node()
 
