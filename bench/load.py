@@ -85,17 +85,20 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             now = time.perf_counter()
             if now - start >= seconds:
                 break
-            if now < start + sent * period:
-                ex.spin_once(timeout_sec=0.0)  # take answers promptly, so their age is the node's
+            wait = start + sent * period - now
+            if wait > 0.0:
+                # take answers as they come (so their age is the node's) until the next pose is due;
+                # blocking in the wait set instead of polling leaves the CPU to the node, as a real
+                # controller would
+                ex.spin_once(timeout_sec=wait)
                 continue
-            if True:
-                msg.header.stamp = node.get_clock().now().to_msg()
-                phase = sent * 1e-4
-                msg.pose.position.x = 1.8 + 0.2 * np.sin(phase)
-                msg.pose.position.y = 1.5 + 0.2 * np.cos(phase)
-                msg.pose.position.z = 0.8
-                pub.publish(msg)
-                sent += 1
+            msg.header.stamp = node.get_clock().now().to_msg()
+            phase = sent * 1e-4
+            msg.pose.position.x = 1.8 + 0.2 * np.sin(phase)
+            msg.pose.position.y = 1.5 + 0.2 * np.cos(phase)
+            msg.pose.position.z = 0.8
+            pub.publish(msg)
+            sent += 1
         end_wall = time.time()
         end = time.time() + 0.3
         while time.time() < end:
