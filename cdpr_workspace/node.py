@@ -98,6 +98,7 @@ class WorkspaceNode(Node):
 
         self._latest = None          # newest validated pose
         self._answered_stamp = None  # stamp of the pose answered last
+        self._answered_this_period = False  # timer mode: a pose was answered since the last tick
         self._hull_dirty = True
         self._hull_topology = None
         self._last_hull_pub = -math.inf
@@ -169,9 +170,20 @@ class WorkspaceNode(Node):
         self._latest = (pose, msg.header.stamp)
         if self._param("publish_mode") == "on_pose":
             self._answer()
+        elif not self._answered_this_period:
+            # timer mode: the first pose of a control period is answered as it arrives (no wait
+            # for the tick), and it is the period's only answer
+            self._answered_this_period = True
+            self._answer()
 
     def _on_timer(self) -> None:
-        if self._param("publish_mode") == "timer":
+        """End of a control period in timer mode: a period without a pose gets the newest answer
+        now (flagged stale once old), so the rate holds; one that had its answer gets no other."""
+        if self._param("publish_mode") != "timer":
+            return
+        if self._answered_this_period:
+            self._answered_this_period = False
+        else:
             self._answer()
 
     def _answer(self) -> None:

@@ -163,3 +163,24 @@ def test_events_executor_serves_too():
 
     res = flood(seconds=1.0, rate_hz=1000.0, executor="events")
     assert res["distance_messages"] > 0 and res["poses_sent"] > 500
+
+
+def test_timer_mode_answers_the_first_pose_of_each_period_once(timer_node):
+    """Timer mode: one answer per control period, given as the period's first pose arrives."""
+    h = timer_node
+    assert h.node.set_parameters([Parameter("control_rate_hz", value=20.0)])[0].successful
+    pub = h.client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
+    assert h.wait_for(lambda: pub.get_subscription_count() > 0)
+    assert _publish_until(h, pub, lambda: _pose(h.client), lambda: h.got)
+    start = len(h.got)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 1.5:  # poses at about 200 Hz, ten per control period
+        pub.publish(_pose(h.client, (1.8 + 0.1 * (time.monotonic() - t0), 1.5, 0.8)))
+        time.sleep(0.005)
+    elapsed = time.monotonic() - t0
+    time.sleep(0.1)
+    answers = h.got[start:]
+    assert 5 <= len(answers) <= 20.0 * elapsed + 2  # never more than one per period
+    stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in answers]
+    fresh = [m for m in answers if not m.stale]
+    assert len(set(stamps)) >= 0.8 * len(stamps) and len(fresh) >= 0.8 * len(answers)  # new poses, not repeats
