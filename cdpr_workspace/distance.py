@@ -517,7 +517,9 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
     if verified:
         out_dir[:] = best_dir
         return best_t, inside
-    # 4. pattern search on the sphere around the best direction (edges and corners the projection missed)
+    # 4. pattern search on the sphere around the best direction (edges and corners the projection missed);
+    # before the step is halved, the polls in between the last ones are tried: a kink between two
+    # surfaces leaves only a narrow cone of descent, which a fixed set of polls can miss
     e1 = np.zeros(dim)
     e2 = np.zeros(dim)
     if dim == 3:
@@ -525,11 +527,12 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
     _tangent_basis(best_dir, e1, e2)
     step = 0.05
     nsteps = 16 if dim == 3 else 2
-    budget = 240
+    budget = 400
+    offset = 0.0
     while step > 1e-7 and budget > 0:
         improved = False
         for m in range(nsteps):
-            ang = 2.0 * math.pi * m / nsteps
+            ang = 2.0 * math.pi * (m + offset) / nsteps
             ca = math.cos(ang) * step
             sa = math.sin(ang) * step
             norm = 0.0
@@ -552,7 +555,12 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
                 _tangent_basis(best_dir, e1, e2)
                 improved = True
                 break
-        if not improved:
+        if improved:
+            continue
+        if offset == 0.0 and dim == 3:
+            offset = 0.5
+        else:
+            offset = 0.0
             step *= 0.5
     out_dir[:] = best_dir
     return best_t, inside

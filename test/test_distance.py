@@ -125,3 +125,16 @@ def test_no_false_crossing_where_two_minors_vanish_together(name, p):
     ref = reference_distance(model, np.array(p), np.random.default_rng(2))
     assert not res.inside
     assert abs(-res.distance - ref) < 1e-3, (p, res.distance, ref)
+
+
+
+@pytest.mark.parametrize("p", [[2.964283, -0.19214, -0.184797], [3.887545, 2.293287, -0.230959]])
+def test_exterior_kink_between_tangent_surfaces_is_reached(p):
+    """IPAnema 1 far outside: minors sharing a factor meet tangentially and only the pattern
+    search gets to the nearest point; with a fixed set of 16 polls it stopped 4.8 and 1.3 mm
+    short of the reference, now it is no farther than the reference."""
+    model = build_model(load_robot(CONFIG / "ipanema1.yaml"))
+    res = signed_distance(model, p)
+    ref = reference_distance(model, np.array(p), np.random.default_rng(1))
+    assert not res.inside
+    assert -res.distance <= ref + 1e-4, (p, res.distance, ref)
