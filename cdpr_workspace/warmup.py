@@ -14,14 +14,17 @@ from .robot import make_robot
 def warm_up() -> float:
     """Run every kernel once on tiny planar and spatial robots; returns seconds taken."""
     start = time.perf_counter()
-    planar = make_robot("warmup_planar", [(0, 0), (1, 0), (1, 1), (0, 1)],
-                        [(-0.05, -0.05), (0.05, -0.05), (0.05, 0.05), (-0.05, 0.05)])
+    # crossed layouts (platform = anchors mirrored and shrunk, unequally in space): a platform
+    # merely similar to the anchor frame makes every cable pass through one point, and a cube in
+    # a cube is rank-deficient too; either way the workspace is empty and the hull kernels never run
+    square = np.array([(0, 0), (1, 0), (1, 1), (0, 1)], float)
+    planar = make_robot("warmup_planar", square, (square - 0.5) * np.array([-0.1, 0.1]))
     box = np.array([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)], float)
-    plat = np.array([(1, -1, 1), (-1, -1, 1), (-1, 1, 1), (1, 1, 1), (1, -1, -1), (-1, -1, -1), (-1, 1, -1),
-                     (1, 1, -1)], float) * 0.05
-    spatial = make_robot("warmup_spatial", box, plat)
+    spatial = make_robot("warmup_spatial", box, (box - 0.5) * np.array([-0.1, 0.1, -0.05]))
     for robot in (planar, spatial):
         model = build_model(robot, subdivisions=1, planar_rays=16)
+        if not model.valid:
+            raise RuntimeError(f"warm-up robot {robot.name} has an empty workspace: the hull kernels would stay cold")
         center = model.hull.center
         signed_distance(model, center)
         signed_distance(model, center + 5.0)

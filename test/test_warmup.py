@@ -1,0 +1,43 @@
+"""Warm-up compiles everything the node needs: no kernel is compiled while serving."""
+
+import importlib
+import pkgutil
+
+import numpy as np
+from numba.core.registry import CPUDispatcher
+
+import cdpr_workspace
+from cdpr_workspace.robot import load_robot
+from cdpr_workspace.rotation import rpy_to_matrix
+from cdpr_workspace.tracking import WorkspaceTracker
+from cdpr_workspace.warmup import warm_up
+
+from conftest import CONFIG
+
+
+def _signature_counts() -> dict:
+    counts = {}
+    for info in pkgutil.iter_modules(cdpr_workspace.__path__):
+        if info.name in ("node", "markers", "messages", "bagio", "bagtools"):  # ROS layers, no kernels
+            continue
+        module = importlib.import_module(f"cdpr_workspace.{info.name}")
+        for name, obj in vars(module).items():
+            if isinstance(obj, CPUDispatcher):
+                counts[f"{info.name}.{name}"] = len(obj.signatures)
+    return counts
+
+
+def test_serving_after_warm_up_compiles_nothing():
+    warm_up()
+    before = _signature_counts()
+    assert before["distance.distance_kernel"] >= 1 and before["hull._cast_from"] >= 1
+    for name in ("ipanema1.yaml", "planar4.yaml", "spatial8.yaml"):
+        tracker = WorkspaceTracker(load_robot(CONFIG / name))
+        planar = tracker.robot.pattern.planar
+        for rot in (np.eye(3), rpy_to_matrix(0.0, 0.0, 0.2) if planar else rpy_to_matrix(0.05, -0.04, 0.1)):
+            tracker.recompute(rot)
+            for xyz in ((1.8, 1.5, 0.8), (9.0, 9.0, 9.0), (2.0, 1.0, 1.0)):
+                pose = tracker.validate(float(len(xyz)), xyz, (0.0, 0.0, 0.0, 1.0))
+                tracker.answer(pose)
+            tracker.model.contains(np.array([[1.8, 1.5, 0.8][:tracker.robot.dim]]))
+    assert _signature_counts() == before
