@@ -5,14 +5,15 @@ boundary polynomials where the closure status changes), not to the
 triangulated hull, and from the query point itself, so points the
 star-shaped hull cannot see are handled too:
 
-1. cast rays from the query point p in a fixed set of directions (closed-form
-   roots, first change of the closure status) -- every hit is a boundary
-   point, so the smallest hit is an upper bound of the distance;
-2. refine the best hits: foot-point iteration onto the polynomial surface
-   that produced the hit, then a ray cast towards the foot point (which
-   keeps the result a verified boundary point);
-3. polish the direction with a shrinking pattern search on the sphere, which
-   also finds minima on edges and corners where two surfaces meet.
+1. cast rays from the query point towards the hull centre and the nearest hull
+   vertices, then in a fixed scan (closed-form roots, first change of the
+   closure status), each only looking for a hit closer than the best so far
+   -- every hit is a boundary point, so the best is an upper bound;
+2. Gauss-Newton foot points on the faces near the best hit (each from its own
+   best hit), on edges and corners between distinct surfaces, then on nodal
+   curves of factored minors; a foot point counts when the ray towards it
+   meets the boundary exactly there (a verified local minimum);
+3. when none is verified, a shrinking pattern search on the sphere.
 
 Positive inside, negative outside.  All in scaled units inside the kernel.
 """
@@ -27,11 +28,11 @@ from numba import njit
 
 from .closure import PINCH_TOL, is_closure, min_cable_length
 from .model import check_position
-from .monomials import derivative_rows
+from .monomials import derivative_rows, monomial_jet
 from .rays import ROOT_MERGE_TOL, first_crossing, ray_coefficients, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
-#: Octahedron level of the first ray scan (66 directions).
+#: Octahedron level of the first ray scan (18 directions).
 SCAN_LEVEL = 1
 #: Rays of the first scan for planar robots.
 SCAN_RAYS_PLANAR = 36
@@ -65,35 +66,15 @@ class DistanceResult(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def _cast(shifted, tree, tdeg, direction, minor_index, sign, status0, ray, mono, roots, owner, values, limit):
+def _cast(shifted, tree, degree_start, direction, minor_index, sign, status0, ray, mono, roots, owner, values, limit):
     """First boundary crossing before `limit` along one direction from the query point."""
-    ray_coefficients(shifted, tree, tdeg, direction, mono, ray)
+    ray_coefficients(shifted, tree, degree_start, direction, mono, ray)
     return first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit)
 
 
 @njit(cache=True, inline="always")
-def _monomial_jet(tree, w, mono, dmono):
-    """Every monomial of the basis and its partial derivatives at offset w, shared by all surfaces.
-
-    mono[k] = w^alpha_k, dmono[k, j] = d mono[k] / d w_j, by the product rule along the
-    monomial tree (see `monomials.monomial_tree`).
-    """
-    dim = w.shape[0]
-    mono[0] = 1.0
-    for j in range(dim):
-        dmono[0, j] = 0.0
-    for k in range(1, tree.shape[0]):
-        parent = tree[k, 0]
-        var = tree[k, 1]
-        mono[k] = mono[parent] * w[var]
-        for j in range(dim):
-            dmono[k, j] = dmono[parent, j] * w[var]
-        dmono[k, var] += mono[parent]
-
-
-@njit(cache=True, inline="always")
 def _value_gradient(shifted, s, mono, dmono, grad):
-    """Value and gradient of shifted polynomial s from a monomial jet (see `_monomial_jet`)."""
+    """Value and gradient of shifted polynomial s from a monomial jet (see `monomials.monomial_jet`)."""
     value = 0.0
     for j in range(grad.shape[0]):
         grad[j] = 0.0
@@ -116,7 +97,7 @@ def _project_direction(shifted, tree, surfaces, count, start, cap, out_dir, jet,
 
     Gauss-Newton: each step projects the origin onto the intersection of the tangent
     planes at the current point, q = G^T (G G^T)^-1 (G q - f).  Scratch reused across
-    calls: `jet` = (mono, dmono) of `_monomial_jet`, `scratch` = (q (dim), gradients
+    calls: `jet` = (mono, dmono) of `monomials.monomial_jet`, `scratch` = (q (dim), gradients
     (3 x dim), values (3), Gram matrix (3 x 3), right-hand side (3)).
     """
     mono, dmono = jet
@@ -125,7 +106,7 @@ def _project_direction(shifted, tree, surfaces, count, start, cap, out_dir, jet,
     q[:] = start
     far = 4.0 * cap * cap
     for it in range(PROJECTION_ITERATIONS):
-        _monomial_jet(tree, q, mono, dmono)
+        monomial_jet(tree, q, mono, dmono)
         for c in range(count):
             f[c] = _value_gradient(shifted, surfaces[c], mono, dmono, grads[c])
         for a in range(count):
@@ -193,15 +174,15 @@ def _project_direction(shifted, tree, surfaces, count, start, cap, out_dir, jet,
 
 
 @njit(cache=True)
-def _confirm(shifted, tree, tdeg, trial, reach, minor_index, sign, inside, ray, mono, roots, owner, values, best_t,
-             best_s, verified, best_dir):
+def _confirm(shifted, tree, degree_start, trial, reach, minor_index, sign, inside, ray, mono, roots, owner, values,
+             best_t, best_s, verified, best_dir):
     """Cast towards a projected foot point at distance `reach`; returns the updated (best_t, best_s, verified).
 
     Verified: the ray meets the boundary at the foot point itself (a true local minimum of
     the distance), and no hit found so far is closer.  Only hits no farther than the best
     matter, so the cast stops looking just beyond it.
     """
-    t, s = _cast(shifted, tree, tdeg, trial, minor_index, sign, inside, ray, mono, roots, owner, values,
+    t, s = _cast(shifted, tree, degree_start, trial, minor_index, sign, inside, ray, mono, roots, owner, values,
                  best_t * (1.0 + 1e-9))
     exact = abs(t - reach) <= VERIFY_TOL * (1.0 + reach)
     if t < best_t:
@@ -220,7 +201,7 @@ def _project_nodal(shifted, s, tree, dindex, dfactor, start, cap, out_dir, jet, 
     """
     dim = start.shape[0]
     derivative_rows(shifted, s, dindex, dfactor, derived)
-    _monomial_jet(tree, start, jet[0], jet[1])
+    monomial_jet(tree, start, jet[0], jet[1])
     hess = scratch[1]
     for j in range(dim):
         _value_gradient(derived, j, jet[0], jet[1], grad)
@@ -302,7 +283,7 @@ def _candidate_surfaces(shifted, tree, start, best_s, jet):
     est = np.full(nminors, np.inf)
     normals = np.zeros((nminors, dim))
     grad = np.empty(dim)
-    _monomial_jet(tree, start, jet[0], jet[1])
+    monomial_jet(tree, start, jet[0], jet[1])
     for s in range(nminors):
         f = _value_gradient(shifted, s, jet[0], jet[1], grad)
         g = 0.0
@@ -390,8 +371,8 @@ def _directions_to_nearest(points, u, count):
 
 
 @njit(cache=True)
-def distance_kernel(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs, seeds, frame_center,
-                    frame_scale, scan, position, out, stats):
+def distance_kernel(coeffs, pa, pb, pg, pf, tree, degree_start, dindex, dfactor, minor_index, sign, cs, seeds,
+                    frame_center, frame_scale, scan, position, out, stats):
     """Core of `signed_distance`, from a position in metres to everything in metres.
 
     Returns (signed distance, inside, code): code 0 found, 1 no boundary in any direction
@@ -407,7 +388,7 @@ def distance_kernel(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_i
         if not math.isfinite(position[j]):
             return np.nan, False, 2
         u[j] = (position[j] - frame_center[j]) / frame_scale
-    t, inside = _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs,
+    t, inside = _scaled_distance(coeffs, pa, pb, pg, pf, tree, degree_start, dindex, dfactor, minor_index, sign, cs,
                                  seeds, scan, u, out[1], stats)
     if not math.isfinite(t):
         out[0] = position
@@ -420,7 +401,7 @@ def distance_kernel(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_i
 
 
 @njit(cache=True)
-def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_index, sign, cs, seeds, scan,
+def _scaled_distance(coeffs, pa, pb, pg, pf, tree, degree_start, dindex, dfactor, minor_index, sign, cs, seeds, scan,
                      u, out_dir, stats):
     """Unsigned distance t (scaled units) and inside flag at scaled u; the direction into out_dir."""
     extra, bound = _directions_to_nearest(seeds, u, NEAREST_HULL_VERTICES)
@@ -453,8 +434,8 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
     for set_id in range(2):
         dirs = extra if set_id == 0 else scan
         for k in range(dirs.shape[0]):
-            t, s = _cast(shifted, tree, tdeg, dirs[k], minor_index, sign, inside, ray, mono, roots, owner, values,
-                         SEED_SLACK * min(best_t, bound))
+            t, s = _cast(shifted, tree, degree_start, dirs[k], minor_index, sign, inside, ray, mono, roots, owner,
+                         values, SEED_SLACK * min(best_t, bound))
             stats[0] += 1
             if t < own_t[s]:
                 own_t[s] = t
@@ -496,9 +477,9 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
                     stats[1] += 1
                     if reach > 0.0:
                         stats[2] += 1
-                        best_t, best_s, verified = _confirm(shifted, tree, tdeg, trial, reach, minor_index, sign,
-                                                            inside, ray, mono, roots, owner, values, best_t, best_s,
-                                                            verified, best_dir)
+                        best_t, best_s, verified = _confirm(shifted, tree, degree_start, trial, reach, minor_index,
+                                                            sign, inside, ray, mono, roots, owner, values, best_t,
+                                                            best_s, verified, best_dir)
         if verified:
             break
     if not verified:
@@ -512,8 +493,9 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
             stats[1] += 1
             if reach > 0.0:
                 stats[2] += 1
-                best_t, best_s, verified = _confirm(shifted, tree, tdeg, trial, reach, minor_index, sign, inside, ray,
-                                                    mono, roots, owner, values, best_t, best_s, verified, best_dir)
+                best_t, best_s, verified = _confirm(shifted, tree, degree_start, trial, reach, minor_index, sign,
+                                                    inside, ray, mono, roots, owner, values, best_t, best_s,
+                                                    verified, best_dir)
     if verified:
         out_dir[:] = best_dir
         return best_t, inside
@@ -544,7 +526,7 @@ def _scaled_distance(coeffs, pa, pb, pg, pf, tree, tdeg, dindex, dfactor, minor_
                 trial[j] /= norm
             budget -= 1
             stats[3] += 1
-            t, s = _cast(shifted, tree, tdeg, trial, minor_index, sign, inside, ray, mono, roots, owner, values,
+            t, s = _cast(shifted, tree, degree_start, trial, minor_index, sign, inside, ray, mono, roots, owner, values,
                          best_t)
             if t < best_t:
                 best_t = t

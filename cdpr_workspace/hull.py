@@ -32,7 +32,7 @@ NEIGHBOUR_SLACK = 1.5
 
 
 @njit(cache=True)
-def hull_radii(shifted, tree, tdeg, directions, neighbours, minor_index, sign, radii):
+def hull_radii(shifted, tree, degree_start, directions, neighbours, minor_index, sign, radii):
     """Radius (scaled units) of the first closure exit along every direction from the origin of `shifted`.
 
     neighbours[k] are two earlier rays next to ray k (-1: none).  Their radii bound where this
@@ -47,7 +47,7 @@ def hull_radii(shifted, tree, tdeg, directions, neighbours, minor_index, sign, r
     owner = np.empty(3 * nminors + 3, dtype=np.int64)
     values = np.empty(nminors)
     for k in range(directions.shape[0]):
-        ray_coefficients(shifted, tree, tdeg, directions[k], mono, ray)
+        ray_coefficients(shifted, tree, degree_start, directions[k], mono, ray)
         limit = np.inf
         a = neighbours[k, 0]
         b = neighbours[k, 1]
@@ -81,10 +81,10 @@ class Hull:
 
 
 @njit(cache=True)
-def _cast_from(coeffs, pa, pb, pg, pf, tree, tdeg, directions, neighbours, minor_index, sign, u0, radii):
+def _cast_from(coeffs, pa, pb, pg, pf, tree, degree_start, directions, neighbours, minor_index, sign, u0, radii):
     shifted = np.empty_like(coeffs)
     taylor_shift(coeffs, pa, pb, pg, pf, u0, shifted)
-    hull_radii(shifted, tree, tdeg, directions, neighbours, minor_index, sign, radii)
+    hull_radii(shifted, tree, degree_start, directions, neighbours, minor_index, sign, radii)
 
 
 def cast_hull(surfaces, basis, u0: np.ndarray, directions: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
@@ -94,7 +94,7 @@ def cast_hull(surfaces, basis, u0: np.ndarray, directions: np.ndarray, neighbour
     polynomial basis, `neighbours` two earlier rays next to each (see `hull_directions`).
     """
     radii = np.empty(directions.shape[0])
-    _cast_from(surfaces.coeffs, *basis.shift, basis.tree, basis.tdeg, directions, neighbours, surfaces.index,
+    _cast_from(surfaces.coeffs, *basis.shift, basis.tree, basis.degree_start, directions, neighbours, surfaces.index,
                surfaces.sign, u0, radii)
     return radii
 

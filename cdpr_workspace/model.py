@@ -18,8 +18,8 @@ from .errors import PoseError
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
 from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
 from .robot import Robot
-from .surfaces import BoundarySurfaces, distinct_surfaces
 from .rotation import planar_yaw
+from .surfaces import BoundarySurfaces, distinct_surfaces
 
 DEFAULT_SUBDIVISIONS = 4
 DEFAULT_PLANAR_RAYS = 360
@@ -55,11 +55,6 @@ class WorkspaceModel:
         return self.polys.basis.shift
 
     @property
-    def tdeg(self) -> np.ndarray:
-        """Total degree of each monomial of the basis."""
-        return self.polys.basis.tdeg
-
-    @property
     def valid(self) -> bool:
         """False when the workspace is empty at this orientation (no safety margin exists)."""
         return self.hull.center_inside
@@ -86,12 +81,13 @@ class WorkspaceModel:
     def query_tables(self) -> tuple:
         """The model's arrays a distance query needs, in kernel argument order, built once.
 
-        (surface coefficients, 4 Taylor-shift tables, monomial tree, degrees, 2 derivative
+        (surface coefficients, 4 Taylor-shift tables, monomial tree, degree starts, 2 derivative
         tables, closure index and signs over the surfaces, scaled cable centres, seed points,
         frame centre, frame scale).
         """
         sf = self.surfaces
-        return (sf.coeffs, *self.shift, self.polys.basis.tree, self.tdeg, *self.polys.basis.derivative,
+        return (sf.coeffs, *self.shift, self.polys.basis.tree, self.polys.basis.degree_start,
+                *self.polys.basis.derivative,
                 sf.index, sf.sign, self.polys.cs, self.seed_points, self.robot.frame_center,
                 float(self.robot.frame_scale))
 

@@ -88,9 +88,15 @@ def shift_tables(exps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
             np.array(pg, dtype=np.int64), np.array(pf, dtype=np.float64))
 
 
-def total_degrees(exps: np.ndarray) -> np.ndarray:
-    """Total degree of each monomial."""
-    return np.ascontiguousarray(exps.sum(axis=1), dtype=np.int64)
+def degree_starts(exps: np.ndarray) -> np.ndarray:
+    """start[j]: index of the first monomial of total degree >= j, j = 0..4 (start[4] = count).
+
+    The basis is graded and of degree <= 3, so the monomials of degree j are start[j]:start[j+1].
+    """
+    degrees = exps.sum(axis=1)
+    if np.any(np.diff(degrees) < 0) or degrees.max() > 3:
+        raise ValueError("the monomial basis must be graded and of degree <= 3")
+    return np.searchsorted(degrees, np.arange(5), side="left").astype(np.int64)
 
 
 @njit(cache=True)
@@ -99,6 +105,23 @@ def monomial_values(tree, u, out):
     out[0] = 1.0
     for k in range(1, tree.shape[0]):
         out[k] = out[tree[k, 0]] * u[tree[k, 1]]
+
+
+@njit(cache=True, inline="always")
+def monomial_jet(tree, w, mono, dmono):
+    """Every monomial and its partial derivatives at w: mono[k] = w^alpha_k, dmono[k, j] =
+    d mono[k] / d w_j, by the product rule along the same tree as `monomial_values`."""
+    dim = w.shape[0]
+    mono[0] = 1.0
+    for j in range(dim):
+        dmono[0, j] = 0.0
+    for k in range(1, tree.shape[0]):
+        parent = tree[k, 0]
+        var = tree[k, 1]
+        mono[k] = mono[parent] * w[var]
+        for j in range(dim):
+            dmono[k, j] = dmono[parent, j] * w[var]
+        dmono[k, var] += mono[parent]
 
 
 def monomials_at(tree: np.ndarray, points: np.ndarray) -> np.ndarray:

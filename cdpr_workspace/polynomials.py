@@ -17,7 +17,8 @@ import numpy as np
 from numba import njit
 
 from .patterns import MotionPattern
-from .monomials import derivative_tables, monomial_exponents, monomial_tree, monomials_at, monomial_values, shift_tables, total_degrees
+from .monomials import (degree_starts, derivative_tables, monomial_exponents, monomial_tree, monomial_values,
+                        monomials_at, shift_tables)
 from .structure import PATTERN_CODE, basis_tables_for, minor_subsets_for, minors_at_points, oriented_columns
 
 #: Stencil step in scaled units (1 = half the anchors' extent): the paper's
@@ -47,7 +48,7 @@ class PolynomialBasis:
     stencil: np.ndarray        # (nmono, dim) scaled sample positions
     vandermonde_inv: np.ndarray  # (nmono, nmono)
     shift: tuple               # Taylor-shift tables (see `rays.shift_tables`)
-    tdeg: np.ndarray           # total degree of each monomial
+    degree_start: np.ndarray   # monomials of degree j are degree_start[j]:degree_start[j + 1]
     tree: np.ndarray           # (nmono, 2) parent monomial and variable (see `monomial_tree`)
     derivative: tuple          # (index, factor) tables of d/du_j (see `derivative_tables`)
 
@@ -71,7 +72,7 @@ def basis_for(pattern: MotionPattern) -> PolynomialBasis:
     tree = monomial_tree(exps)
     vander = monomials_at(tree, stencil)
     return PolynomialBasis(dim, degree, exps, np.ascontiguousarray(stencil),
-                           np.ascontiguousarray(np.linalg.inv(vander)), shift_tables(exps), total_degrees(exps), tree,
+                           np.ascontiguousarray(np.linalg.inv(vander)), shift_tables(exps), degree_starts(exps), tree,
                            derivative_tables(exps))
 
 

@@ -47,38 +47,20 @@ def taylor_shift(coeffs, pair_a, pair_b, pair_g, pair_f, u0, out):
 
 
 @njit(cache=True, inline="always")
-def ray_coefficients(shifted, tree, tdeg, direction, mono, out):
+def ray_coefficients(shifted, tree, degree_start, direction, mono, out):
     """out[s, j]: coefficient of t^j of polynomial s along the ray with this direction.
 
     `tree` is the basis' monomial tree (see `monomials.monomial_tree`), `mono` scratch.  The
-    basis is graded (`tdeg` ascending, constant first, degree <= 3 as for every motion
-    pattern), so each coefficient is one contiguous dot product accumulated in a register.
+    basis is graded (`monomials.degree_starts`), so each coefficient is one contiguous dot
+    product accumulated in a register.
     """
     monomial_values(tree, direction, mono)
-    nmono = tree.shape[0]
-    e1 = 1  # monomials [0, e1) have degree 0, [e1, e2) degree 1, [e2, e3) degree 2, [e3, nmono) degree 3
-    while e1 < nmono and tdeg[e1] < 1:
-        e1 += 1
-    e2 = e1
-    while e2 < nmono and tdeg[e2] < 2:
-        e2 += 1
-    e3 = e2
-    while e3 < nmono and tdeg[e3] < 3:
-        e3 += 1
     for s in range(shifted.shape[0]):
-        out[s, 0] = shifted[s, 0]
-        acc = 0.0
-        for k in range(e1, e2):
-            acc += shifted[s, k] * mono[k]
-        out[s, 1] = acc
-        acc = 0.0
-        for k in range(e2, e3):
-            acc += shifted[s, k] * mono[k]
-        out[s, 2] = acc
-        acc = 0.0
-        for k in range(e3, nmono):
-            acc += shifted[s, k] * mono[k]
-        out[s, 3] = acc
+        for j in range(4):
+            acc = 0.0
+            for k in range(degree_start[j], degree_start[j + 1]):
+                acc += shifted[s, k] * mono[k]
+            out[s, j] = acc
 
 
 @njit(cache=True)
@@ -180,8 +162,9 @@ def first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit)
     Returns (inf, -1) when the status does not change before `limit` (np.inf: anywhere on the
     ray).  A finite limit lets minors be skipped without solving them when a sign bound
     shows the cubic has no root in [0, limit] (`_root_free`), and the status after a root
-    is then sampled before the limit, where the skipped minors keep their sign.  Scratch: `roots` (float) and `owner` (int) hold 3 * nminors + 3 values
-    (the last three are per-minor scratch), `values` nminors.
+    is then sampled before the limit, where the skipped minors keep their sign.  Scratch:
+    `roots` (float) and `owner` (int) hold 3 * nminors + 3 values (the last three are
+    per-minor scratch), `values` nminors.
     """
     nminors = ray.shape[0]
     count = 0

@@ -52,7 +52,7 @@ def test_derivative_tables_match_finite_differences():
 def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
     """Skipping minors with no root before 2 x limit never changes a crossing before the limit."""
     model = build_model(load_robot(CONFIG / "../bench/r7.yaml"), center=(2, 1.5, 1))
-    coeffs, pa, pb, pg, pf, tree, tdeg = model.query_tables[:7]
+    coeffs, pa, pb, pg, pf, tree, degree_start = model.query_tables[:7]
     n = coeffs.shape[0]
     shifted = np.empty_like(coeffs)
     ray = np.empty((n, 4))
@@ -68,7 +68,7 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
         taylor_shift(coeffs, pa, pb, pg, pf, np.ascontiguousarray(p), shifted)
         status = bool(model.contains(model.robot.frame_center + p * model.robot.frame_scale)[0])
         for d in dirs:
-            ray_coefficients(shifted, tree, tdeg, d, mono, ray)
+            ray_coefficients(shifted, tree, degree_start, d, mono, ray)
             t_all, s_all = first_crossing(ray, model.surfaces.index, model.surfaces.sign, status, roots, owner, values, np.inf)
             for limit in (0.02, 0.1, 0.4):
                 t, s = first_crossing(ray, model.surfaces.index, model.surfaces.sign, status, roots, owner, values, limit)
