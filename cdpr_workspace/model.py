@@ -196,8 +196,8 @@ def _choose_center(model: WorkspaceModel):
     """
     robot = model.robot
     lo, hi = robot.anchors.min(axis=0), robot.anchors.max(axis=0)
-    scale = np.abs(model.polys.coeffs).max(axis=1)
-    active = scale > 0
+    surfaces = model.surfaces.coeffs  # the nonzero minors up to a factor: same relative margins, fewer to evaluate
+    scale = np.abs(surfaces).max(axis=1)
     for count in (11, 21, 41) if robot.dim == 2 else (11, 21):
         axes = [np.linspace(l, h, count)[1:-1] if h > l else np.array([l]) for l, h in zip(lo, hi)]
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, robot.dim)
@@ -206,7 +206,7 @@ def _choose_center(model: WorkspaceModel):
             continue
         centroid = inside.mean(axis=0)
         cand = np.vstack([centroid, inside[np.argsort(np.linalg.norm(inside - centroid, axis=1))]])
-        margin = np.min(np.abs(model.minor_values(cand)[:, active]) / scale[active], axis=1)
+        margin = np.min(np.abs(model._scaled_values(cand, surfaces)[1]) / scale, axis=1)
         ok = (margin > CENTER_MARGIN) & model.contains(cand)
         if np.any(ok):
             return cand[int(np.argmax(ok))]
