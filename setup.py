@@ -23,8 +23,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "cdpr-workspace = cdpr_workspace.cli:main",
-            "cdpr-workspace-node = cdpr_workspace.node:main",
+            "cdpr-workspace = cdpr_workspace.tools.cli:main",
+            "cdpr-workspace-node = cdpr_workspace.ros.node:main",
         ],
     },
 )

@@ -25,12 +25,12 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from cdpr_workspace.distance import signed_distance  # noqa: E402
-from cdpr_workspace.model import build_model, hull_at  # noqa: E402
-from cdpr_workspace.polynomials import identify  # noqa: E402
-from cdpr_workspace.robot import load_robot  # noqa: E402
-from cdpr_workspace.sphere import octahedron_sphere  # noqa: E402
-from cdpr_workspace.warmup import warm_up  # noqa: E402
+from cdpr_workspace.core.distance import signed_distance  # noqa: E402
+from cdpr_workspace.core.model import build_model, hull_at  # noqa: E402
+from cdpr_workspace.core.polynomials import identify  # noqa: E402
+from cdpr_workspace.core.robot import load_robot  # noqa: E402
+from cdpr_workspace.core.sphere import octahedron_sphere  # noqa: E402
+from cdpr_workspace.runtime.warmup import warm_up  # noqa: E402
 
 CONFIG = ROOT / "config"
 WIREX = {"r7_k3": (6.5, 6.0659), "r7_k4": (26.0, 6.3277), "r7_k5": (103.0, 6.3850), "grid": 6.4065}
@@ -112,7 +112,7 @@ def core_cases(quick: bool) -> dict:
     res["speedup_hull_vs_baseline"] = res["baseline_hull_ms_3r3t_m7_k4"] / ours_ms
     res["speedup_hull_vs_wirex_k4"] = WIREX["r7_k4"][0] / res["hull_ms_r7_k4"]
     # recompute: orientation change -> coefficients + centre + hull, as the node does
-    from cdpr_workspace.rotation import rpy_to_matrix
+    from cdpr_workspace.core.rotation import rpy_to_matrix
 
     ip = robots["2r3t_m7"]
     rots = [rpy_to_matrix(0.0, 0.0, 0.001 * k) for k in range(20)]

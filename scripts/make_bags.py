@@ -23,7 +23,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cdpr_workspace.bagio import POSE_TYPE, open_writer, typestore  # noqa: E402
+from cdpr_workspace.wire.bagfiles import POSE_TYPE, open_writer, typestore  # noqa: E402
 
 T0 = 1_700_000_000.0
 CENTER = np.array([1.72, 1.52, 0.77])

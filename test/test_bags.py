@@ -11,9 +11,11 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
 
-from cdpr_workspace.bagio import DISTANCE_TYPE, MARKERS_TYPE, typestore
-from cdpr_workspace.bagtools import play, replay
-from cdpr_workspace.node import WorkspaceNode
+from cdpr_workspace.wire.bagfiles import DISTANCE_TYPE, MARKERS_TYPE, typestore
+from cdpr_workspace.ros.bag_play import play
+from cdpr_workspace.tools.bags.replay import replay
+from cdpr_workspace.core.robot import load_robot
+from cdpr_workspace.ros.node import WorkspaceNode
 
 from conftest import CONFIG, ROOT, closure_reference, structure_matrix_metres
 from rosutil import Harness
@@ -80,7 +82,7 @@ def test_sqlite_and_mcap_give_the_same_answers(offline, tmp_path):
 
 
 def test_replay_against_independent_closure(offline):
-    robot = __import__("cdpr_workspace.robot", fromlist=["load_robot"]).load_robot(ROBOT)
+    robot = load_robot(ROBOT)
     msgs = _read_distances(offline["leave_reenter"][1])
     for m in msgs[::37]:
         p = np.array([m.nearest.x, m.nearest.y, m.nearest.z]) - abs(m.distance) * np.array(

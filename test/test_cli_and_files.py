@@ -7,12 +7,12 @@ import sys
 import numpy as np
 import pytest
 
-from cdpr_workspace.model import build_model
-from cdpr_workspace.robot import load_robot
+from cdpr_workspace.core.model import build_model
+from cdpr_workspace.core.robot import load_robot
 
 from conftest import CONFIG
 
-CLI = [sys.executable, "-m", "cdpr_workspace.cli"]
+CLI = [sys.executable, "-m", "cdpr_workspace.tools.cli"]
 
 
 def run(*args, ok=True):
@@ -90,7 +90,7 @@ def test_sweep_table_plot_and_intersection(tmp_path):
     assert 0 < out["intersection_volume"] <= min(vols) + 1e-9
     assert plot.stat().st_size > 10_000 and len(csv.read_text().splitlines()) == 4
     # independent check of the intersection: grid points inside all three orientations
-    from cdpr_workspace.rotation import rpy_to_matrix
+    from cdpr_workspace.core.rotation import rpy_to_matrix
 
     robot = load_robot(CONFIG / "planar4.yaml")
     models = [build_model(robot, rpy_to_matrix(0, 0, np.radians(y))) for y in (-10, 0, 10)]

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from cdpr_workspace.distance import signed_distance
-from cdpr_workspace.model import build_model
-from cdpr_workspace.robot import load_robot
-from cdpr_workspace.rotation import rpy_to_matrix
+from cdpr_workspace.core.distance import signed_distance
+from cdpr_workspace.core.model import build_model
+from cdpr_workspace.core.robot import load_robot
+from cdpr_workspace.core.rotation import rpy_to_matrix
 
 from conftest import BUNDLED, CONFIG, closure_reference, structure_matrix_metres
 

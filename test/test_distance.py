@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from cdpr_workspace.distance import signed_distance
-from cdpr_workspace.model import build_model
-from cdpr_workspace.robot import load_robot
-from cdpr_workspace.sphere import circle_directions
+from cdpr_workspace.core.distance import signed_distance
+from cdpr_workspace.core.model import build_model
+from cdpr_workspace.core.robot import load_robot
+from cdpr_workspace.core.sphere import circle_directions
 
 from conftest import CONFIG
 

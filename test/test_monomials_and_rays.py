@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from cdpr_workspace.model import build_model
-from cdpr_workspace.monomials import (derivative_rows, derivative_tables, monomial_exponents, monomial_tree,
+from cdpr_workspace.core.model import build_model
+from cdpr_workspace.core.monomials import (derivative_rows, derivative_tables, monomial_exponents, monomial_tree,
                                       monomial_values)
-from cdpr_workspace.rays import first_crossing, ray_coefficients, taylor_shift
-from cdpr_workspace.robot import load_robot
-from cdpr_workspace.sphere import octahedron_sphere
+from cdpr_workspace.core.rays import first_crossing, ray_coefficients, taylor_shift
+from cdpr_workspace.core.robot import load_robot
+from cdpr_workspace.core.sphere import octahedron_sphere
 
 from conftest import CONFIG
 
@@ -83,7 +83,7 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
 @pytest.mark.parametrize("name", ["../bench/r7.yaml", "ipanema1.yaml", "spatial8.yaml", "planar4.yaml"])
 def test_hull_radii_with_neighbour_limits_equal_unlimited_casts(name):
     """Looking first within 1.5 x the neighbours' radii is only a shortcut: same radii."""
-    from cdpr_workspace.hull import cast_hull, hull_directions
+    from cdpr_workspace.core.hull import cast_hull, hull_directions
 
     model = build_model(load_robot(CONFIG / name))
     directions, _, neighbours = hull_directions(model.dim, 4, 360)

@@ -13,11 +13,11 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import Marker, MarkerArray
 
-from cdpr_workspace.distance import signed_distance
-from cdpr_workspace.model import build_model
-from cdpr_workspace.node import WorkspaceNode
-from cdpr_workspace.robot import load_robot
-from cdpr_workspace.rotation import quaternion_to_matrix
+from cdpr_workspace.core.distance import signed_distance
+from cdpr_workspace.core.model import build_model
+from cdpr_workspace.ros.node import WorkspaceNode
+from cdpr_workspace.core.robot import load_robot
+from cdpr_workspace.core.rotation import quaternion_to_matrix
 
 from conftest import CONFIG, closure_reference, structure_matrix_metres
 from rosutil import Harness
@@ -171,7 +171,7 @@ def test_serialised_markers_equal_rclpy_serialisation():
     rclpy leaves its alignment padding uninitialised, so the padding bytes themselves may differ)."""
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from cdpr_workspace.markers import marker_specs, serialize_marker_array, to_message
+    from cdpr_workspace.wire.markers import marker_specs, serialize_marker_array, to_message
 
     empty = build_model(load_robot(CONFIG / "../bench/r7.yaml"), center=(9.0, 9.0, 9.0))
     cases = [(build_model(load_robot(CONFIG / n)), d) for n in ("ipanema1.yaml", "planar4.yaml") for d in (True, False)]

@@ -5,11 +5,11 @@ import itertools
 import numpy as np
 import pytest
 
-from cdpr_workspace.model import build_model
-from cdpr_workspace.patterns import MotionPattern
-from cdpr_workspace.robot import load_robot
-from cdpr_workspace.rotation import rpy_to_matrix
-from cdpr_workspace.structure import basis_minor_tables, minor_subsets, minors_at_points, no_basis_tables
+from cdpr_workspace.core.model import build_model
+from cdpr_workspace.core.patterns import MotionPattern
+from cdpr_workspace.core.robot import load_robot
+from cdpr_workspace.core.rotation import rpy_to_matrix
+from cdpr_workspace.core.structure import basis_minor_tables, minor_subsets, minors_at_points, no_basis_tables
 
 from conftest import BUNDLED, CONFIG, structure_matrix_metres
 
@@ -67,7 +67,7 @@ def test_ipanema_full_minors_vanish_identically():
 
 @pytest.mark.parametrize("n, m", [(2, 3), (3, 4), (3, 5), (5, 7), (6, 7), (6, 8)])
 def test_shared_basis_minors_equal_one_lu_per_minor(n, m):
-    from cdpr_workspace.structure import minors_via_basis
+    from cdpr_workspace.core.structure import minors_via_basis
 
     rng = np.random.default_rng(n * 10 + m)
     subsets = minor_subsets(m, n)

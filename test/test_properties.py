@@ -7,11 +7,11 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from cdpr_workspace.distance import signed_distance
-from cdpr_workspace.errors import RobotFileError
-from cdpr_workspace.model import build_model
-from cdpr_workspace.robot import make_robot, robot_from_dict
-from cdpr_workspace.rotation import rpy_to_matrix
+from cdpr_workspace.core.distance import signed_distance
+from cdpr_workspace.core.errors import RobotFileError
+from cdpr_workspace.core.model import build_model
+from cdpr_workspace.core.robot import make_robot, robot_from_dict
+from cdpr_workspace.core.rotation import rpy_to_matrix
 
 from conftest import closure_reference, structure_matrix_metres
 

@@ -15,7 +15,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 
-from cdpr_workspace.node import WorkspaceNode
+from cdpr_workspace.ros.node import WorkspaceNode
 
 from conftest import CONFIG, ROOT
 from rosutil import Harness

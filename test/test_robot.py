@@ -5,9 +5,9 @@ import math
 import pytest
 import yaml
 
-from cdpr_workspace.errors import RobotFileError
-from cdpr_workspace.patterns import MotionPattern
-from cdpr_workspace.robot import load_robot, robot_from_dict
+from cdpr_workspace.core.errors import RobotFileError
+from cdpr_workspace.core.patterns import MotionPattern
+from cdpr_workspace.core.robot import load_robot, robot_from_dict
 
 from conftest import BUNDLED, CONFIG
 
@@ -93,7 +93,7 @@ def test_coincident_platform_points_reject_1r2t():
 
 def test_collinear_anchors_give_a_reported_empty_workspace():
     """All anchors on one line: a valid robot file, but no pose is wrench-closure, and we say so."""
-    from cdpr_workspace.model import build_model
+    from cdpr_workspace.core.model import build_model
 
     data = {"name": "flat", "cables": [{"a": [float(i), 0.0], "b": [0.0, 0.0]} for i in range(4)]}
     robot = robot_from_dict(data)

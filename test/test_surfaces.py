@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from cdpr_workspace.closure import closure_of_values, side_tables
-from cdpr_workspace.model import build_model
-from cdpr_workspace.polynomials import evaluate_polynomials
-from cdpr_workspace.robot import load_robot
-from cdpr_workspace.rotation import rpy_to_matrix
+from cdpr_workspace.core.closure import closure_of_values, side_tables
+from cdpr_workspace.core.model import build_model
+from cdpr_workspace.core.polynomials import evaluate_polynomials
+from cdpr_workspace.core.robot import load_robot
+from cdpr_workspace.core.rotation import rpy_to_matrix
 
 from conftest import CONFIG
 

@@ -6,24 +6,22 @@ import pkgutil
 import numpy as np
 from numba.core.registry import CPUDispatcher
 
-import cdpr_workspace
-from cdpr_workspace.robot import load_robot
-from cdpr_workspace.rotation import rpy_to_matrix
-from cdpr_workspace.tracking import WorkspaceTracker
-from cdpr_workspace.warmup import warm_up
+import cdpr_workspace.core
+from cdpr_workspace.core.robot import load_robot
+from cdpr_workspace.core.rotation import rpy_to_matrix
+from cdpr_workspace.runtime.tracking import WorkspaceTracker
+from cdpr_workspace.runtime.warmup import warm_up
 
 from conftest import CONFIG
 
 
 def _signature_counts() -> dict:
     counts = {}
-    for info in pkgutil.iter_modules(cdpr_workspace.__path__):
-        if info.name in ("node", "markers", "messages", "bagio", "bagtools"):  # ROS layers, no kernels
-            continue
-        module = importlib.import_module(f"cdpr_workspace.{info.name}")
+    for info in pkgutil.walk_packages(cdpr_workspace.core.__path__, "cdpr_workspace.core."):  # kernels live in core
+        module = importlib.import_module(info.name)
         for name, obj in vars(module).items():
             if isinstance(obj, CPUDispatcher):
-                counts[f"{info.name}.{name}"] = len(obj.signatures)
+                counts[f"{info.name.rsplit('.', 1)[-1]}.{name}"] = len(obj.signatures)
     return counts
 
 

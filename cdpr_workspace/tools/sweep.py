@@ -13,11 +13,11 @@ import sys
 
 import numpy as np
 
-from .errors import CdprError
-from .hull import measure_planar, measure_spatial
-from .model import DEFAULT_SUBDIVISIONS, build_model, hull_at
-from .rotation import rpy_to_matrix
-from .sphere import octahedron_sphere
+from ..core.errors import CdprError
+from ..core.hull import measure_planar, measure_spatial
+from ..core.model import DEFAULT_SUBDIVISIONS, build_model, hull_at
+from ..core.rotation import rpy_to_matrix
+from ..core.sphere import octahedron_sphere
 
 
 def orientation_grid(roll_deg, pitch_deg, yaw_deg, steps: int) -> list[tuple[float, float, float]]:

@@ -11,11 +11,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .distance import DistanceResult, signed_distance
-from .errors import PoseError
-from .model import WorkspaceModel, build_model
-from .robot import Robot
-from .rotation import quaternion_to_matrix, rotation_angle_between
+from ..core.distance import DistanceResult, signed_distance
+from ..core.errors import PoseError
+from ..core.model import WorkspaceModel, build_model
+from ..core.robot import Robot
+from ..core.rotation import quaternion_to_matrix, rotation_angle_between
+from . import defaults
 
 
 @dataclass(frozen=True)
@@ -56,8 +57,8 @@ class WorkspaceTracker:
     """Holds the current model; validates poses; recomputes on orientation change."""
 
     robot: Robot
-    orientation_tolerance: float = 1e-3
-    subdivisions: int = 4
+    orientation_tolerance: float = defaults.ORIENTATION_TOLERANCE_RAD
+    subdivisions: int = defaults.DEFAULT_SUBDIVISIONS
     center: tuple | None = None
     model: WorkspaceModel | None = None
     generation: int = 0

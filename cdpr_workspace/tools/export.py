@@ -11,7 +11,7 @@ import struct
 
 import numpy as np
 
-from .errors import CdprError
+from ..core.errors import CdprError
 
 FORMATS = ("stl", "ply", "obj")
 

@@ -215,3 +215,13 @@ def empty_hull(center, directions, triangles, message: str) -> Hull:
     radii = np.zeros(directions.shape[0])
     verts = center + 0.0 * directions
     return Hull(center, False, directions, radii, verts, triangles, 0.0, 0.0, 0.0, True, message)
+
+
+def triangle_corners(hull: Hull) -> np.ndarray:
+    """(T, 3, 3) triangle corners in metres, outward winding; planar boundaries as a fan at z = 0."""
+    if hull.planar:
+        c = np.append(hull.center, 0.0)
+        v = np.column_stack([hull.vertices, np.zeros(len(hull.vertices))])
+        nxt = np.roll(np.arange(len(v)), -1)
+        return np.stack([np.broadcast_to(c, v.shape), v, v[nxt]], axis=1)
+    return hull.vertices[hull.triangles]

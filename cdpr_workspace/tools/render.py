@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .markers import hull_triangles
+from ..core.hull import triangle_corners
 
 
 def _shade(tris: np.ndarray, rgb=(0.25, 0.55, 0.95)) -> np.ndarray:
@@ -45,7 +45,7 @@ def draw(ax, model, label: str) -> None:
         from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
         if hull.center_inside:
-            tris = hull_triangles(model)
+            tris = triangle_corners(model.hull)
             ax.add_collection3d(Poly3DCollection(tris, facecolors=_shade(tris), edgecolors="none"))
         for a, b in zip(robot.anchors, attach):
             ax.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]], color="0.3", lw=0.8)

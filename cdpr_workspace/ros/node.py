@@ -26,15 +26,17 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from .errors import CdprError, PoseError
-from .markers import build_marker_array
+from ..core.errors import CdprError, PoseError
+from ..wire.markers import build_marker_array
 from .messages import distance_message
-from .model import build_model
-from .resources import bundled_robot
-from .robot import load_robot
-from .rotation import quaternion_to_matrix
-from .tracking import WorkspaceTracker
-from .warmup import warm_up
+from ..core.model import build_model
+from ..runtime.resources import bundled_robot
+from ..core.robot import load_robot
+from ..core.rotation import quaternion_to_matrix
+from ..runtime.tracking import WorkspaceTracker
+from ..runtime import defaults
+from ..runtime.warmup import warm_up
+from ..wire.pose import unpack_pose
 
 PUBLISH_MODES = ("timer", "on_pose")
 
@@ -54,27 +56,27 @@ class WorkspaceNode(Node):
     def __init__(self, **kwargs):
         super().__init__("cdpr_workspace_node", **kwargs)
         P = ParameterType
-        self.declare_parameter("robot_file", bundled_robot("ipanema1.yaml"),
+        self.declare_parameter("robot_file", bundled_robot(defaults.ROBOT_FILE),
                                _descriptor("robot YAML file; changing it at run time swaps the robot", P.PARAMETER_STRING))
         self.declare_parameter("control_rate_hz", 500.0,
                                _descriptor("rate of workspace_distance in timer mode", P.PARAMETER_DOUBLE, 1.0, 5000.0))
         self.declare_parameter("publish_mode", "timer",
                                _descriptor("'timer': at control_rate_hz from the newest pose; 'on_pose': answer "
                                            "every pose as it arrives", P.PARAMETER_STRING))
-        self.declare_parameter("orientation_tolerance_rad", 1e-3,
+        self.declare_parameter("orientation_tolerance_rad", defaults.ORIENTATION_TOLERANCE_RAD,
                                _descriptor("recompute the model when the orientation moved more than this",
                                            P.PARAMETER_DOUBLE, 0.0, 0.5))
-        self.declare_parameter("subdivisions", 4,
+        self.declare_parameter("subdivisions", defaults.DEFAULT_SUBDIVISIONS,
                                _descriptor("octahedron subdivisions of the hull", P.PARAMETER_INTEGER, 0, 6, 1))
-        self.declare_parameter("frame_id", "world", _descriptor("frame of the anchors", P.PARAMETER_STRING))
+        self.declare_parameter("frame_id", defaults.FRAME_ID, _descriptor("frame of the anchors", P.PARAMETER_STRING))
         self.declare_parameter("center", [0.0],
                                _descriptor("hull centre [x, y(, z)] in metres; [0.0] (one value) = automatic",
                                            P.PARAMETER_DOUBLE_ARRAY))
-        self.declare_parameter("mesh_rgb", [0.2, 0.6, 1.0],
+        self.declare_parameter("mesh_rgb", list(defaults.MESH_RGB),
                                _descriptor("hull mesh colour (per-vertex)", P.PARAMETER_DOUBLE_ARRAY))
-        self.declare_parameter("mesh_alpha", 0.4,
+        self.declare_parameter("mesh_alpha", defaults.MESH_ALPHA,
                                _descriptor("hull mesh opacity (per-vertex alpha)", P.PARAMETER_DOUBLE, 0.0, 1.0))
-        self.declare_parameter("pose_timeout_s", 0.1,
+        self.declare_parameter("pose_timeout_s", defaults.POSE_TIMEOUT_S,
                                _descriptor("a pose older than this is answered with stale = true",
                                            P.PARAMETER_DOUBLE, 0.0, 3600.0))
         self.declare_parameter("pose_queue_depth", 10,
@@ -160,10 +162,9 @@ class WorkspaceNode(Node):
             self.get_logger().warning(f"{text} (dropped so far: {self.tracker.rejects.total})")
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        p, q = msg.pose.position, msg.pose.orientation
+        raw = unpack_pose(msg)
         try:
-            pose = self.tracker.validate(stamp, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+            pose = self.tracker.validate(raw.stamp, raw.position, raw.quaternion)
         except PoseError as exc:
             self._warn(type(exc).__name__ + str(exc)[:20], f"bad pose: {exc}")
             return

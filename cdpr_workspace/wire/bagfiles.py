@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import os
-import pathlib
-import sys
 from typing import Iterator
 
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from ..runtime.resources import interface_file
 
 POSE_TYPE = "geometry_msgs/msg/PoseStamped"
 DISTANCE_TYPE = "cdpr_workspace_msgs/msg/WorkspaceDistance"
@@ -16,12 +16,7 @@ MARKERS_TYPE = "visualization_msgs/msg/MarkerArray"
 
 
 def _distance_msg_text() -> str:
-    here = pathlib.Path(__file__).resolve().parent
-    for path in (here.parent / "msg_defs" / "msg" / "WorkspaceDistance.msg",
-                 pathlib.Path(sys.prefix) / "share" / "cdpr_workspace_msgs" / "msg" / "WorkspaceDistance.msg"):
-        if path.is_file():
-            return path.read_text()
-    raise FileNotFoundError("WorkspaceDistance.msg not found; run `make setup`")
+    return interface_file("msg/WorkspaceDistance.msg").read_text()
 
 
 def typestore():

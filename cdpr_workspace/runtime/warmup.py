@@ -6,9 +6,9 @@ import time
 
 import numpy as np
 
-from .distance import signed_distance
-from .model import build_model
-from .robot import make_robot
+from ..core.distance import signed_distance
+from ..core.model import build_model
+from ..core.robot import make_robot
 
 
 def warm_up() -> float:

@@ -9,11 +9,12 @@ import sys
 
 import numpy as np
 
-from .distance import signed_distance
-from .errors import CdprError
-from .model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, build_model, check_position
-from .robot import load_robot
-from .rotation import quaternion_to_matrix, rpy_to_matrix
+from ..core.distance import signed_distance
+from ..core.errors import CdprError
+from ..core.model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, build_model, check_position
+from ..core.robot import load_robot
+from ..core.rotation import quaternion_to_matrix, rpy_to_matrix
+from . import bags
 
 
 def _add_robot(parser: argparse.ArgumentParser) -> None:
@@ -64,8 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--plot", help="write a PNG plot of volume against yaw")
     swp.add_argument("--csv", help="write the table as CSV")
     swp.add_argument("--json", action="store_true", help="print one JSON object")
-    from . import bagtools  # the bag tools register their own sub-commands
-    bagtools.add_commands(sub)
+    bags.add_commands(sub)  # the bag tools register their own sub-commands
     return parser
 
 
@@ -84,9 +84,8 @@ def _finite(value: float):
 
 def run(args) -> dict:
     """Execute one parsed command; returns the JSON-able result."""
-    if args.command in ("replay", "play", "demo", "make-bags"):
-        from . import bagtools
-        return bagtools.run(args)
+    if args.command in ("replay", "play", "demo"):
+        return bags.run(args)
     robot = load_robot(args.robot)
     if args.command == "render":
         from .render import render

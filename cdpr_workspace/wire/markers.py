@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.hull import triangle_corners
+
 # visualization_msgs/Marker constants (the message's own values)
 SPHERE_LIST, LINE_LIST, TRIANGLE_LIST, CUBE = 7, 5, 11, 1
 ADD, DELETE, DELETEALL = 0, 2, 3
@@ -46,17 +48,6 @@ def _xyz(points: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(points)
 
 
-def hull_triangles(model) -> np.ndarray:
-    """(T, 3, 3) triangle corners in metres, outward winding; planar boundaries as a fan at z = 0."""
-    hull = model.hull
-    if hull.planar:
-        c = np.append(hull.center, 0.0)
-        v = np.column_stack([hull.vertices, np.zeros(len(hull.vertices))])
-        nxt = np.roll(np.arange(len(v)), -1)
-        return np.stack([np.broadcast_to(c, v.shape), v, v[nxt]], axis=1)
-    return hull.vertices[hull.triangles]
-
-
 def marker_specs(model, rgb, alpha: float, delete_all: bool) -> list[MarkerSpec]:
     """The markers of `workspace_hull`: optional DELETEALL, hull mesh, anchors, cables at the centre pose."""
     none = np.zeros((0, 3))
@@ -66,7 +57,7 @@ def marker_specs(model, rgb, alpha: float, delete_all: bool) -> list[MarkerSpec]
         out.append(MarkerSpec("", 0, CUBE, DELETEALL, (1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), none, no_colors))
     hull, robot = model.hull, model.robot
     if hull.center_inside:
-        pts = _xyz(hull_triangles(model).reshape(-1, 3))
+        pts = _xyz(triangle_corners(hull).reshape(-1, 3))
         colors = np.tile(np.array([rgb[0], rgb[1], rgb[2], alpha], dtype=np.float32), (len(pts), 1))
         out.append(MarkerSpec("workspace_hull", 0, TRIANGLE_LIST, ADD, (1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), pts,
                               colors))
