@@ -17,7 +17,7 @@ import sys
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-ROBOTS = ["ipanema1.yaml", "planar4.yaml", "spatial8.yaml", "../bench/r7.yaml"]
+ROBOTS = ["ipanema1.yaml", "planar4.yaml", "spatial8.yaml", "../test/data/robots/r7.yaml"]
 POINTS = 1000
 
 

@@ -55,7 +55,7 @@ def med(xs) -> float:
 def core_cases(quick: bool) -> dict:
     rep = 50 if quick else 300
     res: dict = {}
-    robots = {"1r2t_m4": load_robot(CONFIG / "planar4.yaml"), "3r3t_m7": load_robot(ROOT / "bench" / "r7.yaml"),
+    robots = {"1r2t_m4": load_robot(CONFIG / "planar4.yaml"), "3r3t_m7": load_robot(ROOT / "test" / "data" / "robots" / "r7.yaml"),
               "3r3t_m8": load_robot(CONFIG / "spatial8.yaml"), "2r3t_m7": load_robot(CONFIG / "ipanema1.yaml")}
     eye = np.eye(3)
     for key, robot in robots.items():

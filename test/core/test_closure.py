@@ -8,12 +8,12 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from conftest import BUNDLED, CONFIG, closure_reference, structure_matrix_metres
+from references import BUNDLED, CONFIG, closure_reference, structure_matrix_metres
 
 POINTS = 10_000
 
 
-@pytest.mark.parametrize("name", BUNDLED + ["../bench/r7.yaml"])
+@pytest.mark.parametrize("name", BUNDLED + ["../test/data/robots/r7.yaml"])
 def test_closure_matches_lp(name):
     robot = load_robot(CONFIG / name)
     rot = rpy_to_matrix(0, 0, 0.05) if robot.pattern.planar else rpy_to_matrix(0.02, -0.01, 0.03)

@@ -17,7 +17,7 @@ from rclpy.qos import qos_profile_sensor_data
 
 from cdpr_workspace.ros.node import WorkspaceNode
 
-from conftest import CONFIG, ROOT
+from references import CONFIG, ROOT
 from rosutil import Harness
 
 sys.path.insert(0, str(ROOT / "bench"))

@@ -8,7 +8,7 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.sphere import circle_directions
 
-from conftest import CONFIG
+from references import CONFIG
 
 
 def _fibonacci(n):
@@ -54,7 +54,7 @@ def reference_distance(model, p, rng):
     return best
 
 
-@pytest.mark.parametrize("name", ["ipanema1.yaml", "planar4.yaml", "spatial8.yaml", "../bench/r7.yaml"])
+@pytest.mark.parametrize("name", ["ipanema1.yaml", "planar4.yaml", "spatial8.yaml", "../test/data/robots/r7.yaml"])
 def test_interior_distance_matches_reference(name):
     robot = load_robot(CONFIG / name)
     model = build_model(robot)
@@ -74,7 +74,7 @@ def test_interior_distance_matches_reference(name):
         checked += 1
 
 
-@pytest.mark.parametrize("name", ["planar4.yaml", "spatial8.yaml", "../bench/r7.yaml"])
+@pytest.mark.parametrize("name", ["planar4.yaml", "spatial8.yaml", "../test/data/robots/r7.yaml"])
 def test_exterior_distance_is_a_boundary_point_and_close(name):
     robot = load_robot(CONFIG / name)
     model = build_model(robot)
@@ -102,7 +102,7 @@ def test_nearest_point_on_a_nodal_edge_of_a_factored_minor():
     boundary point of these positions lies where two sheets of one minor's surface cross (its
     gradient vanishes there).  The first version stopped a pattern search 5 to 7 mm short of it;
     1971 is an interior one whose nearest surface was not the one of the best first hit."""
-    model = build_model(load_robot(CONFIG / "../bench/r7.yaml"), center=(2, 1.5, 1))
+    model = build_model(load_robot(CONFIG / "../test/data/robots/r7.yaml"), center=(2, 1.5, 1))
     rng = np.random.default_rng(12)
     for p in ([2.82456, 1.932099, 0.032255], [2.428668, 2.318014, 0.039937], [1.795331, 1.655377, 0.570245]):
         res = signed_distance(model, p)

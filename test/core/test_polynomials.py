@@ -11,14 +11,14 @@ from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
 from cdpr_workspace.core.structure import basis_minor_tables, minor_subsets, minors_at_points, no_basis_tables
 
-from conftest import BUNDLED, CONFIG, structure_matrix_metres
+from references import BUNDLED, CONFIG, structure_matrix_metres
 
 ORIENTATIONS = [(0, 0, 0), (0.05, -0.03, 0.1), (-0.1, 0.08, -0.2)]
 VARIANTS = [(1.0, 0.0), (1.0, 1000.0), (50.0 / 4.0, 0.0), (0.5 / 4.0, -3.0)]  # scale, offset
 
 
 def _robots():
-    for name in BUNDLED + ["../bench/r7.yaml"]:
+    for name in BUNDLED + ["../test/data/robots/r7.yaml"]:
         yield name, load_robot(CONFIG / name)
 
 

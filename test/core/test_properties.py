@@ -13,7 +13,7 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import make_robot, robot_from_dict
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from conftest import closure_reference, structure_matrix_metres
+from references import closure_reference, structure_matrix_metres
 
 SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 CORNERS = np.array([(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)],

@@ -9,7 +9,7 @@ from cdpr_workspace.core.errors import RobotFileError
 from cdpr_workspace.core.patterns import MotionPattern
 from cdpr_workspace.core.robot import load_robot, robot_from_dict
 
-from conftest import BUNDLED, CONFIG
+from references import BUNDLED, CONFIG
 
 
 @pytest.mark.parametrize("name", BUNDLED)

@@ -12,7 +12,7 @@ from cdpr_workspace.core.rotation import rpy_to_matrix
 from cdpr_workspace.runtime.tracking import WorkspaceTracker
 from cdpr_workspace.runtime.warmup import warm_up
 
-from conftest import CONFIG
+from references import CONFIG
 
 
 def _signature_counts() -> dict:

@@ -10,7 +10,7 @@ from cdpr_workspace.core.rays import first_crossing, ray_coefficients, taylor_sh
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.sphere import octahedron_sphere
 
-from conftest import CONFIG
+from references import CONFIG
 
 
 @pytest.mark.parametrize("dim,degree", [(2, 2), (3, 3), (3, 1)])
@@ -51,7 +51,7 @@ def test_derivative_tables_match_finite_differences():
 
 def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
     """Skipping minors with no root before 2 x limit never changes a crossing before the limit."""
-    model = build_model(load_robot(CONFIG / "../bench/r7.yaml"), center=(2, 1.5, 1))
+    model = build_model(load_robot(CONFIG / "../test/data/robots/r7.yaml"), center=(2, 1.5, 1))
     coeffs, pa, pb, pg, pf, tree, degree_start = model.query_tables[:7]
     n = coeffs.shape[0]
     shifted = np.empty_like(coeffs)
@@ -80,7 +80,7 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
     assert compared > 500
 
 
-@pytest.mark.parametrize("name", ["../bench/r7.yaml", "ipanema1.yaml", "spatial8.yaml", "planar4.yaml"])
+@pytest.mark.parametrize("name", ["../test/data/robots/r7.yaml", "ipanema1.yaml", "spatial8.yaml", "planar4.yaml"])
 def test_hull_radii_with_neighbour_limits_equal_unlimited_casts(name):
     """Looking first within 1.5 x the neighbours' radii is only a shortcut: same radii."""
     from cdpr_workspace.core.hull import cast_hull, hull_directions

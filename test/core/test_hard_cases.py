@@ -8,9 +8,9 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot, make_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from conftest import CONFIG, closure_reference, structure_matrix_metres
+from references import CONFIG, closure_reference, structure_matrix_metres
 
-R7 = CONFIG / "../bench/r7.yaml"
+R7 = CONFIG / "../test/data/robots/r7.yaml"
 
 
 def test_positions_at_anchors_and_zero_length_cables_are_not_inside():

@@ -19,7 +19,7 @@ from cdpr_workspace.ros.node import WorkspaceNode
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import quaternion_to_matrix
 
-from conftest import CONFIG, closure_reference, structure_matrix_metres
+from references import CONFIG, closure_reference, structure_matrix_metres
 from rosutil import Harness
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -173,7 +173,7 @@ def test_serialised_markers_equal_rclpy_serialisation():
 
     from cdpr_workspace.wire.markers import marker_specs, serialize_marker_array, to_message
 
-    empty = build_model(load_robot(CONFIG / "../bench/r7.yaml"), center=(9.0, 9.0, 9.0))
+    empty = build_model(load_robot(CONFIG / "../test/data/robots/r7.yaml"), center=(9.0, 9.0, 9.0))
     cases = [(build_model(load_robot(CONFIG / n)), d) for n in ("ipanema1.yaml", "planar4.yaml") for d in (True, False)]
     for model, delete_all in cases + [(empty, False)]:
         specs = marker_specs(model, (0.2, 0.6, 1.0), 0.4, delete_all)

@@ -17,7 +17,7 @@ from cdpr_workspace.tools.bags.replay import replay
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.ros.node import WorkspaceNode
 
-from conftest import CONFIG, ROOT, closure_reference, structure_matrix_metres
+from references import CONFIG, ROOT, closure_reference, structure_matrix_metres
 from rosutil import Harness
 
 DATA = ROOT / "test" / "data"

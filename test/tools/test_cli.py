@@ -10,7 +10,7 @@ import pytest
 from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
 
-from conftest import CONFIG
+from references import CONFIG
 
 CLI = [sys.executable, "-m", "cdpr_workspace.tools.cli"]
 

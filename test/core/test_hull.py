@@ -7,13 +7,13 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from conftest import CONFIG
+from references import CONFIG
 
 CASES = {
     "ipanema1.yaml": [(0, 0, 0), (0.05, 0.0, 0.0), (0.1, -0.05, 0.2)],
     "spatial8.yaml": [(0, 0, 0), (0.1, -0.05, 0.2), (0.0, 0.05, -0.1)],
     "planar4.yaml": [(0, 0, 0), (0, 0, 0.1), (0, 0, -0.25)],
-    "../bench/r7.yaml": [(0, 0, 0), (0.0, 0.0, 0.01), (0.005, 0.0, 0.0)],
+    "../test/data/robots/r7.yaml": [(0, 0, 0), (0.0, 0.0, 0.01), (0.005, 0.0, 0.0)],
 }
 SAMPLES = 1_000_000
 SEGMENT_STEPS = 24
@@ -52,14 +52,14 @@ def test_volume_matches_monte_carlo(name, rpy):
 
 def test_r7_matches_wirex_polyhedron():
     """Our inscribed polyhedron equals WireX's for the same rays (issue 5 figures)."""
-    robot = load_robot(CONFIG / "../bench/r7.yaml")
+    robot = load_robot(CONFIG / "../test/data/robots/r7.yaml")
     for level, wirex in ((3, 6.0659), (4, 6.3277), (5, 6.3850)):
         hull = build_model(robot, center=(2, 1.5, 1), subdivisions=level).hull
         assert abs(hull.volume_polyhedron - wirex) < 5e-4, (level, hull.volume_polyhedron)
 
 
 def test_outside_centre_and_empty_workspace_are_reported():
-    robot = load_robot(CONFIG / "../bench/r7.yaml")
+    robot = load_robot(CONFIG / "../test/data/robots/r7.yaml")
     hull = build_model(robot, center=(10.0, 10.0, 10.0)).hull
     assert not hull.center_inside and hull.volume == 0 and "outside" in hull.message
     hull = build_model(robot, rpy_to_matrix(0.0, 0.0, 0.5)).hull

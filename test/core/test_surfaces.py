@@ -9,7 +9,7 @@ from cdpr_workspace.core.polynomials import evaluate_polynomials
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from conftest import CONFIG
+from references import CONFIG
 
 
 @pytest.mark.parametrize("name,count", [("ipanema1.yaml", 9), ("spatial8.yaml", 28), ("planar4.yaml", 4)])
