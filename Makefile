@@ -16,7 +16,7 @@ PKG_SOURCES := setup.py setup.cfg package.xml
 
 .PHONY: setup test demo bench clean
 
-setup: $(STAMPS)/package
+setup: $(STAMPS)/kernels
 
 $(STAMPS)/deps: requirements.txt requirements-test.txt
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python 3.11+ needed, found " + sys.version' 
@@ -39,6 +39,13 @@ $(STAMPS)/package: $(STAMPS)/msgs $(PKG_SOURCES)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $@
 
+# Compile every Numba kernel once, here, so that no later start compiles. The cache is
+# keyed on a hash of the core's sources (cdpr_workspace/core/_cache.py): it cannot go stale.
+CORE_SOURCES := $(shell find cdpr_workspace/core -name '*.py')
+$(STAMPS)/kernels: $(STAMPS)/package $(CORE_SOURCES)
+	$(PY) -m cdpr_workspace.runtime.warmup
+	touch $@
+
 test: setup
 	$(PY) -m pytest test -q
 
@@ -51,8 +58,8 @@ bench: setup
 clean:
 	rm -rf build $(VENV) *.egg-info
 
-# Numba's on-disk cache does not notice edits to a kernel called from another
-# module: clear it after changing any kernel.
+# Remove every compiled kernel (never needed for correctness: the cache is keyed on the source).
 .PHONY: clean-cache
 clean-cache:
+	$(PY) -c 'from cdpr_workspace.core._cache import cache_root; import shutil; shutil.rmtree(cache_root(), ignore_errors=True)'
 	find cdpr_workspace -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -30,3 +30,9 @@ def warm_up() -> float:
         signed_distance(model, center + 5.0)
         model.contains(np.atleast_2d(center))
     return time.perf_counter() - start
+
+
+if __name__ == "__main__":  # `make setup` compiles the kernel cache this way
+    from ..core import KERNEL_CACHE
+
+    print(f"kernels compiled or loaded in {warm_up():.1f} s (cache: {KERNEL_CACHE or 'NUMBA_CACHE_DIR'})")
