@@ -1,13 +1,29 @@
 # Signed translational distance from the platform to the boundary of the
-# wrench-closure workspace at the platform's current orientation.
+# workspace (wrench-closure or wrench-feasible, see `workspace`) at the
+# platform's current orientation.
 # Published on `workspace_distance` by cdpr_workspace_node.
+
+# Kinds of workspace.
+uint8 WORKSPACE_CLOSURE = 0
+uint8 WORKSPACE_FEASIBLE = 1
 
 # Stamp copied from the pose this message answers; frame_id is the node's
 # `frame_id` parameter (the frame of the anchors).
 std_msgs/Header header
 
+# Which workspace the distance refers to (WORKSPACE_CLOSURE or WORKSPACE_FEASIBLE).
+uint8 workspace
+
 # Signed distance in metres: positive inside the workspace, negative outside.
+# Never larger than the true signed distance: inside a certified lower bound of
+# the margin (safe to use as one), outside minus the distance to a verified
+# boundary point.
 float64 distance
+
+# The other bound of the true signed distance: inside the distance to a
+# verified boundary point (`nearest`), outside minus a certified lower bound of
+# the distance to the workspace.  distance <= true signed distance <= distance_upper.
+float64 distance_upper
 
 # True when the platform position is wrench-closure (inside).
 bool inside
