@@ -75,6 +75,18 @@ class Robot:
         direction = offsets[far] / np.linalg.norm(offsets[far])
         return point, direction
 
+    @functools.cached_property
+    def twist_complement(self) -> np.ndarray:
+        """6 x 5 orthonormal basis, in the platform frame, of the wrenches orthogonal to the
+        uncontrollable twist "rotation about the platform line" (2R3T), moments scaled by
+        `moment_scale`.  A rotation R turns it into blockdiag(R, R) times this basis."""
+        point, direction = self.platform_line
+        twist = np.concatenate([np.cross(point / self.moment_scale, direction), direction])
+        q, _ = np.linalg.qr(np.column_stack([twist / np.linalg.norm(twist), np.eye(6)]))
+        basis = np.ascontiguousarray(q[:, 1:6])
+        basis.setflags(write=False)
+        return basis
+
     def transformed(self, scale: float = 1.0, offset=None) -> "Robot":
         """The same robot scaled uniformly about the origin and then shifted (for studies and tests)."""
         shift = np.zeros(self.dim) if offset is None else np.asarray(offset, dtype=float)

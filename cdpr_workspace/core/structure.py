@@ -185,13 +185,10 @@ def oriented_columns(robot, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarra
     _orient(robot.anchors, robot.platform, rot, robot.frame_center, robot.frame_scale, rho, cs, bs)
     projection = np.zeros((5, 6))
     if robot.pattern is MotionPattern.R2T3:
-        point, direction = robot.platform_line
-        p = rot @ point / rho
-        e = rot @ direction
-        twist = np.concatenate([np.cross(p, e), e])
-        twist /= np.linalg.norm(twist)
-        q, _ = np.linalg.qr(np.column_stack([twist, np.eye(6)]))
-        projection = np.ascontiguousarray(q[:, 1:6].T)
+        # the complement of the rotated twist is the rotated complement (blockdiag(R, R) is orthogonal)
+        basis = robot.twist_complement
+        projection[:, :3] = (rot @ basis[:3]).T
+        projection[:, 3:] = (rot @ basis[3:]).T
     return cs, bs, projection
 
 

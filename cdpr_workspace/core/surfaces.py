@@ -37,20 +37,19 @@ class BoundarySurfaces:
 def distinct_surfaces(coeffs: np.ndarray, minor_index: np.ndarray, sign: np.ndarray) -> BoundarySurfaces:
     """Group the minors (rows of `coeffs`) into surfaces and rewrite the closure tables."""
     norms = np.linalg.norm(coeffs, axis=1)
+    unit = coeffs / np.where(norms > 0.0, norms, 1.0)[:, None]
+    # same[s, r] (+1 or -1): minor s is minor r times a positive or negative factor; all pairs at once
+    plus = np.max(np.abs(unit[:, None, :] - unit[None, :, :]), axis=2) < SAME_SURFACE_TOL
+    minus = np.max(np.abs(unit[:, None, :] + unit[None, :, :]), axis=2) < SAME_SURFACE_TOL
     reps: list[int] = []
     of_minor = np.full(coeffs.shape[0], -1, dtype=np.int64)
     factor_sign = np.zeros(coeffs.shape[0])
     for s in range(coeffs.shape[0]):
         if norms[s] == 0.0:
             continue
-        unit = coeffs[s] / norms[s]
         for k, r in enumerate(reps):
-            ref = coeffs[r] / norms[r]
-            for sgn in (1.0, -1.0):
-                if np.max(np.abs(unit - sgn * ref)) < SAME_SURFACE_TOL:
-                    of_minor[s], factor_sign[s] = k, sgn
-                    break
-            if of_minor[s] >= 0:
+            if plus[s, r] or minus[s, r]:
+                of_minor[s], factor_sign[s] = k, 1.0 if plus[s, r] else -1.0
                 break
         else:
             of_minor[s], factor_sign[s] = len(reps), 1.0
