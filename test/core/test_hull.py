@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from cdpr_workspace.core.hull import cast_hull, hull_directions
 from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
@@ -64,3 +65,15 @@ def test_outside_centre_and_empty_workspace_are_reported():
     assert not hull.center_inside and hull.volume == 0 and "outside" in hull.message
     hull = build_model(robot, rpy_to_matrix(0.0, 0.0, 0.5)).hull
     assert not hull.center_inside and "empty" in hull.message
+
+
+@pytest.mark.parametrize("name", ["../test/data/robots/r7.yaml", "ipanema1.yaml", "spatial8.yaml", "planar4.yaml"])
+def test_hull_radii_with_neighbour_limits_equal_unlimited_casts(name):
+    """Looking first within 1.5 x the neighbours' radii is only a shortcut: same radii."""
+    model = build_model(load_robot(CONFIG / name))
+    directions, _, neighbours = hull_directions(model.dim, 4, 360)
+    u0 = np.ascontiguousarray(model.to_scaled(model.hull.center))
+    hinted = cast_hull(model.surfaces, model.polys.basis, u0, directions, neighbours)
+    plain = cast_hull(model.surfaces, model.polys.basis, u0, directions, np.full_like(neighbours, -1))
+    assert np.array_equal(hinted, plain)
+    assert np.all(np.isfinite(plain)) and np.all(plain > 0)

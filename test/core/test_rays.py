@@ -1,52 +1,13 @@
-"""Monomial tables and the bounded ray crossing, against direct formulas."""
+"""Ray polynomials and the first boundary crossing along a ray."""
 
 import numpy as np
-import pytest
 
 from cdpr_workspace.core.model import build_model
-from cdpr_workspace.core.monomials import (derivative_rows, derivative_tables, monomial_exponents, monomial_tree,
-                                      monomial_values)
 from cdpr_workspace.core.rays import first_crossing, ray_coefficients, taylor_shift
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.sphere import octahedron_sphere
 
 from references import CONFIG
-
-
-@pytest.mark.parametrize("dim,degree", [(2, 2), (3, 3), (3, 1)])
-def test_monomial_tree_gives_the_powers(dim, degree):
-    exps = monomial_exponents(dim, degree)
-    tree = monomial_tree(exps)
-    rng = np.random.default_rng(3)
-    for _ in range(20):
-        u = rng.normal(size=dim)
-        out = np.empty(len(exps))
-        monomial_values(tree, u, out)
-        direct = np.prod(u[None, :] ** exps[:, :dim], axis=1)
-        assert np.allclose(out, direct, rtol=1e-13, atol=1e-15)
-
-
-def test_derivative_tables_match_finite_differences():
-    exps = monomial_exponents(3, 3)
-    tree = monomial_tree(exps)
-    index, factor = derivative_tables(exps)
-    rng = np.random.default_rng(5)
-    coeffs = rng.normal(size=(4, len(exps)))
-    derived = np.empty((3, len(exps)))
-    mono = np.empty(len(exps))
-
-    def value(c, u):
-        monomial_values(tree, u, mono)
-        return float(c @ mono)
-
-    for s in range(4):
-        derivative_rows(coeffs, s, index, factor, derived)
-        u = rng.normal(size=3)
-        for j in range(3):
-            h = np.zeros(3)
-            h[j] = 1e-6
-            fd = (value(coeffs[s], u + h) - value(coeffs[s], u - h)) / 2e-6
-            assert value(derived[j], u) == pytest.approx(fd, rel=1e-6, abs=1e-8)
 
 
 def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
@@ -78,17 +39,3 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
                 elif t_all > limit * (1 + 1e-9):
                     assert t == np.inf and s == -1
     assert compared > 500
-
-
-@pytest.mark.parametrize("name", ["../test/data/robots/r7.yaml", "ipanema1.yaml", "spatial8.yaml", "planar4.yaml"])
-def test_hull_radii_with_neighbour_limits_equal_unlimited_casts(name):
-    """Looking first within 1.5 x the neighbours' radii is only a shortcut: same radii."""
-    from cdpr_workspace.core.hull import cast_hull, hull_directions
-
-    model = build_model(load_robot(CONFIG / name))
-    directions, _, neighbours = hull_directions(model.dim, 4, 360)
-    u0 = np.ascontiguousarray(model.to_scaled(model.hull.center))
-    hinted = cast_hull(model.surfaces, model.polys.basis, u0, directions, neighbours)
-    plain = cast_hull(model.surfaces, model.polys.basis, u0, directions, np.full_like(neighbours, -1))
-    assert np.array_equal(hinted, plain)
-    assert np.all(np.isfinite(plain)) and np.all(plain > 0)

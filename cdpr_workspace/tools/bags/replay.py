@@ -6,6 +6,7 @@ typestore, and the hull markers are written straight to CDR (`wire.markers`).
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 
@@ -40,7 +41,9 @@ def _distance_message(store, fields, stamp, frame_id: str):
     """A rosbags WorkspaceDistance from the shared message fields."""
     t = store.types
     header = t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
-    return t[DISTANCE_TYPE](header=header, distance=fields.distance, inside=fields.inside,
+    # the closure workspace; no upper bound of the distance is computed yet, so it is said to be unknown
+    return t[DISTANCE_TYPE](header=header, workspace=t[DISTANCE_TYPE].WORKSPACE_CLOSURE, distance=fields.distance,
+                            distance_upper=math.nan, inside=fields.inside,
                             nearest=t["geometry_msgs/msg/Point"](*fields.nearest),
                             direction=t["geometry_msgs/msg/Vector3"](*fields.direction),
                             model_valid=fields.model_valid, stale=fields.stale, pose_age=fields.pose_age,
