@@ -43,3 +43,24 @@ def closure_reference(matrix: np.ndarray, dof: int) -> bool:
     res = linprog(np.zeros(m), A_eq=matrix, b_eq=np.zeros(matrix.shape[0]), bounds=[(1.0, None)] * m,
                   method="highs")
     return bool(res.status == 0)
+
+
+def near_reference_boundary(robot, rotation, point, dof: int, radius: float, rng=None) -> bool:
+    """True when the independent closure test gives both answers within `radius` of `point`: the
+    point is within `radius` of the reference's boundary, so a disagreement there is rounding."""
+    rng = np.random.default_rng(0) if rng is None else rng
+    dim = robot.dim
+    dirs = np.vstack([np.eye(dim), -np.eye(dim), rng.normal(size=(8 * dim, dim))])
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    here = closure_reference(structure_matrix_metres(robot, rotation, point), dof)
+    for f in (1.0, 0.5, 0.25):
+        for d in dirs:
+            if closure_reference(structure_matrix_metres(robot, rotation, point + f * radius * d), dof) != here:
+                return True
+    return False
+
+
+def grid(lo, hi, count: int) -> np.ndarray:
+    """Interior points of a regular count^dim grid over the box [lo, hi] (one point per row)."""
+    axes = [np.linspace(l, h, count + 2)[1:-1] for l, h in zip(lo, hi)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .frozen import freeze_fields
 from .rays import first_crossing, ray_coefficients, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
@@ -59,7 +60,7 @@ def hull_radii(shifted, tree, degree_start, directions, neighbours, minor_index,
         radii[k] = t
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Hull:
     """Triangulated (spatial) or polygonal (planar) hull around `center`, in metres."""
 
@@ -74,6 +75,9 @@ class Hull:
     surface: float             # m^2 (perimeter in m for planar)
     bounded: bool              # False when some ray never left the workspace (radius capped)
     message: str
+
+    def __post_init__(self) -> None:
+        freeze_fields(self)
 
     @property
     def planar(self) -> bool:

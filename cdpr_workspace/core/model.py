@@ -15,6 +15,7 @@ import numpy as np
 
 from .closure import clear_slack, closure_of_values, side_tables
 from .errors import PoseError
+from .frozen import freeze_fields
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
 from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
 from .robot import Robot
@@ -35,7 +36,7 @@ SEED_VERTICES_PLANAR = 90
 UNBOUNDED_RADIUS = 10.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class WorkspaceModel:
     """Everything needed to answer queries at one orientation."""
 
@@ -44,6 +45,9 @@ class WorkspaceModel:
     polys: BoundaryPolynomials
     surfaces: BoundarySurfaces
     hull: Hull
+
+    def __post_init__(self) -> None:
+        freeze_fields(self)
 
     @property
     def dim(self) -> int:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .frozen import freeze_fields
 from .patterns import MotionPattern
 from .monomials import (degree_starts, derivative_tables, monomial_exponents, monomial_tree, monomial_values,
                         monomials_at, shift_tables)
@@ -38,7 +39,7 @@ _PAPER_STENCIL_3D = [
 _PAPER_STENCIL_2D = [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1)]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PolynomialBasis:
     """Monomials of one (dimension, degree) and the stencil that identifies them."""
 
@@ -51,6 +52,9 @@ class PolynomialBasis:
     degree_start: np.ndarray   # monomials of degree j are degree_start[j]:degree_start[j + 1]
     tree: np.ndarray           # (nmono, 2) parent monomial and variable (see `monomial_tree`)
     derivative: tuple          # (index, factor) tables of d/du_j (see `derivative_tables`)
+
+    def __post_init__(self) -> None:
+        freeze_fields(self)
 
     @property
     def size(self) -> int:
@@ -120,7 +124,7 @@ def evaluate_polynomials(coeffs, tree, points, out):
             out[p, s] = acc
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BoundaryPolynomials:
     """All maximal minors at one orientation, as polynomials in the scaled position."""
 
@@ -132,6 +136,9 @@ class BoundaryPolynomials:
     cs: np.ndarray
     bs: np.ndarray
     projection: np.ndarray
+
+    def __post_init__(self) -> None:
+        freeze_fields(self)
 
     @property
     def rank_deficient(self) -> bool:

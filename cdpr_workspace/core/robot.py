@@ -23,15 +23,16 @@ import numpy as np
 import yaml
 
 from .errors import RobotFileError
+from .frozen import freeze_fields
 from .patterns import MotionPattern
 from .rotation import quaternion_to_matrix
-from .structure import PATTERN_CODE, fill_structure
+from .structure import structure_matrix_uncompiled
 
 #: Relative tolerance for "these points coincide / lie on one line".
 GEOMETRY_TOL = 1e-9
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Robot:
     """A validated cable robot: anchors a_i (frame), platform points b_i (platform frame)."""
 
@@ -41,6 +42,9 @@ class Robot:
     platform: np.ndarray
     pattern_inferred: bool = False
     notes: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        freeze_fields(self)
 
     @property
     def num_cables(self) -> int:
@@ -229,9 +233,10 @@ def _check_pattern_fits(pattern: MotionPattern, dim: int, shape: str, inferred: 
 
 
 def _check_rank(robot: Robot, inferred: MotionPattern) -> None:
-    """Reject geometries whose structure matrix is rank-deficient at every pose."""
-    from .structure import oriented_columns  # local: structure depends on nothing here
+    """Reject geometries whose structure matrix is rank-deficient at every pose.
 
+    Runs the structure kernel's Python source: loading a robot file compiles no kernel.
+    """
     rng = np.random.default_rng(12345)
     n = robot.pattern.dof
     best = 0
@@ -240,11 +245,8 @@ def _check_rank(robot: Robot, inferred: MotionPattern) -> None:
         if robot.pattern.planar:
             yaw = 0.0 if trial == 0 else rng.uniform(-0.5, 0.5)
             rotation = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]])
-        cs, bs, projection = oriented_columns(robot, rotation)
-        mat = np.empty((n, robot.num_cables))
         for _ in range(4):
-            u = rng.uniform(-0.5, 0.5, size=robot.dim)
-            fill_structure(cs, bs, projection, PATTERN_CODE[robot.pattern], u, mat)
+            mat = structure_matrix_uncompiled(robot, rotation, rng.uniform(-0.5, 0.5, size=robot.dim))
             sv = np.linalg.svd(mat, compute_uv=False)
             best = max(best, int(np.sum(sv > 1e-9 * sv[0])) if sv[0] > 0 else 0)
     if best < n:

@@ -7,8 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frozen import freeze_fields
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, eq=False)
 class SphereMesh:
     """Unit directions and outward-oriented triangles of a subdivided octahedron.
 
@@ -24,6 +26,9 @@ class SphereMesh:
     coarse_solid_angle: np.ndarray  # (T/4,) of each coarse triangle
     triple: np.ndarray          # (T,) (a x b) . c of each triangle's unit vertices (6 x its unit tetrahedron)
     parents: np.ndarray         # (V, 2) the two vertices each one is the midpoint of (-1 for the octahedron's)
+
+    def __post_init__(self) -> None:
+        freeze_fields(self)
 
 
 _OCTA_VERTICES = np.array([[1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
@@ -62,12 +67,8 @@ def octahedron_sphere(level: int) -> SphereMesh:
     coarse_tris = np.array(coarse, dtype=np.int64).reshape(-1, 3)
     d = directions
     triple = np.einsum("ij,ij->i", np.cross(d[tris[:, 0]], d[tris[:, 1]]), d[tris[:, 2]])
-    mesh = SphereMesh(level, directions, tris, coarse_tris, solid_angles(d, tris), solid_angles(d, coarse_tris),
+    return SphereMesh(level, directions, tris, coarse_tris, solid_angles(d, tris), solid_angles(d, coarse_tris),
                       np.ascontiguousarray(triple), np.array(parents, dtype=np.int64))
-    for arr in (mesh.directions, mesh.triangles, mesh.coarse_triangles, mesh.solid_angle, mesh.coarse_solid_angle,
-                mesh.triple, mesh.parents):
-        arr.setflags(write=False)
-    return mesh
 
 
 @functools.lru_cache(maxsize=None)

@@ -168,21 +168,22 @@ def _orient(anchors, platform, rot, center, scale, rho, cs, bs):
             bs[i, r] = rb / rho
 
 
-def oriented_columns(robot, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def oriented_columns(robot, rotation: np.ndarray, compiled: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Scaled per-cable data for one orientation: (cs, bs, projection).
 
     cs_i = (a_i - R b_i - c0) / s so that l_i / s = cs_i - u, bs_i = R b_i / rho,
     and for 2R3T the 5 x 6 projection onto the complement of the twist
     "rotation about the platform line" (it depends on R only, so the minors
     stay polynomials in r).  `rotation` is 3 x 3; planar robots use its
-    upper-left 2 x 2 block.
+    upper-left 2 x 2 block.  `compiled=False` runs the kernel's Python source instead.
     """
     d = robot.dim
     rot = np.ascontiguousarray(np.asarray(rotation, dtype=float)[:d, :d])
     rho = robot.moment_scale
     cs = np.empty((robot.num_cables, d))
     bs = np.empty((robot.num_cables, d))
-    _orient(robot.anchors, robot.platform, rot, robot.frame_center, robot.frame_scale, rho, cs, bs)
+    orient = _orient if compiled else _orient.py_func
+    orient(robot.anchors, robot.platform, rot, robot.frame_center, robot.frame_scale, rho, cs, bs)
     projection = np.zeros((5, 6))
     if robot.pattern is MotionPattern.R2T3:
         point, direction = robot.platform_line
@@ -193,6 +194,17 @@ def oriented_columns(robot, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarra
         q, _ = np.linalg.qr(np.column_stack([twist, np.eye(6)]))
         projection = np.ascontiguousarray(q[:, 1:6].T)
     return cs, bs, projection
+
+
+def structure_matrix_uncompiled(robot, rotation: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The scaled structure matrix at scaled position `u`, from the kernels' Python source.
+
+    For one-off checks that must not compile the kernels, such as validating a robot file.
+    """
+    cs, bs, projection = oriented_columns(robot, rotation, compiled=False)
+    out = np.empty((robot.pattern.dof, robot.num_cables))
+    fill_structure.py_func(cs, bs, projection, PATTERN_CODE[robot.pattern], np.asarray(u, dtype=float), out)
+    return out
 
 
 def no_basis_tables():

@@ -15,19 +15,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frozen import freeze_fields
+
 #: Two minors are one surface when their unit-normalised coefficient rows differ by less
 #: than this (up to sign): far below the identification error of a genuinely different minor.
 SAME_SURFACE_TOL = 1e-10
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BoundarySurfaces:
     """Coefficients of the distinct surfaces and the closure tables over them."""
 
     coeffs: np.ndarray    # (nsurf, nmono)
-    index: np.ndarray     # like `closure.side_tables` minor_index, referring to surfaces
+    index: np.ndarray     # like `closure.side_tables` minor_index, referring to surfaces (0 for zero minors)
     sign: np.ndarray      # side sign times the sign of the minor's factor; 0 for zero minors
     of_minor: np.ndarray  # surface of each minor, -1 where the minor vanishes identically
+
+    # A minor that vanishes identically has no surface (of_minor -1) but its closure-table entry
+    # refers to surface 0 with sign 0: it is never strictly on one side, and kernels index without a branch.
+
+    def __post_init__(self) -> None:
+        freeze_fields(self)
 
     @property
     def count(self) -> int:
@@ -56,7 +64,7 @@ def distinct_surfaces(coeffs: np.ndarray, minor_index: np.ndarray, sign: np.ndar
             of_minor[s], factor_sign[s] = len(reps), 1.0
             reps.append(s)
     if not reps:  # every minor vanishes: keep one zero surface so the tables stay well formed
-        reps, of_minor[:], factor_sign[:] = [0], 0, 0.0
+        reps = [0]
     index = np.ascontiguousarray(np.maximum(of_minor[minor_index], 0))
     new_sign = np.ascontiguousarray(sign * factor_sign[minor_index])
     return BoundarySurfaces(np.ascontiguousarray(coeffs[reps]), index, new_sign, of_minor)

@@ -13,19 +13,23 @@ import numpy as np
 
 from ..core.distance import DistanceResult, signed_distance
 from ..core.errors import PoseError
+from ..core.frozen import freeze_fields
 from ..core.model import WorkspaceModel, build_model
 from ..core.robot import Robot
 from ..core.rotation import quaternion_to_matrix, rotation_angle_between
 from . import defaults
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Pose:
     """A validated platform pose: stamp (s), position (m, robot dimension), rotation 3 x 3."""
 
     stamp: float
     position: np.ndarray
     rotation: np.ndarray
+
+    def __post_init__(self) -> None:
+        freeze_fields(self)
 
 
 @dataclass

@@ -3,12 +3,11 @@
 import numpy as np
 import pytest
 
-from cdpr_workspace.core.distance import signed_distance
 from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from references import BUNDLED, CONFIG, closure_reference, structure_matrix_metres
+from references import BUNDLED, CONFIG, closure_reference, near_reference_boundary, structure_matrix_metres
 
 POINTS = 10_000
 
@@ -25,8 +24,8 @@ def test_closure_matches_lp(name):
     n = robot.pattern.dof
     reference = np.array([closure_reference(structure_matrix_metres(robot, rot, p), n) for p in points])
     disagree = np.nonzero(ours != reference)[0]
-    for i in disagree:
-        margin = abs(signed_distance(model, points[i]).distance)
-        assert margin < 1e-6, (name, points[i], ours[i], reference[i], margin)
+    assert len(disagree) <= POINTS // 1000, (name, disagree)
+    for i in disagree:  # only where the reference itself changes its answer within a micrometre
+        assert near_reference_boundary(robot, rot, points[i], n, 1e-6 * robot.frame_scale), (name, points[i], ours[i])
     # both classes occur, so the comparison means something
     assert 0.05 < reference.mean() < 0.95

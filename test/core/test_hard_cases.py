@@ -8,7 +8,7 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot, make_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from references import CONFIG, closure_reference, structure_matrix_metres
+from references import CONFIG, closure_reference, grid, near_reference_boundary, structure_matrix_metres
 
 R7 = CONFIG / "../test/data/robots/r7.yaml"
 
@@ -32,16 +32,25 @@ def test_coincident_platform_points_are_handled():
     assert model.hull.volume > 7.0
 
 
-@pytest.mark.parametrize("yaw", [0.02, 0.05, 0.08])
-def test_shrinking_workspace_is_measured_then_reported_empty(yaw):
+@pytest.mark.parametrize("yaw, nonempty", [(0.02, True), (0.05, True), (0.08, False), (0.5, False)])
+def test_shrinking_workspace_is_measured_then_reported_empty(yaw, nonempty):
+    """R7's workspace shrinks as it turns: measured while the independent test finds closure points,
+    reported empty (not a confident zero-volume hull) once it finds none on a grid."""
     robot = load_robot(R7)
-    model = build_model(robot, rpy_to_matrix(0, 0, yaw))
-    if model.hull.center_inside:
+    rot = rpy_to_matrix(0, 0, yaw)
+    pts = grid(robot.anchors.min(axis=0), robot.anchors.max(axis=0), 16)
+    found = sum(closure_reference(structure_matrix_metres(robot, rot, p), 6) for p in pts)
+    assert (found > 0) == nonempty, found
+    model = build_model(robot, rot)
+    assert model.hull.center_inside == nonempty == model.valid
+    if nonempty:
         assert 0 < model.hull.volume < build_model(robot).hull.volume
-        assert model.contains(model.hull.center)[0]
+        assert closure_reference(structure_matrix_metres(robot, rot, model.hull.center), 6)
+        # the star-shaped hull is part of the workspace: not larger than the grid's inside share, with margin
+        box = float(np.prod(robot.anchors.max(axis=0) - robot.anchors.min(axis=0)))
+        assert model.hull.volume < 1.5 * box * found / len(pts) + 0.05
     else:
         assert model.hull.volume == 0 and "empty" in model.hull.message
-    assert not build_model(robot, rpy_to_matrix(0, 0, 0.5)).hull.center_inside
 
 
 @pytest.mark.parametrize("scale", [0.01, 1000.0])
@@ -67,5 +76,8 @@ def test_near_degenerate_geometry_still_matches_the_reference():
     pts = rng.uniform([0, 0, 0], [4, 3, 2], size=(300, 3))
     ours = model.contains(pts)
     ref = np.array([closure_reference(structure_matrix_metres(robot, np.eye(3), p), 6) for p in pts])
-    for i in np.nonzero(ours != ref)[0]:
-        assert abs(signed_distance(model, pts[i]).distance) < 1e-6
+    assert 0.02 < ref.mean() < 0.98  # both classes occur
+    disagree = np.nonzero(ours != ref)[0]
+    assert len(disagree) <= 3, disagree
+    for i in disagree:  # only where the reference itself changes its answer within a micrometre
+        assert near_reference_boundary(robot, np.eye(3), pts[i], 6, 1e-6), (pts[i], ours[i], ref[i])

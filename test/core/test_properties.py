@@ -13,7 +13,7 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import make_robot, robot_from_dict
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from references import closure_reference, structure_matrix_metres
+from references import closure_reference, near_reference_boundary, structure_matrix_metres
 
 SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 CORNERS = np.array([(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)],
@@ -62,8 +62,9 @@ def test_distance_sign_agrees_with_independent_closure(case, seed):
     for p in rng.uniform(lo, hi, size=(8, 3)):
         res = signed_distance(model, p)
         inside = closure_reference(structure_matrix_metres(robot, rot, p), 6)
-        if abs(res.distance) > 1e-6 * robot.frame_scale:
-            assert (res.distance > 0) == inside == res.inside
+        agree = (res.distance > 0) == inside == res.inside
+        # a disagreement is allowed only where the reference itself changes its answer within a micrometre
+        assert agree or near_reference_boundary(robot, rot, p, 6, 1e-6 * robot.frame_scale), (p, res, inside)
 
 
 @SETTINGS

@@ -1,15 +1,22 @@
 """Robot files: bundled ones load, bad ones give clear errors naming the field."""
 
 import math
+import subprocess
+import sys
+import textwrap
 
+import numpy as np
 import pytest
 import yaml
 
 from cdpr_workspace.core.errors import RobotFileError
 from cdpr_workspace.core.patterns import MotionPattern
 from cdpr_workspace.core.robot import load_robot, robot_from_dict
+from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from references import BUNDLED, CONFIG
+from references import BUNDLED, CONFIG, structure_matrix_metres
+
+ALL_ROBOTS = BUNDLED + ["suspended8.yaml", "../test/data/robots/r7.yaml"]
 
 
 @pytest.mark.parametrize("name", BUNDLED)
@@ -23,6 +30,16 @@ def test_ipanema1_is_table_one_and_2r3t():
     assert robot.pattern is MotionPattern.R2T3
     assert robot.anchors.tolist()[2] == [4.0, 3.0, 0.0]
     assert robot.platform.tolist()[0] == [-0.125, 0.0, 0.0]
+
+
+def test_ipanema_full_structure_matrix_has_rank_five():
+    """The 6 x 6 minors of IPAnema 1 (Table I) vanish everywhere: why it is 2R3T."""
+    robot = load_robot(CONFIG / "ipanema1.yaml")
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        p = rng.uniform([0.5, 0.5, 0.5], [3.5, 2.5, 1.5])
+        mat = structure_matrix_metres(robot, rpy_to_matrix(0.1, 0.2, 0.3), p)
+        assert np.linalg.matrix_rank(mat, tol=1e-9 * np.abs(mat).max()) == 5
 
 
 def _ipanema_dict():
@@ -99,3 +116,31 @@ def test_collinear_anchors_give_a_reported_empty_workspace():
     robot = robot_from_dict(data)
     hull = build_model(robot).hull
     assert not hull.center_inside and hull.volume == 0.0 and "empty" in hull.message
+
+
+def test_loading_a_robot_compiles_no_kernel():
+    """Validation runs the structure kernel's Python source: no Numba dispatcher gains a signature
+    (compiled or loaded from the cache) while robot files load, in a fresh process."""
+    script = textwrap.dedent(f"""
+        import importlib, pkgutil, sys
+        from numba.core.registry import CPUDispatcher
+        import cdpr_workspace.core as core
+
+        modules = [importlib.import_module(i.name) for i in pkgutil.walk_packages(core.__path__, "cdpr_workspace.core.")]
+
+        def signatures():
+            return sum(len(o.signatures) for m in modules for o in vars(m).values() if isinstance(o, CPUDispatcher))
+
+        from cdpr_workspace.core.model import build_model
+        from cdpr_workspace.core.robot import load_robot
+        before = signatures()
+        robots = [load_robot(p) for p in {[str(CONFIG / n) for n in ALL_ROBOTS]!r}]
+        after_load = signatures()
+        build_model(robots[0], subdivisions=1)
+        print(before, after_load, signatures())
+        """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    before, after_load, after_build = map(int, proc.stdout.split())
+    assert after_load == before == 0
+    assert after_build > after_load  # the count sees kernels being compiled or loaded

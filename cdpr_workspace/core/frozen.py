@@ -1,0 +1,36 @@
+"""Read-only arrays for the core's frozen dataclasses.
+
+A frozen dataclass stops rebinding a field but not writing into an array it
+holds; a model shared by the node's callbacks must not change under them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+def read_only(value):
+    """`value` with every writable array in it (also inside tuples and named tuples) replaced by a
+    read-only copy, so that not even the code that built it can change it afterwards; arrays that
+    are read-only already are kept as they are (no copy of the shared, cached tables)."""
+    if isinstance(value, np.ndarray):
+        if not value.flags.writeable:
+            return value
+        copy = value.copy(order="K")
+        copy.setflags(write=False)
+        return copy
+    if isinstance(value, tuple):
+        items = [read_only(v) for v in value]
+        return value._make(items) if hasattr(value, "_make") else tuple(items)
+    return value
+
+
+def freeze_fields(instance) -> None:
+    """Make every array field of a frozen dataclass read-only; call from `__post_init__`."""
+    for f in dataclasses.fields(instance):
+        value = getattr(instance, f.name)
+        frozen = read_only(value)
+        if frozen is not value:
+            object.__setattr__(instance, f.name, frozen)
