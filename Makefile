@@ -1,6 +1,7 @@
 # Set-up and entry points of cdpr_workspace. Everything goes into a
 # project-local venv (.venv); nothing has to be sourced afterwards.
-#   make test   set up (if needed) and run the test suite
+#   make lint   ruff (pyflakes, pycodestyle, import order) over the tree, mypy over the core
+#   make test   set up (if needed), lint, and run the test suite
 #   make demo   set up (if needed) and run the node on the bundled robot and pose bag
 #   make bench  set up (if needed) and run the benchmarks
 
@@ -14,7 +15,7 @@ STAMPS := $(VENV)/.stamps
 MSG_SOURCES := $(wildcard msg_defs/msg/*.msg msg_defs/srv/*.srv) msg_defs/CMakeLists.txt msg_defs/package.xml
 PKG_SOURCES := setup.py setup.cfg package.xml
 
-.PHONY: setup test demo bench clean
+.PHONY: setup lint test demo bench clean
 
 setup: $(STAMPS)/kernels
 
@@ -46,7 +47,11 @@ $(STAMPS)/kernels: $(STAMPS)/package $(CORE_SOURCES)
 	$(PY) -m cdpr_workspace.runtime.warmup
 	touch $@
 
-test: setup
+lint: $(STAMPS)/deps
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
+
+test: setup lint
 	$(PY) -m pytest test -q
 
 demo: setup

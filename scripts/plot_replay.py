@@ -11,11 +11,10 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+from cdpr_workspace_msgs.msg import WorkspaceDistance
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
 from visualization_msgs.msg import MarkerArray
-
-from cdpr_workspace_msgs.msg import WorkspaceDistance
 
 
 def main() -> int:

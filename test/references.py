@@ -18,13 +18,13 @@ def structure_matrix_metres(robot, rotation, position) -> np.ndarray:
     cols = []
     for a, b in zip(robot.anchors, robot.platform):
         rb = rot @ b
-        l = a - position - rb
+        cable = a - position - rb
         if robot.pattern.value == "2T" or robot.pattern.value == "3T":
-            cols.append(l)
+            cols.append(cable)
         elif robot.pattern.value == "1R2T":
-            cols.append(np.array([l[0], l[1], rb[0] * l[1] - rb[1] * l[0]]))
+            cols.append(np.array([cable[0], cable[1], rb[0] * cable[1] - rb[1] * cable[0]]))
         else:  # 3R3T, and the full 6-row matrix of 2R3T
-            cols.append(np.concatenate([l, np.cross(rb, l)]))
+            cols.append(np.concatenate([cable, np.cross(rb, cable)]))
     return np.array(cols).T
 
 
@@ -62,5 +62,5 @@ def near_reference_boundary(robot, rotation, point, dof: int, radius: float, rng
 
 def grid(lo, hi, count: int) -> np.ndarray:
     """Interior points of a regular count^dim grid over the box [lo, hi] (one point per row)."""
-    axes = [np.linspace(l, h, count + 2)[1:-1] for l, h in zip(lo, hi)]
+    axes = [np.linspace(low, high, count + 2)[1:-1] for low, high in zip(lo, hi)]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))

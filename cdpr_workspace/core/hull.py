@@ -27,7 +27,6 @@ from .frozen import freeze_fields
 from .rays import first_crossing, ray_coefficients, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
-
 #: A ray first looks for its exit within this multiple of its neighbours' radii (see `hull_radii`).
 NEIGHBOUR_SLACK = 1.5
 

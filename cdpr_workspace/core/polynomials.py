@@ -17,10 +17,23 @@ import numpy as np
 from numba import njit
 
 from .frozen import freeze_fields
+from .monomials import (
+    degree_starts,
+    derivative_tables,
+    monomial_exponents,
+    monomial_tree,
+    monomial_values,
+    monomials_at,
+    shift_tables,
+)
 from .patterns import MotionPattern
-from .monomials import (degree_starts, derivative_tables, monomial_exponents, monomial_tree, monomial_values,
-                        monomials_at, shift_tables)
-from .structure import PATTERN_CODE, basis_tables_for, minor_subsets_for, minors_at_points, oriented_columns
+from .structure import (
+    PATTERN_CODE,
+    basis_tables_for,
+    minor_subsets_for,
+    minors_at_points,
+    oriented_columns,
+)
 
 #: Stencil step in scaled units (1 = half the anchors' extent): the paper's
 #: +-1, +-2 m for a robot about 4 m wide.

@@ -7,7 +7,13 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from references import BUNDLED, CONFIG, closure_reference, near_reference_boundary, structure_matrix_metres
+from references import (
+    BUNDLED,
+    CONFIG,
+    closure_reference,
+    near_reference_boundary,
+    structure_matrix_metres,
+)
 
 POINTS = 10_000
 

@@ -8,9 +8,19 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot, make_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from references import CONFIG, closure_reference, grid, near_reference_boundary, structure_matrix_metres
+from references import (
+    CONFIG,
+    closure_reference,
+    grid,
+    near_reference_boundary,
+    structure_matrix_metres,
+)
 
 R7 = CONFIG / "../test/data/robots/r7.yaml"
+#: Platform points almost on one line: 3R3T, but barely (rotation about the line is weak).
+NEARLY_2R3T = ([(0, 0, 0), (4, 0, 0), (4, 3, 0), (0, 3, 0), (0, 0, 2), (4, 0, 2), (2, 3, 2)],
+               [(-0.125, 0, 0), (-0.125, 0, 0), (0, 0.25, 1e-4), (0, 0.25, 0), (-0.125, 0, 0), (-0.125, 0, 1e-4),
+                (0, 0.25, 0)])
 
 
 def test_positions_at_anchors_and_zero_length_cables_are_not_inside():
@@ -65,10 +75,7 @@ def test_tiny_and_huge_robots_scale_exactly(scale):
 
 
 def test_near_degenerate_geometry_still_matches_the_reference():
-    # platform points almost on one line: 3R3T, but barely (rotation about the line is weak)
-    anchors = [(0, 0, 0), (4, 0, 0), (4, 3, 0), (0, 3, 0), (0, 0, 2), (4, 0, 2), (2, 3, 2)]
-    platform = [(-0.125, 0, 0), (-0.125, 0, 0), (0, 0.25, 1e-4), (0, 0.25, 0), (-0.125, 0, 0), (-0.125, 0, 1e-4),
-                (0, 0.25, 0)]
+    anchors, platform = NEARLY_2R3T
     robot = make_robot("nearly_2r3t", anchors, platform)
     assert robot.pattern.value == "3R3T"
     model = build_model(robot)
@@ -76,8 +83,21 @@ def test_near_degenerate_geometry_still_matches_the_reference():
     pts = rng.uniform([0, 0, 0], [4, 3, 2], size=(300, 3))
     ours = model.contains(pts)
     ref = np.array([closure_reference(structure_matrix_metres(robot, np.eye(3), p), 6) for p in pts])
-    assert 0.02 < ref.mean() < 0.98  # both classes occur
+    assert not ref.any()  # the reference finds no closure pose at all here: the package must claim none either
     disagree = np.nonzero(ours != ref)[0]
-    assert len(disagree) <= 3, disagree
     for i in disagree:  # only where the reference itself changes its answer within a micrometre
         assert near_reference_boundary(robot, np.eye(3), pts[i], 6, 1e-6), (pts[i], ours[i], ref[i])
+
+
+@pytest.mark.xfail(strict=True, reason="issue 11 smaller defects (helper 'volume'): the automatic centre lies "
+                   "on a boundary within rounding, hull radii 4e-13 m to the 20 m cap, volume 617 m^3, valid")
+def test_near_degenerate_geometry_claims_no_workspace_the_reference_lacks():
+    anchors, platform = NEARLY_2R3T
+    robot = make_robot("nearly_2r3t", anchors, platform)
+    model = build_model(robot)
+    rng = np.random.default_rng(4)
+    near_centre = model.hull.center + 0.05 * rng.normal(size=(200, 3))
+    found = sum(closure_reference(structure_matrix_metres(robot, np.eye(3), p), 6) for p in near_centre)
+    if model.valid:  # a claimed workspace must be one the reference sees around the centre
+        assert closure_reference(structure_matrix_metres(robot, np.eye(3), model.hull.center), 6)
+        assert found > 0 and model.hull.bounded

@@ -3,8 +3,13 @@
 import numpy as np
 import pytest
 
-from cdpr_workspace.core.monomials import (derivative_rows, derivative_tables, monomial_exponents, monomial_tree,
-                                          monomial_values)
+from cdpr_workspace.core.monomials import (
+    derivative_rows,
+    derivative_tables,
+    monomial_exponents,
+    monomial_tree,
+    monomial_values,
+)
 
 
 @pytest.mark.parametrize("dim,degree", [(2, 2), (3, 3), (3, 1)])

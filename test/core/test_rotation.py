@@ -7,8 +7,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from cdpr_workspace.core.errors import PoseError
-from cdpr_workspace.core.rotation import (normalized_quaternion, planar_yaw, quaternion_to_matrix,
-                                          rotation_angle_between, rpy_to_matrix)
+from cdpr_workspace.core.rotation import (
+    normalized_quaternion,
+    planar_yaw,
+    quaternion_to_matrix,
+    rotation_angle_between,
+    rpy_to_matrix,
+)
 
 RNG = np.random.default_rng(103)
 ANGLES = [tuple(a) for a in RNG.uniform(-math.pi, math.pi, size=(25, 3))] + [(0.0, 0.0, 0.0), (0.0, math.pi / 2, 0.0)]

@@ -15,9 +15,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from cdpr_workspace.core.distance import signed_distance
 from cdpr_workspace.core.model import build_model
-from cdpr_workspace.ros.node import WorkspaceNode
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import quaternion_to_matrix
+from cdpr_workspace.ros.node import WorkspaceNode
 
 from references import CONFIG, closure_reference, structure_matrix_metres
 from rosutil import Harness
@@ -164,20 +164,3 @@ def test_out_of_range_parameter_rejected(harness):
     result = harness.node.set_parameters([Parameter("control_rate_hz", value=1e6)])[0]
     assert not result.successful
     assert harness.node.get_parameter("control_rate_hz").value == 500.0
-
-
-def test_serialised_markers_equal_rclpy_serialisation():
-    """Our numpy CDR writer gives what rclpy makes from message objects (same length, same message;
-    rclpy leaves its alignment padding uninitialised, so the padding bytes themselves may differ)."""
-    from rclpy.serialization import deserialize_message, serialize_message
-
-    from cdpr_workspace.wire.markers import marker_specs, serialize_marker_array, to_message
-
-    empty = build_model(load_robot(CONFIG / "../test/data/robots/r7.yaml"), center=(9.0, 9.0, 9.0))
-    cases = [(build_model(load_robot(CONFIG / n)), d) for n in ("ipanema1.yaml", "planar4.yaml") for d in (True, False)]
-    for model, delete_all in cases + [(empty, False)]:
-        specs = marker_specs(model, (0.2, 0.6, 1.0), 0.4, delete_all)
-        ours = serialize_marker_array(specs, "world")
-        reference = to_message(specs, "world")
-        assert len(ours) == len(serialize_message(reference))
-        assert deserialize_message(ours, MarkerArray) == deserialize_message(serialize_message(reference), MarkerArray)

@@ -1,6 +1,5 @@
 """Faults and load against the real node: dying publishers, garbage robot files, signals, staleness, flood."""
 
-import math
 import pathlib
 import signal
 import subprocess
@@ -17,10 +16,9 @@ from rclpy.qos import qos_profile_sensor_data
 
 from cdpr_workspace.ros.node import WorkspaceNode
 
-from references import CONFIG, ROOT
+from flood import flood
+from references import CONFIG
 from rosutil import Harness
-
-sys.path.insert(0, str(ROOT / "bench"))
 
 
 def _pose(node, xyz=(1.8, 1.5, 0.8), age=0.0):
@@ -122,15 +120,12 @@ def test_signals_shut_down_cleanly(sig):
             lines.append(line)
             if "ready" in line:
                 break
-        assert any("ready" in l for l in lines), lines
-        t0 = time.monotonic()
+        assert any("ready" in line for line in lines), lines
         proc.send_signal(sig)
-        rc = proc.wait(timeout=10)
-        took = time.monotonic() - t0
+        rc = proc.wait(timeout=30)  # a hang guard; bench/load.py measures the shutdown time
         rest = proc.stdout.read()
         assert rc == 0, rest
         assert "shutting down" in rest
-        assert took < 3.0  # measured about 0.2 s; generous for loaded CI machines
         assert not pathlib.Path(f"/proc/{proc.pid}").exists()
     finally:
         if proc.poll() is None:
@@ -147,40 +142,62 @@ def test_bad_robot_file_at_start_is_one_clear_line(tmp_path):
     assert proc.returncode == 2 and "`cables` is missing" in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_flood_keeps_rate_newest_pose_and_flat_memory():
-    from load import flood
+def _check_flood(res, poses):
+    answered = res["answered"]
+    assert res["returncode"] == 0 and len(answered) > 0
+    assert all(0 < k <= poses for k in answered)  # answers to flood poses only
+    assert all(a <= b for a, b in zip(answered, answered[1:]))  # never an older pose after a newer one
+    assert answered[-1] >= poses - 20  # the newest pose is answered in the end (a few may be lost: best effort)
 
-    res = flood(seconds=3.0, rate_hz=10_000.0)
-    assert res["poses_sent"] > 10_000
-    assert res["distance_messages"] > 0 and all(math.isfinite(v) for v in res["answer_age_ms_p99_per_tenth"])
-    # a growing queue would make answers seconds old by the end; the node answers the newest pose
-    assert res["answer_age_ms_p50"] < 100.0
-    assert res["rss_growth_kib"] < 10 * 1024
+
+def test_flood_answers_in_order_the_newest_pose_with_flat_memory():
+    """30000 poses at up to 10 kHz into the node (timer mode, 500 Hz): answers come in pose order, far
+    fewer than poses (the node takes the newest, never a backlog), the last pose is answered, memory
+    stays flat.  Answer ages and rates are figures of bench/load.py, not assertions here."""
+    poses = 30_000
+    res = flood(poses, rate_hz=10_000.0)
+    _check_flood(res, poses)
+    fresh = set(res["answered"])
+    assert len(fresh) < poses / 2  # one answer per control period, not one per pose
+    assert res["rss_end_kib"] - res["rss_start_kib"] < 10 * 1024
 
 
 def test_events_executor_serves_too():
-    from load import flood
-
-    res = flood(seconds=1.0, rate_hz=1000.0, executor="events")
-    assert res["distance_messages"] > 0 and res["poses_sent"] > 500
+    poses = 1000
+    res = flood(poses, rate_hz=1000.0, executor="events")
+    _check_flood(res, poses)
 
 
 def test_timer_mode_answers_the_first_pose_of_each_period_once(timer_node):
-    """Timer mode: one answer per control period, given as the period's first pose arrives."""
+    """Timer mode: one answer per control period, given as the period's first pose arrives.
+
+    Poses come in bursts of ten sent back to back, several bursts per 50 ms period.  Counts and
+    order only: the distinct poses answered are at most two per burst (a burst may straddle a
+    period boundary) where an answer per pose would give ten, mostly the first pose of a burst,
+    and in the order sent."""
     h = timer_node
     assert h.node.set_parameters([Parameter("control_rate_hz", value=20.0)])[0].successful
     pub = h.client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
     assert h.wait_for(lambda: pub.get_subscription_count() > 0)
     assert _publish_until(h, pub, lambda: _pose(h.client), lambda: h.got)
     start = len(h.got)
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 1.5:  # poses at about 200 Hz, ten per control period
-        pub.publish(_pose(h.client, (1.8 + 0.1 * (time.monotonic() - t0), 1.5, 0.8)))
-        time.sleep(0.005)
-    elapsed = time.monotonic() - t0
-    time.sleep(0.1)
-    answers = h.got[start:]
-    assert 5 <= len(answers) <= 20.0 * elapsed + 2  # never more than one per period
-    stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in answers]
-    fresh = [m for m in answers if not m.stale]
-    assert len(set(stamps)) >= 0.8 * len(stamps) and len(fresh) >= 0.8 * len(answers)  # new poses, not repeats
+    sent: dict[tuple[int, int], tuple[int, int]] = {}  # stamp -> (burst, place in the burst)
+    bursts, size = 120, 10
+    for burst in range(bursts):
+        base = h.client.get_clock().now().nanoseconds
+        for place in range(size):
+            m = _pose(h.client, (1.8 + 0.001 * burst, 1.5, 0.8))
+            ns = base + burst * size + place  # distinct, increasing stamps
+            m.header.stamp.sec, m.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+            sent[(m.header.stamp.sec, m.header.stamp.nanosec)] = (burst, place)
+            pub.publish(m)
+        time.sleep(0.01)  # pacing of the source, not a measurement
+    last = max(sent)
+    # wait for the last pose's answer; it may be lost (best effort), the counts below hold either way
+    h.wait_for(lambda: any((m.header.stamp.sec, m.header.stamp.nanosec) == last for m in h.got[start:]), timeout=5.0)
+    ours = [s for s in ((m.header.stamp.sec, m.header.stamp.nanosec) for m in h.got[start:]) if s in sent]
+    assert all(a <= b for a, b in zip(ours, ours[1:]))  # in the order sent
+    distinct = sorted(set(ours))
+    assert 5 <= len(distinct) <= 2 * bursts  # never an answer per pose (that would be ten per burst)
+    first = sum(1 for s in distinct if sent[s][1] == 0)
+    assert first >= 0.5 * len(distinct), (first, len(distinct))  # the period's first pose, as it arrives

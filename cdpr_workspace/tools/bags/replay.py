@@ -11,16 +11,31 @@ import os
 import sys
 
 import numpy as np
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 
 from ...core.errors import CdprError, PoseError
 from ...core.robot import load_robot
 from ...runtime import defaults
 from ...runtime.tracking import WorkspaceTracker
+from ...wire.bagfiles import (
+    DISTANCE_TYPE,
+    MARKERS_TYPE,
+    POSE_TYPE,
+    count_messages,
+    open_writer,
+    read_raw,
+    typestore,
+)
 from ...wire.distance import distance_fields
 from ...wire.markers import build_marker_array
 from ...wire.pose import unpack_pose
-from ...wire.bagfiles import DISTANCE_TYPE, MARKERS_TYPE, POSE_TYPE, count_messages, open_writer, read_raw, typestore
 
 _FOREVER = QosTime(0x7FFFFFFF, 0xFFFFFFFF)  # rmw's "infinite" duration
 #: The QoS the node offers on each output topic, recorded in the bag so that a player re-offers it.
