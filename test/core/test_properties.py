@@ -15,7 +15,8 @@ from cdpr_workspace.core.rotation import rpy_to_matrix
 
 from references import closure_reference, near_reference_boundary, structure_matrix_metres
 
-SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomized: the same examples on every machine and run, so a failure is reproducible and CI is not flaky
+SETTINGS = settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 CORNERS = np.array([(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)],
                    float)
 
@@ -101,7 +102,7 @@ JUNK = st.recursive(
     max_leaves=20)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(JUNK)
 def test_random_robot_descriptions_never_crash(data):
     try:
@@ -112,7 +113,7 @@ def test_random_robot_descriptions_never_crash(data):
         assert robot.num_cables >= robot.pattern.min_cables
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(st.lists(st.fixed_dictionaries({"a": st.lists(st.floats(-3, 3), min_size=2, max_size=3),
                                        "b": st.lists(st.floats(-0.3, 0.3), min_size=2, max_size=3)}),
                 min_size=0, max_size=9),

@@ -1,9 +1,10 @@
 """Ray polynomials and the first boundary crossing along a ray."""
 
 import numpy as np
+import pytest
 
 from cdpr_workspace.core.model import build_model
-from cdpr_workspace.core.rays import first_crossing, ray_coefficients, taylor_shift
+from cdpr_workspace.core.rays import first_crossing, ray_coefficients, real_roots, taylor_shift
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.sphere import octahedron_sphere
 
@@ -39,3 +40,34 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
                 elif t_all > limit * (1 + 1e-9):
                     assert t == np.inf and s == -1
     assert compared > 500
+
+
+NEARLY_QUADRATIC = (-1.43352743e-01, 4.67570575e-01, -9.25732268e-04)  # a surface's ray polynomial seen in a hull
+#: Known bad (issue found here): just above DEGREE_DROP_TOL * max |c| the cubic formula loses the small root.
+LOST = [1e-13, -1e-13, 6.30337197e-14]
+LEADING = [s * 10.0 ** e for e in range(-15, -7) for s in (1.0, -1.0) if s * 10.0 ** e not in LOST]
+
+
+def _bracketed_root(c0, c1, c2, c3):
+    """The root near the quadratic part's small root, bracketed by a sign change (no root formula)."""
+    f = np.polynomial.Polynomial([c0, c1, c2, c3])
+    lo, hi = 0.2, 0.4
+    assert np.sign(f(lo)) != np.sign(f(hi))
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if np.sign(f(mid)) == np.sign(f(lo)) else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+LOST_REASON = ("real_roots loses or misplaces the small root when the cubic coefficient is just above "
+               "DEGREE_DROP_TOL: c3 = 1e-13 gives -4.85 (unpolished, negative) for 0.3068, c3 = 6.3e-14 gives 0.306776 "
+               "(1e-6 off); hulls then miss a boundary (found by test_properties' rigid-motion invariance)")
+
+
+@pytest.mark.parametrize("c3", LEADING + [pytest.param(c3, marks=pytest.mark.xfail(strict=True, reason=LOST_REASON))
+                                for c3 in LOST])
+def test_real_roots_keep_the_small_root_of_a_nearly_quadratic_cubic(c3):
+    out = np.empty(3)
+    n = real_roots(*NEARLY_QUADRATIC, c3, out)
+    root = _bracketed_root(*NEARLY_QUADRATIC, c3)
+    assert np.min(np.abs(out[:n] - root)) < 1e-9, (c3, out[:n], root)
