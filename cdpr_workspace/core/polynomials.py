@@ -16,10 +16,24 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .frozen import freeze_fields
+from .monomials import (
+    degree_starts,
+    derivative_tables,
+    monomial_exponents,
+    monomial_tree,
+    monomial_values,
+    monomials_at,
+    shift_tables,
+)
 from .patterns import MotionPattern
-from .monomials import (degree_starts, derivative_tables, monomial_exponents, monomial_tree, monomial_values,
-                        monomials_at, shift_tables)
-from .structure import PATTERN_CODE, basis_tables_for, minor_subsets_for, minors_at_points, oriented_columns
+from .structure import (
+    PATTERN_CODE,
+    basis_tables_for,
+    minor_subsets_for,
+    minors_at_points,
+    oriented_columns,
+)
 
 #: Stencil step in scaled units (1 = half the anchors' extent): the paper's
 #: +-1, +-2 m for a robot about 4 m wide.
@@ -38,7 +52,7 @@ _PAPER_STENCIL_3D = [
 _PAPER_STENCIL_2D = [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1)]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PolynomialBasis:
     """Monomials of one (dimension, degree) and the stencil that identifies them."""
 
@@ -51,6 +65,9 @@ class PolynomialBasis:
     degree_start: np.ndarray   # monomials of degree j are degree_start[j]:degree_start[j + 1]
     tree: np.ndarray           # (nmono, 2) parent monomial and variable (see `monomial_tree`)
     derivative: tuple          # (index, factor) tables of d/du_j (see `derivative_tables`)
+
+    def __post_init__(self) -> None:
+        freeze_fields(self)
 
     @property
     def size(self) -> int:
@@ -120,7 +137,7 @@ def evaluate_polynomials(coeffs, tree, points, out):
             out[p, s] = acc
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BoundaryPolynomials:
     """All maximal minors at one orientation, as polynomials in the scaled position."""
 
@@ -132,6 +149,9 @@ class BoundaryPolynomials:
     cs: np.ndarray
     bs: np.ndarray
     projection: np.ndarray
+
+    def __post_init__(self) -> None:
+        freeze_fields(self)
 
     @property
     def rank_deficient(self) -> bool:

@@ -13,9 +13,10 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import make_robot, robot_from_dict
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
-from references import closure_reference, structure_matrix_metres
+from references import closure_reference, near_reference_boundary, structure_matrix_metres
 
-SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomized: the same examples on every machine and run, so a failure is reproducible and CI is not flaky
+SETTINGS = settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 CORNERS = np.array([(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)],
                    float)
 
@@ -62,8 +63,9 @@ def test_distance_sign_agrees_with_independent_closure(case, seed):
     for p in rng.uniform(lo, hi, size=(8, 3)):
         res = signed_distance(model, p)
         inside = closure_reference(structure_matrix_metres(robot, rot, p), 6)
-        if abs(res.distance) > 1e-6 * robot.frame_scale:
-            assert (res.distance > 0) == inside == res.inside
+        agree = (res.distance > 0) == inside == res.inside
+        # a disagreement is allowed only where the reference itself changes its answer within a micrometre
+        assert agree or near_reference_boundary(robot, rot, p, 6, 1e-6 * robot.frame_scale), (p, res, inside)
 
 
 @SETTINGS
@@ -100,7 +102,7 @@ JUNK = st.recursive(
     max_leaves=20)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(JUNK)
 def test_random_robot_descriptions_never_crash(data):
     try:
@@ -111,7 +113,7 @@ def test_random_robot_descriptions_never_crash(data):
         assert robot.num_cables >= robot.pattern.min_cables
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(st.lists(st.fixed_dictionaries({"a": st.lists(st.floats(-3, 3), min_size=2, max_size=3),
                                        "b": st.lists(st.floats(-0.3, 0.3), min_size=2, max_size=3)}),
                 min_size=0, max_size=9),

@@ -6,20 +6,36 @@ typestore, and the hull markers are written straight to CDR (`wire.markers`).
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 
 import numpy as np
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 
 from ...core.errors import CdprError, PoseError
 from ...core.robot import load_robot
 from ...runtime import defaults
 from ...runtime.tracking import WorkspaceTracker
+from ...wire.bagfiles import (
+    DISTANCE_TYPE,
+    MARKERS_TYPE,
+    POSE_TYPE,
+    count_messages,
+    open_writer,
+    read_raw,
+    typestore,
+)
 from ...wire.distance import distance_fields
 from ...wire.markers import build_marker_array
 from ...wire.pose import unpack_pose
-from ...wire.bagfiles import DISTANCE_TYPE, MARKERS_TYPE, POSE_TYPE, count_messages, open_writer, read_raw, typestore
 
 _FOREVER = QosTime(0x7FFFFFFF, 0xFFFFFFFF)  # rmw's "infinite" duration
 #: The QoS the node offers on each output topic, recorded in the bag so that a player re-offers it.
@@ -40,7 +56,9 @@ def _distance_message(store, fields, stamp, frame_id: str):
     """A rosbags WorkspaceDistance from the shared message fields."""
     t = store.types
     header = t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
-    return t[DISTANCE_TYPE](header=header, distance=fields.distance, inside=fields.inside,
+    # the closure workspace; no upper bound of the distance is computed yet, so it is said to be unknown
+    return t[DISTANCE_TYPE](header=header, workspace=t[DISTANCE_TYPE].WORKSPACE_CLOSURE, distance=fields.distance,
+                            distance_upper=math.nan, inside=fields.inside,
                             nearest=t["geometry_msgs/msg/Point"](*fields.nearest),
                             direction=t["geometry_msgs/msg/Vector3"](*fields.direction),
                             model_valid=fields.model_valid, stale=fields.stale, pose_age=fields.pose_age,
