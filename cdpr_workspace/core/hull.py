@@ -81,9 +81,9 @@ class Hull:
 
 
 @njit(cache=True)
-def _cast_from(coeffs, pa, pb, pg, pf, tree, degree_start, directions, neighbours, minor_index, sign, u0, radii):
+def _cast_from(coeffs, shift, tree, degree_start, directions, neighbours, minor_index, sign, u0, radii):
     shifted = np.empty_like(coeffs)
-    taylor_shift(coeffs, pa, pb, pg, pf, u0, shifted)
+    taylor_shift(coeffs, shift, u0, shifted)
     hull_radii(shifted, tree, degree_start, directions, neighbours, minor_index, sign, radii)
 
 
@@ -94,7 +94,7 @@ def cast_hull(surfaces, basis, u0: np.ndarray, directions: np.ndarray, neighbour
     polynomial basis, `neighbours` two earlier rays next to each (see `hull_directions`).
     """
     radii = np.empty(directions.shape[0])
-    _cast_from(surfaces.coeffs, *basis.shift, basis.tree, basis.degree_start, directions, neighbours, surfaces.index,
+    _cast_from(surfaces.coeffs, basis.shift, basis.tree, basis.degree_start, directions, neighbours, surfaces.index,
                surfaces.sign, u0, radii)
     return radii
 

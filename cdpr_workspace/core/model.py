@@ -79,17 +79,10 @@ class WorkspaceModel:
 
     @functools.cached_property
     def query_tables(self) -> tuple:
-        """The model's arrays a distance query needs, in kernel argument order, built once.
+        """The tables of the distance queries (`distance.DistanceTables` as a plain tuple), built once."""
+        from .distance.tables import distance_tables  # the distance package imports this module
 
-        (surface coefficients, 4 Taylor-shift tables, monomial tree, degree starts, 2 derivative
-        tables, closure index and signs over the surfaces, scaled cable centres, seed points,
-        frame centre, frame scale).
-        """
-        sf = self.surfaces
-        return (sf.coeffs, *self.shift, self.polys.basis.tree, self.polys.basis.degree_start,
-                *self.polys.basis.derivative,
-                sf.index, sf.sign, self.polys.cs, self.seed_points, self.robot.frame_center,
-                float(self.robot.frame_scale))
+        return distance_tables(self)
 
     def to_scaled(self, points) -> np.ndarray:
         """Metres -> scaled frame."""

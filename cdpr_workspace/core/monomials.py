@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -71,8 +72,21 @@ def derivative_rows(coeffs, s, index, factor, out):
                 out[j, index[j, k]] += factor[j, k] * coeffs[s, k]
 
 
-def shift_tables(exps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Pairs (alpha, beta <= alpha) with gamma = alpha - beta and prod C(alpha_j, beta_j)."""
+class ShiftPairs(NamedTuple):
+    """Taylor-shift table of a basis: one row per pair (alpha, beta <= alpha) of monomials.
+
+    p(u0 + w) = sum over pairs of factor * u0^gamma * c_alpha * w^beta, gamma = alpha - beta and
+    factor = prod_j C(alpha_j, beta_j) (see `rays.taylor_shift`).
+    """
+
+    alpha: np.ndarray   # (npairs,) int64, monomial index of alpha
+    beta: np.ndarray    # (npairs,) int64, monomial index of beta
+    gamma: np.ndarray   # (npairs, 3) int64, exponents alpha - beta
+    factor: np.ndarray  # (npairs,) float64, product of binomial coefficients
+
+
+def shift_tables(exps: np.ndarray) -> ShiftPairs:
+    """Every pair (alpha, beta <= alpha) of the basis with gamma = alpha - beta and prod C(alpha_j, beta_j)."""
     lookup = {tuple(e): i for i, e in enumerate(exps.tolist())}
     pa, pb, pg, pf = [], [], [], []
     for ia, alpha in enumerate(exps.tolist()):
@@ -84,8 +98,8 @@ def shift_tables(exps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
                     pb.append(lookup[beta])
                     pg.append((alpha[0] - bx, alpha[1] - by, alpha[2] - bz))
                     pf.append(math.comb(alpha[0], bx) * math.comb(alpha[1], by) * math.comb(alpha[2], bz))
-    return (np.array(pa, dtype=np.int64), np.array(pb, dtype=np.int64),
-            np.array(pg, dtype=np.int64), np.array(pf, dtype=np.float64))
+    return ShiftPairs(np.array(pa, dtype=np.int64), np.array(pb, dtype=np.int64),
+                      np.array(pg, dtype=np.int64), np.array(pf, dtype=np.float64))
 
 
 def degree_starts(exps: np.ndarray) -> np.ndarray:

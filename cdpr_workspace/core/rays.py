@@ -3,7 +3,7 @@
 Along a ray u(t) = u0 + t d every boundary polynomial becomes a univariate
 polynomial of degree <= 3 in t.  After one Taylor shift of the coefficients
 to the ray origin u0, its coefficient of t^j is sum over |beta| = j of
-q_beta d^beta: 20 products per minor and ray.  Roots come in closed form
+q_beta d^beta: 20 products per surface and ray.  Roots come in closed form
 (linear, quadratic, Cardano/trigonometric cubic, one Newton polish), and the
 first boundary crossing is the first root after which the sign-based closure
 test differs from the status at the origin.
@@ -18,6 +18,7 @@ from numba import njit
 
 from .closure import is_closure
 from .monomials import monomial_values
+from .ordering import insert_sorted
 
 #: A leading coefficient below this fraction of the largest one is dropped
 #: (its root lies far outside any workspace in scaled units).
@@ -29,19 +30,24 @@ ROOT_MERGE_TOL = 1e-7
 
 
 @njit(cache=True)
-def taylor_shift(coeffs, pair_a, pair_b, pair_g, pair_f, u0, out):
-    """Coefficients of p(u0 + w) in w, for every polynomial (row) of `coeffs`."""
+def taylor_shift(coeffs, shift, u0, out):
+    """Coefficients of p(u0 + w) in w, for every polynomial (row) of `coeffs`.
+
+    `shift` is the basis' `monomials.ShiftPairs`: pair k adds factor * u0^gamma * c_alpha to the
+    coefficient of w^beta.
+    """
+    alpha, beta, gamma, factor = shift  # fields as locals: no reference counting in the loop
     dim = u0.shape[0]
     out[:, :] = 0.0
-    for k in range(pair_a.shape[0]):
-        w = pair_f[k]
+    for k in range(alpha.shape[0]):
+        w = factor[k]
         for j in range(dim):
-            for _ in range(pair_g[k, j]):
+            for _ in range(gamma[k, j]):
                 w *= u0[j]
         if w == 0.0:
             continue
-        a = pair_a[k]
-        b = pair_b[k]
+        a = alpha[k]
+        b = beta[k]
         for s in range(coeffs.shape[0]):
             out[s, b] += w * coeffs[s, a]
 
@@ -137,11 +143,11 @@ def real_roots(c0, c1, c2, c3, out):
 
 
 @njit(cache=True)
-def status_at(ray, t, minor_index, sign, values):
+def status_at(ray, t, surface_index, sign, values):
     """Closure status at parameter t along a ray with univariate coefficients `ray`."""
     for s in range(ray.shape[0]):
         values[s] = ((ray[s, 3] * t + ray[s, 2]) * t + ray[s, 1]) * t + ray[s, 0]
-    return is_closure(values, minor_index, sign)
+    return is_closure(values, surface_index, sign)
 
 
 @njit(cache=True)
@@ -156,35 +162,29 @@ def _root_free(c0, c1, c2, c3, limit):
 
 
 @njit(cache=True, inline="always")
-def first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit):
-    """First t in (0, limit) where the closure status leaves `status0`, and the minor whose root it is.
+def first_crossing(ray, surface_index, sign, status0, roots, owner, values, limit):
+    """First t in (0, limit) where the closure status leaves `status0`, and the surface whose root it is.
 
     Returns (inf, -1) when the status does not change before `limit` (np.inf: anywhere on the
-    ray).  A finite limit lets minors be skipped without solving them when a sign bound
+    ray).  A finite limit lets surfaces be skipped without solving them when a sign bound
     shows the cubic has no root in [0, limit] (`_root_free`), and the status after a root
-    is then sampled before the limit, where the skipped minors keep their sign.  Scratch:
-    `roots` (float) and `owner` (int) hold 3 * nminors + 3 values (the last three are
-    per-minor scratch), `values` nminors.
+    is then sampled before the limit, where the skipped surfaces keep their sign.  Scratch:
+    `roots` (float) and `owner` (int) hold 3 * nsurfaces + 3 values (the last three
+    are per-surface scratch), `values` nsurfaces.  `surface_index`, `sign`: the closure tables
+    over the surfaces (`surfaces.BoundarySurfaces`).
     """
-    nminors = ray.shape[0]
+    nsurfaces = ray.shape[0]
     count = 0
     base = roots.shape[0] - 3
     tmp = roots[base:]
     bounded = limit < np.inf
-    for s in range(nminors):
+    for s in range(nsurfaces):
         if bounded and _root_free(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], limit):
-            continue  # no root of this minor before the limit
+            continue  # no root of this surface before the limit
         k = real_roots(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], tmp)
         for i in range(k):
             if tmp[i] > 0.0:
-                # insertion sort as we go
-                j = count
-                while j > 0 and roots[j - 1] > tmp[i]:
-                    roots[j] = roots[j - 1]
-                    owner[j] = owner[j - 1]
-                    j -= 1
-                roots[j] = tmp[i]
-                owner[j] = s
+                insert_sorted(roots, owner, count, tmp[i], s)
                 count += 1
     for k in range(count):
         t = roots[k]
@@ -195,10 +195,10 @@ def first_crossing(ray, minor_index, sign, status0, roots, owner, values, limit)
             continue
         # any point between two roots has the status of the interval: one near t keeps away from
         # the huge spurious roots of a nearly vanishing leading coefficient (status noise there)
-        # and, with a limit, before it (a skipped minor may change sign beyond)
+        # and, with a limit, before it (a skipped surface may change sign beyond)
         step = min(0.5 * (nxt - t), 0.5 * (1.0 + t))
         if bounded:
             step = min(step, 0.5 * (limit - t))
-        if status_at(ray, t + step, minor_index, sign, values) != status0:
+        if status_at(ray, t + step, surface_index, sign, values) != status0:
             return t, owner[k]
     return np.inf, -1

@@ -19,6 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .linalg import back_substitute, eliminate
 from .patterns import MotionPattern
 
 PATTERN_CODE = {
@@ -85,33 +86,8 @@ def fill_structure(cs, bs, projection, code, u, out):
 
 @njit(cache=True)
 def det_inplace(a):
-    """Determinant by LU with partial pivoting; destroys `a`."""
-    n = a.shape[0]
-    det = 1.0
-    for k in range(n):
-        p = k
-        best = abs(a[k, k])
-        for i in range(k + 1, n):
-            v = abs(a[i, k])
-            if v > best:
-                best = v
-                p = i
-        if best == 0.0:
-            return 0.0
-        if p != k:
-            for j in range(k, n):
-                t = a[k, j]
-                a[k, j] = a[p, j]
-                a[p, j] = t
-            det = -det
-        pivot = a[k, k]
-        det *= pivot
-        for i in range(k + 1, n):
-            f = a[i, k] / pivot
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    a[i, j] -= f * a[k, j]
-    return det
+    """Determinant by Gaussian elimination with partial pivoting; destroys `a`."""
+    return eliminate(a, a.shape[0], a[:, :0], 0)
 
 
 @njit(cache=True)
@@ -257,44 +233,11 @@ def minors_via_basis(mat, ks, rows, cols, signs, subsets, lu, rhs, work, out):
         for i in range(n):
             norm += lu[i, j] * lu[i, j]
         bound *= math.sqrt(norm)
-    det = 1.0
-    for k in range(n):
-        p = k
-        best = abs(lu[k, k])
-        for i in range(k + 1, n):
-            if abs(lu[i, k]) > best:
-                best = abs(lu[i, k])
-                p = i
-        if best == 0.0:
-            det = 0.0
-            break
-        if p != k:
-            for j in range(n):
-                t = lu[k, j]
-                lu[k, j] = lu[p, j]
-                lu[p, j] = t
-            for j in range(extra):
-                t = rhs[k, j]
-                rhs[k, j] = rhs[p, j]
-                rhs[p, j] = t
-            det = -det
-        det *= lu[k, k]
-        for i in range(k + 1, n):
-            f = lu[i, k] / lu[k, k]
-            lu[i, k] = f
-            for j in range(k + 1, n):
-                lu[i, j] -= f * lu[k, j]
-            for j in range(extra):
-                rhs[i, j] -= f * rhs[k, j]
+    det = eliminate(lu, n, rhs, extra)
     if not (abs(det) > 1e-6 * bound):
         minors_of(mat, subsets, work, out)
         return False
-    for j in range(extra):  # back substitution: rhs <- C = A1^-1 A2
-        for i in range(n - 1, -1, -1):
-            acc = rhs[i, j]
-            for c in range(i + 1, n):
-                acc -= lu[i, c] * rhs[c, j]
-            rhs[i, j] = acc / lu[i, i]
+    back_substitute(lu, n, rhs, extra)  # rhs <- C = A1^-1 A2
     for s in range(ks.shape[0]):
         k = ks[s]
         if k == 0:

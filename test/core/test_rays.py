@@ -52,7 +52,8 @@ def test_derivative_tables_match_finite_differences():
 def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
     """Skipping minors with no root before 2 x limit never changes a crossing before the limit."""
     model = build_model(load_robot(CONFIG / "../test/data/robots/r7.yaml"), center=(2, 1.5, 1))
-    coeffs, pa, pb, pg, pf, tree, degree_start = model.query_tables[:7]
+    basis = model.polys.basis
+    coeffs, tree, degree_start = model.surfaces.coeffs, basis.tree, basis.degree_start
     n = coeffs.shape[0]
     shifted = np.empty_like(coeffs)
     ray = np.empty((n, 4))
@@ -65,7 +66,7 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
     compared = 0
     for _ in range(30):
         p = model.to_scaled(model.hull.center + rng.uniform(-1.5, 1.5, size=3))
-        taylor_shift(coeffs, pa, pb, pg, pf, np.ascontiguousarray(p), shifted)
+        taylor_shift(coeffs, basis.shift, np.ascontiguousarray(p), shifted)
         status = bool(model.contains(model.robot.frame_center + p * model.robot.frame_scale)[0])
         for d in dirs:
             ray_coefficients(shifted, tree, degree_start, d, mono, ray)

@@ -1,0 +1,143 @@
+"""Signed translational distance from a position to the workspace boundary.
+
+The distance is measured to the true closure boundary (the zero sets of the
+boundary polynomials where the closure status changes), not to the
+triangulated hull, and from the query point itself, so points the
+star-shaped hull cannot see are handled too.  Phases, one module each:
+
+1. `scan`: rays from the query point towards the hull centre and the nearest
+   seed points, then in a fixed scan (closed-form roots, first change of the
+   closure status), each only looking for a hit closer than the best so far
+   -- every hit is a boundary point, so the best is an upper bound;
+2. `project`: Gauss-Newton foot points on the faces near the best hit (each from
+   its own best hit), on edges and corners between distinct surfaces, then on
+   nodal curves of factored minors; a foot point counts when the ray towards it
+   meets the boundary exactly there (a verified local minimum);
+3. `search`: when none is verified, a shrinking pattern search on the sphere.
+
+Positive inside, negative outside.  All in scaled units inside the kernel;
+the tables come as named tuples (`tables`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..closure import PINCH_TOL, is_closure, min_cable_length
+from ..model import check_position
+from ..rays import taylor_shift
+from ..sphere import circle_directions, octahedron_sphere
+from .project import faces_edges_corners, nodal_curves
+from .scan import scan
+from .search import pattern_search
+from .tables import Caster, DistanceTables, Projector, distance_tables, make_scratch, named_tables
+
+__all__ = ["Caster", "DistanceResult", "DistanceTables", "Projector", "distance_kernel", "distance_tables",
+           "signed_distance"]
+
+#: Octahedron level of the first ray scan (18 directions).
+SCAN_LEVEL = 1
+#: Rays of the first scan for planar robots.
+SCAN_RAYS_PLANAR = 36
+
+
+class DistanceResult(NamedTuple):
+    """Signed distance (m), inside flag, nearest boundary point (m) and unit direction to it.
+
+    A named tuple: built once per query at control rate, it must cost next to nothing.
+    """
+
+    distance: float
+    inside: bool
+    nearest: np.ndarray
+    direction: np.ndarray
+    found: bool  # False when no boundary was reached in any direction (empty or unbounded workspace)
+
+
+@njit(cache=True)
+def distance_kernel(flat_tables, scan_dirs, position, out, stats):
+    """Core of `signed_distance`, from a position in metres to everything in metres.
+
+    `flat_tables`: `WorkspaceModel.query_tables` (see `tables.distance_tables`).
+    Returns (signed distance, inside, code): code 0 found, 1 no boundary in any direction
+    (distance +-inf), 2 position not finite.  out[0] = nearest boundary point, out[1] = unit
+    direction to it.  stats (int64[4]) counts scan rays, projections, projection rays and
+    pattern-search rays.
+    """
+    tables = named_tables(flat_tables)
+    dim = position.shape[0]
+    u = np.empty(dim)
+    for j in range(dim):
+        if not math.isfinite(position[j]):
+            return np.nan, False, 2
+        u[j] = (position[j] - tables.frame_center[j]) / tables.frame_scale
+    t, inside = scaled_distance(tables, scan_dirs, u, out[1], stats)
+    if not math.isfinite(t):
+        out[0] = position
+        out[1] = 0.0
+        return (np.inf if inside else -np.inf), inside, 1
+    dist = t * tables.frame_scale
+    for j in range(dim):
+        out[0, j] = position[j] + dist * out[1, j]
+    return (dist if inside else -dist), inside, 0
+
+
+@njit(cache=True)
+def scaled_distance(tables, scan_dirs, u, out_dir, stats):
+    """Unsigned distance t (scaled units) and inside flag at scaled u; the direction into out_dir."""
+    dim = u.shape[0]
+    caster, proj = make_scratch(tables, dim)
+    shifted, values = caster.shifted, caster.values
+    taylor_shift(tables.coeffs, tables.shift, u, shifted)
+    nsurf = shifted.shape[0]
+    for s in range(nsurf):
+        values[s] = shifted[s, 0]
+    inside = is_closure(values, tables.surface_index, tables.side_sign)
+    if inside and min_cable_length(tables.zero_length, u) <= PINCH_TOL:
+        # a cable of zero length exerts no force: the pose is on the boundary, not inside
+        out_dir[:] = 0.0
+        return 0.0, False
+    best_dir = np.zeros(dim)
+    own_t = np.full(nsurf, np.inf)
+    own_dir = np.empty((nsurf, dim))
+    best = scan(caster, tables.seeds, scan_dirs, u, inside, best_dir, own_t, own_dir, stats)
+    if not math.isfinite(best[0]):
+        out_dir[:] = 0.0
+        return np.inf, inside
+    start = best_dir * best[0]
+    best_t, best_s, verified, faces = faces_edges_corners(caster, proj, inside, start, best, best_dir, own_t, own_dir,
+                                                          stats)
+    if not verified:
+        best_t, best_s, verified = nodal_curves(caster, proj, (tables.derivative_index, tables.derivative_factor),
+                                                inside, start, faces, (best_t, best_s), best_dir, stats)
+    if not verified:
+        best_t, best_s = pattern_search(caster, proj.trial, inside, (best_t, best_s), best_dir, stats)
+    out_dir[:] = best_dir
+    return best_t, inside
+
+
+#: Directions of the first ray scan, by dimension.
+SCAN_DIRECTIONS = {2: circle_directions(SCAN_RAYS_PLANAR), 3: octahedron_sphere(SCAN_LEVEL).directions}
+
+
+def signed_distance(model, position, stats=None) -> DistanceResult:
+    """Signed distance (m) from `position` (m) to the workspace boundary at the model's orientation.
+
+    `stats` (optional int64[4]) accumulates the work done (see `distance_kernel`).  The
+    arrays of the model come as one prepared tuple (`WorkspaceModel.query_tables`), so a
+    query costs one Numba call and two small arrays besides the kernel itself.
+    """
+    dim = model.robot.dim
+    pos = np.asarray(position, dtype=np.float64)
+    if pos.shape != (dim,):
+        pos = check_position(model.robot, position)  # reshapes, or names what is wrong
+    out = np.empty((2, dim))
+    dist, inside, code = distance_kernel(model.query_tables, SCAN_DIRECTIONS[dim], pos, out,
+                                         np.zeros(4, dtype=np.int64) if stats is None else stats)
+    if code == 2:
+        check_position(model.robot, pos)  # raises the error that names the bad coordinate
+    return DistanceResult(dist, inside, out[0], out[1], code == 0)
