@@ -6,7 +6,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from cdpr_workspace.core.robot import load_robot
-from cdpr_workspace.core.structure import basis_minor_tables, minor_subsets, minors_via_basis, oriented_columns
+from cdpr_workspace.core.structure import (
+    basis_minor_tables,
+    minor_subsets,
+    minors_via_basis,
+    oriented_columns,
+)
 
 from references import CONFIG
 

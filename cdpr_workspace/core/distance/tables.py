@@ -40,7 +40,8 @@ def distance_tables(model) -> tuple:
     per call, a seventh of a query.  The kernel names it again with `named_tables`.
     """
     basis, sf = model.polys.basis, model.surfaces
-    tables = DistanceTables(sf.coeffs, basis.shift, basis.tree, basis.degree_start, *basis.derivative, sf.index,
+    tables = DistanceTables(sf.coeffs, basis.shift, basis.tree, basis.degree_start, basis.derivative[0],
+                            basis.derivative[1], sf.index,
                             sf.sign, model.polys.cs, model.seed_points, model.robot.frame_center,
                             float(model.robot.frame_scale))
     return tuple(tuple(field) if isinstance(field, ShiftPairs) else field for field in tables)
