@@ -145,7 +145,8 @@ def test_bad_robot_file_at_start_is_one_clear_line(tmp_path):
 def _check_flood(res, poses):
     answered = res["answered"]
     assert res["returncode"] == 0 and len(answered) > 0
-    assert all(0 < k <= poses for k in answered)  # answers to flood poses only
+    assert all(0 <= k <= poses for k in answered)  # answers to poses sent (0: the set-up pose, until the flood's)
+    assert answered.count(0) < len(answered)
     assert all(a <= b for a, b in zip(answered, answered[1:]))  # never an older pose after a newer one
     assert answered[-1] >= poses - 20  # the newest pose is answered in the end (a few may be lost: best effort)
 
