@@ -59,8 +59,9 @@ def _is(module: str, prefixes) -> bool:
 
 def test_the_import_reader_sees_what_is_there():
     # the reader itself can fail: known imports of known modules, nested ones included
-    assert ("cdpr_workspace.core.structure", False) in _imports("cdpr_workspace.core.robot")
+    assert ("cdpr_workspace.tools.render", False) in _imports("cdpr_workspace.tools.cli")
     assert ("cdpr_workspace.core.errors", True) in _imports("cdpr_workspace.core.robot")
+    assert ("ament_index_python.packages", False) in _imports("cdpr_workspace.runtime.resources")
     assert ("cdpr_workspace.runtime.defaults", True) in _imports("cdpr_workspace.runtime.tracking")
     assert ("cdpr_workspace.ros.demo", False) in _imports("cdpr_workspace.tools.bags")
     assert len(MODULES) > 30
