@@ -7,6 +7,7 @@ holds; a model shared by the node's callbacks must not change under them.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -27,10 +28,14 @@ def read_only(value):
     return value
 
 
+@functools.cache
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
 def freeze_fields(instance) -> None:
     """Make every array field of a frozen dataclass read-only; call from `__post_init__`."""
-    for f in dataclasses.fields(instance):
-        value = getattr(instance, f.name)
-        frozen = read_only(value)
-        if frozen is not value:
-            object.__setattr__(instance, f.name, frozen)
+    for name in _field_names(type(instance)):
+        value = getattr(instance, name)
+        if isinstance(value, (np.ndarray, tuple)):
+            object.__setattr__(instance, name, read_only(value))
