@@ -7,7 +7,6 @@ holds; a model shared by the node's callbacks must not change under them.
 from __future__ import annotations
 
 import dataclasses
-import functools
 
 import numpy as np
 
@@ -28,9 +27,14 @@ def read_only(value):
     return value
 
 
-@functools.cache
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
 def _field_names(cls: type) -> tuple[str, ...]:
-    return tuple(f.name for f in dataclasses.fields(cls))
+    names = _FIELD_NAMES.get(cls)
+    if names is None:
+        names = _FIELD_NAMES[cls] = tuple(f.name for f in dataclasses.fields(cls))
+    return names
 
 
 def freeze_fields(instance) -> None:
