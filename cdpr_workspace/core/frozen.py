@@ -27,10 +27,19 @@ def read_only(value):
     return value
 
 
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
+def _field_names(cls: type) -> tuple[str, ...]:
+    names = _FIELD_NAMES.get(cls)
+    if names is None:
+        names = _FIELD_NAMES[cls] = tuple(f.name for f in dataclasses.fields(cls))
+    return names
+
+
 def freeze_fields(instance) -> None:
     """Make every array field of a frozen dataclass read-only; call from `__post_init__`."""
-    for f in dataclasses.fields(instance):
-        value = getattr(instance, f.name)
-        frozen = read_only(value)
-        if frozen is not value:
-            object.__setattr__(instance, f.name, frozen)
+    for name in _field_names(type(instance)):
+        value = getattr(instance, name)
+        if isinstance(value, (np.ndarray, tuple)):
+            object.__setattr__(instance, name, read_only(value))
