@@ -144,10 +144,6 @@ def test_bad_robot_file_at_start_is_one_clear_line(tmp_path):
 
 def _check_flood(res, poses):
     answered = res["answered"]
-    # in timer mode a period without a new pose repeats the newest answer, so the priming pose (0)
-    # may be answered again before the first flood pose arrives; after that only flood poses
-    while answered and answered[0] == 0:
-        answered = answered[1:]
     assert res["returncode"] == 0 and len(answered) > 0
     assert all(0 <= k <= poses for k in answered)  # answers to poses sent (0: the set-up pose, until the flood's)
     assert answered.count(0) < len(answered)
