@@ -1,0 +1,257 @@
+"""Whole-workspace measure from exact closure intervals along parallel lines.
+
+The hull only sees the part of the workspace that is star-shaped from its
+centre.  The whole wrench-closure set is measured here instead: along a line
+parallel to a coordinate axis every boundary surface is a cubic in the line
+parameter, so its roots come in closed form and the closure status between
+consecutive roots (sign test at one point) gives the exact closure intervals
+of that line.  Their lengths are integrated across a grid of lines (midpoint
+rule; the workspace lies strictly inside the convex hull of the points
+c_i = a_i - R b_i, because the force rows c_i - r must span positively, so the
+bounding box of the c_i holds all of it).  The same rule on every second line
+of each grid axis gives an error estimate.  Works in the scaled frame.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from .rays import ROOT_MERGE_TOL, real_roots, status_at, taylor_shift
+
+#: Lines across the box: a Fibonacci number (spatial lattice), and planar lines.
+DEFAULT_LINES = 4181
+DEFAULT_LINES_PLANAR = 1024
+
+#: Above this relative error estimate (half the gap between the even- and the odd-numbered
+#: lines) the measure is reported as not converged.
+FULL_TOLERANCE = 5e-3
+
+
+class LineTables(NamedTuple):
+    """Arrays the line kernels read: surfaces, the shift pairs of one line axis, closure tables.
+
+    coeffs (nsurf, nmono) surface coefficients; pair_a, pair_power, pair_gamma, pair_factor:
+    the Taylor-shift pairs whose lower monomial is a power of the line's axis (coefficient
+    of t^power along the line); index, sign: closure tables over the surfaces.
+    """
+
+    coeffs: np.ndarray
+    pair_a: np.ndarray
+    pair_power: np.ndarray
+    pair_gamma: np.ndarray
+    pair_factor: np.ndarray
+    index: np.ndarray
+    sign: np.ndarray
+
+
+def line_tables(surfaces, basis, axis: int) -> LineTables:
+    """The tables of lines parallel to coordinate `axis` (0, 1 or 2)."""
+    pa, pb, pg, pf = _axis_pairs(basis, axis)
+    return LineTables(surfaces.coeffs, pa, pb, pg, pf, surfaces.index, surfaces.sign)
+
+
+_AXIS_PAIRS: dict = {}
+
+
+def _axis_pairs(basis, axis: int) -> tuple:
+    """Shift pairs (alpha, beta) with beta = axis^power, as (alpha, power, gamma, factor); built once per basis."""
+    key = (id(basis), axis)
+    if key not in _AXIS_PAIRS:
+        pa, pb, pg, pf = basis.shift
+        beta = basis.exponents[pb]
+        keep = np.all(np.delete(beta, axis, axis=1) == 0, axis=1)
+        pairs = (np.ascontiguousarray(pa[keep]), np.ascontiguousarray(beta[keep, axis]),
+                 np.ascontiguousarray(pg[keep]), np.ascontiguousarray(pf[keep]))
+        for arr in pairs:
+            arr.setflags(write=False)
+        _AXIS_PAIRS[key] = (basis, pairs)  # the basis is kept so its id stays unique
+    return _AXIS_PAIRS[key][1]
+
+
+@njit(cache=True)
+def line_intervals(tables, origin, length, ray, roots, values, out):
+    """Closure intervals of the segment origin + t e_axis, t in (0, length).
+
+    `ray` (nsurf x 4), `roots` (3 nsurf + 2) and `values` (nsurf) are scratch.  Fills
+    out[0] = total closure length, out[1] = integral of t over it, out[2], out[3] = start
+    and end of the longest closure interval (both 0 when there is none).
+    """
+    taylor_shift(tables.coeffs, tables.pair_a, tables.pair_power, tables.pair_gamma, tables.pair_factor,
+                 origin, ray)
+    count = 0
+    roots[0] = 0.0
+    count = 1
+    tmp = roots[roots.shape[0] - 3:]
+    for s in range(ray.shape[0]):
+        k = real_roots(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], tmp)
+        for i in range(k):
+            t = tmp[i]
+            if 0.0 < t < length:
+                j = count  # insertion keeps roots[:count] sorted
+                while roots[j - 1] > t:
+                    roots[j] = roots[j - 1]
+                    j -= 1
+                roots[j] = t
+                count += 1
+    total = 0.0
+    moment = 0.0
+    best_lo = 0.0
+    best_hi = 0.0
+    run_lo = -1.0
+    for k in range(count):
+        t0 = roots[k]
+        t1 = roots[k + 1] if k + 1 < count else length
+        inside = t1 - t0 > ROOT_MERGE_TOL and status_at(ray, 0.5 * (t0 + t1), tables.index, tables.sign, values)
+        if inside:
+            total += t1 - t0
+            moment += 0.5 * (t1 * t1 - t0 * t0)
+            if run_lo < 0.0:
+                run_lo = t0
+        if run_lo >= 0.0 and (not inside or k + 1 == count):
+            run_hi = t1 if inside else t0
+            if run_hi - run_lo > best_hi - best_lo:
+                best_lo = run_lo
+                best_hi = run_hi
+            run_lo = -1.0
+    out[0] = total
+    out[1] = moment
+    out[2] = best_lo
+    out[3] = best_hi
+
+
+@njit(cache=True)
+def scan_lines_kernel(tables, origins, length, out):
+    """line_intervals of the segments origins[i] + t e_axis, t in (0, length), into out[i]."""
+    nsurf = tables.coeffs.shape[0]
+    ray = np.empty((nsurf, 4))
+    roots = np.empty(3 * nsurf + 4)
+    values = np.empty(nsurf)
+    for line in range(origins.shape[0]):
+        line_intervals(tables, origins[line], length, ray, roots, values, out[line])
+
+
+@functools.lru_cache(maxsize=None)
+def fibonacci_lattice(count: int) -> np.ndarray:
+    """(N, 2) rank-1 Fibonacci lattice in the unit square, N the largest Fibonacci number <= count.
+
+    Every point has its own x and its own y, so a wall parallel to an axis is met at N distinct
+    offsets (its error does not add up along the wall as on a square grid).
+    """
+    a, b = 1, 2
+    while a + b <= count:
+        a, b = b, a + b
+    n, g = b, a
+    i = np.arange(n)
+    pts = np.column_stack([(i + 0.5) / n, ((i * g) % n + 0.5) / n])
+    pts.setflags(write=False)
+    return pts
+
+
+@dataclass(frozen=True)
+class LineScan:
+    """The closure intervals of parallel lines across the box of the c_i (scaled frame)."""
+
+    axis: int
+    lo: np.ndarray
+    hi: np.ndarray
+    origins: np.ndarray    # (nlines, dim) start of each line on the box face
+    result: np.ndarray     # (nlines, 4): length, moment, longest interval start and end
+
+    @property
+    def cell(self) -> float:
+        """Cross-section area (length in 2-D) that one line stands for."""
+        return float(np.prod(np.delete(self.hi - self.lo, self.axis)) / self.origins.shape[0])
+
+    def measure(self) -> float:
+        """Measure of the closure set (scaled units)."""
+        return float(self.result[:, 0].sum() * self.cell)
+
+    def half_measures(self) -> tuple[float, float]:
+        """The same rule on the even-numbered and on the odd-numbered lines alone."""
+        length = self.result[:, 0]
+        return float(length[0::2].mean()), float(length[1::2].mean())
+
+    def centroid(self) -> np.ndarray | None:
+        """Centroid of the closure set, None when no line meets it."""
+        length = self.result[:, 0]
+        if not np.any(length > 0.0):
+            return None
+        c = (self.origins * length[:, None]).sum(axis=0) / length.sum()
+        c[self.axis] = self.lo[self.axis] + self.result[:, 1].sum() / length.sum()
+        return c
+
+    def interval_midpoints(self) -> np.ndarray:
+        """Midpoint of the longest closure interval of each line that has one, longest first."""
+        res = self.result
+        have = res[:, 3] > res[:, 2]
+        order = np.argsort(-(res[have, 3] - res[have, 2]), kind="stable")
+        pts = self.origins[have][order].copy()
+        pts[:, self.axis] = self.lo[self.axis] + 0.5 * (res[have, 2] + res[have, 3])[order]
+        return pts
+
+
+def closure_box(cs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding box (scaled) of the cables' zero-length points c_i: the workspace lies inside."""
+    lo, hi = cs.min(axis=0), cs.max(axis=0)
+    pad = 1e-9 * max(1.0, float(np.max(hi - lo)))
+    return lo - pad, hi + pad
+
+
+def scan_lines(model, axis: int, lines: int) -> LineScan:
+    """Closure intervals along about `lines` lines parallel to `axis` across the box of the c_i.
+
+    Spatial: a Fibonacci lattice over the box face normal to `axis`; planar: evenly spaced.
+    """
+    dim = model.dim
+    lo, hi = closure_box(model.polys.cs)
+    others = [j for j in range(dim) if j != axis]
+    if dim == 3:
+        unit = fibonacci_lattice(int(lines))
+    else:
+        unit = ((np.arange(int(lines)) + 0.5) / int(lines))[:, None]
+    origins = np.empty((unit.shape[0], dim))
+    origins[:, axis] = lo[axis]
+    origins[:, others] = lo[others] + unit * (hi[others] - lo[others])
+    out = np.empty((unit.shape[0], 4))
+    tables = line_tables(model.surfaces, model.polys.basis, axis)
+    scan_lines_kernel(tables, origins, float(hi[axis] - lo[axis]), out)
+    return LineScan(axis, lo, hi, origins, out)
+
+
+@dataclass(frozen=True)
+class FullVolume:
+    """Measure of the whole wrench-closure set (m^3; m^2 for planar robots)."""
+
+    volume: float
+    error: float       # half the gap between the even- and odd-numbered lines' measures (m^3 or m^2)
+    converged: bool    # error within FULL_TOLERANCE of the volume
+    lines: int
+    message: str
+
+
+def full_volume(model, lines: int | None = None) -> FullVolume:
+    """Whole-workspace measure of `model` along lines parallel to z (y for planar robots)."""
+    dim = model.dim
+    lines = int(lines or (DEFAULT_LINES if dim == 3 else DEFAULT_LINES_PLANAR))
+    if lines < 8:
+        raise ValueError(f"the whole-workspace measure needs at least 8 lines, got {lines}")
+    if model.polys.rank_deficient:
+        return FullVolume(0.0, 0.0, True, 0, "structure matrix is rank-deficient: the workspace is empty")
+    scan = scan_lines(model, dim - 1, lines)
+    s = model.robot.frame_scale ** dim
+    volume = scan.measure() * s
+    area = float(np.prod(np.delete(scan.hi - scan.lo, scan.axis))) * s
+    even, odd = scan.half_measures()
+    error = 0.5 * abs(even - odd) * area
+    converged = error <= FULL_TOLERANCE * volume or volume == 0.0
+    count = scan.result.shape[0]
+    message = f"whole workspace from exact closure intervals on {count} lines"
+    if not converged:
+        message += (f"; NOT converged: the even and odd lines differ by {2 * error:.3g}, an estimated error of "
+                    f"{100 * error / volume:.2g} %")
+    return FullVolume(volume, error, converged, count, message)
