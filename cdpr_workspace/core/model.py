@@ -20,6 +20,7 @@ from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
 from .robot import Robot
 from .rotation import planar_yaw
 from .surfaces import BoundarySurfaces, distinct_surfaces
+from .volume_full import closure_box, scan_lines
 
 DEFAULT_SUBDIVISIONS = 4
 DEFAULT_PLANAR_RAYS = 360
@@ -27,11 +28,17 @@ DEFAULT_PLANAR_RAYS = 360
 #: A hull centre must have every minor at least this large (relative to its coefficients).
 CENTER_MARGIN = 1e-6
 
+#: Lines per axis of the automatic centre search, tried in turn until one meets the workspace.
+CENTER_LINES = (233, 2584)
+#: Centre candidates tested per batch.
+CENTER_BATCH = 32
+
 #: Hull vertices kept as distance seeds: octahedron level 4 (spatial, the default hull), and planar.
 SEED_VERTICES = 1026
 SEED_VERTICES_PLANAR = 90
 
-#: Rays that never leave the workspace are capped at this radius (scaled units).
+#: Rays that never leave the workspace are capped at this radius (scaled units).  The workspace
+#: lies inside the box of the c_i, so such a ray is a failure of the root finder, and said so.
 UNBOUNDED_RADIUS = 10.0
 
 
@@ -146,11 +153,11 @@ def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DE
                           "structure matrix is rank-deficient at this orientation: the workspace is empty")
         return _with_hull(partial, hull)
     if center is None:
-        chosen = _choose_center(partial)
+        chosen, where = _choose_center(partial)
         if chosen is None:
             hull = empty_hull(c0, directions, triangles,
-                              "no wrench-closure position found in the anchors' bounding box: the workspace is "
-                              "empty or very small at this orientation")
+                              f"no wrench-closure position found on {where}: the workspace is empty or too thin "
+                              "for the lines at this orientation")
             return _with_hull(partial, hull)
         center_m, how = chosen, "automatic centre"
     else:
@@ -171,9 +178,10 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
     directions, mesh, neighbours = hull_directions(robot.dim, subdivisions, planar_rays)
     radii_scaled = cast_hull(model.surfaces, polys.basis, np.ascontiguousarray(model.to_scaled(center_m)),
                              directions, neighbours)
-    bounded = bool(np.all(np.isfinite(radii_scaled)))
+    finite = np.isfinite(radii_scaled)
+    bounded = bool(np.all(finite))
     s = robot.frame_scale
-    radii = np.minimum(radii_scaled, UNBOUNDED_RADIUS) * s
+    radii = np.where(finite, radii_scaled, UNBOUNDED_RADIUS) * s  # finite radii are boundary points: never capped
     message = f"{how}; hull is the part of the workspace star-shaped from the centre"
     if not bounded:
         message += f"; some rays never left the workspace and were capped at {UNBOUNDED_RADIUS * s:.3g} m"
@@ -186,29 +194,34 @@ def _with_hull(model: WorkspaceModel, hull: Hull) -> WorkspaceModel:
     return dataclasses.replace(model, hull=hull)
 
 
-def _choose_center(model: WorkspaceModel):
-    """A point well inside the workspace, away from every boundary surface.
+def _choose_center(model: WorkspaceModel) -> tuple[np.ndarray | None, str]:
+    """A point well inside the workspace, away from every boundary surface, and where it was sought.
 
-    Candidates are the wrench-closure points of a grid over the anchors' box;
-    the centroid of them is taken when it is inside, else the inside grid point
-    nearest to it.  A candidate on (or within rounding of) the zero set of a
-    minor is skipped: its closure status would be decided by rounding noise.
+    The workspace lies inside the convex hull of the points c_i = a_i - R b_i (see
+    `volume_full`), so lines parallel to each axis across their bounding box see all of it,
+    however thin: the exact closure intervals along them give the workspace's centroid and,
+    as candidates, the midpoints of each line's longest interval.  The centroid is taken when
+    it is inside, else the candidate nearest to it.  A candidate on (or within rounding of)
+    the zero set of a surface is skipped: its closure status would be decided by rounding
+    noise.  Returns (None, where it looked) when no line meets the workspace.
     """
-    robot = model.robot
-    lo, hi = robot.anchors.min(axis=0), robot.anchors.max(axis=0)
-    surfaces = model.surfaces.coeffs  # the nonzero minors up to a factor: same relative margins, fewer to evaluate
-    scale = np.abs(surfaces).max(axis=1)
-    for count in (11, 21, 41) if robot.dim == 2 else (11, 21):
-        axes = [np.linspace(l, h, count)[1:-1] if h > l else np.array([l]) for l, h in zip(lo, hi)]
-        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, robot.dim)
-        inside = grid[model.contains(grid)]
-        if inside.shape[0] == 0:
+    lo, hi = (v * model.robot.frame_scale + model.robot.frame_center for v in closure_box(model.polys.cs))
+    where = (f"lines parallel to each axis through the box {np.round(lo, 3).tolist()} to {np.round(hi, 3).tolist()} m "
+             "around the points a_i - R b_i, which holds the whole workspace")
+    for lines in CENTER_LINES:
+        scans = [scan_lines(model, axis, lines) for axis in reversed(range(model.dim))]
+        points = np.vstack([scan.interval_midpoints() for scan in scans])
+        if points.shape[0] == 0:
             continue
-        centroid = inside.mean(axis=0)
-        cand = np.vstack([centroid, inside[np.argsort(np.linalg.norm(inside - centroid, axis=1))]])
-        margin = np.min(np.abs(model._scaled_values(cand, surfaces)[1]) / scale, axis=1)
-        ok = (margin > CENTER_MARGIN) & model.contains(cand)
-        if np.any(ok):
-            return cand[int(np.argmax(ok))]
-        return cand[int(np.argmax(margin))]
-    return None
+        centroid = next(c for c in (scan.centroid() for scan in scans) if c is not None)
+        points = points[np.argsort(np.linalg.norm(points - centroid, axis=1), kind="stable")]
+        cand = model.robot.frame_center + model.robot.frame_scale * np.vstack([centroid, points])
+        surfaces = model.surfaces.coeffs  # the nonzero minors up to a factor: same relative margins
+        scale = np.abs(surfaces).max(axis=1)
+        for start in range(0, cand.shape[0], CENTER_BATCH):  # nearest first: usually the first batch decides
+            batch = cand[start:start + CENTER_BATCH]
+            margin = np.min(np.abs(model._scaled_values(batch, surfaces)[1]) / scale, axis=1)
+            ok = (margin > CENTER_MARGIN) & model.contains(batch)
+            if np.any(ok):
+                return batch[int(np.argmax(ok))], where
+    return None, where
