@@ -7,11 +7,8 @@ consecutive roots, see `rays`).  The result is the part of the workspace that
 is star-shaped from m.
 
 Volume: the polyhedron through the hull vertices (paper Eq. 32) is inscribed
-and underestimates.  Since the exact boundary radius lambda is known along
-every ray, the converged estimate integrates lambda^3 / 3 over the sphere
-(spherical triangles, exact solid angles) and removes the leading h^2 error by
-Richardson extrapolation with the coarser level whose vertices are a subset of
-the same rays (no extra ray casting).
+and underestimates; the converged spatial volume refines it adaptively (see
+`hull_volume`).  Planar areas integrate lambda^2 / 2 over the angle.
 """
 
 from __future__ import annotations
@@ -19,6 +16,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from numba import njit
@@ -69,11 +67,26 @@ class Hull:
     radii: np.ndarray          # metres along each direction (0 when the centre is outside)
     vertices: np.ndarray       # center + radii * directions
     triangles: np.ndarray      # (T, 3) for spatial hulls, (V, 2) edges for planar ones
-    volume: float              # converged estimate (m^3, or m^2 area for planar)
+    measure: Callable[[], tuple[float, str]]  # (converged volume, a note on it), run once on first use
     volume_polyhedron: float   # inscribed polyhedron / polygon
     surface: float             # m^2 (perimeter in m for planar)
     bounded: bool              # False when some ray never left the workspace (radius capped)
-    message: str
+    summary: str               # how the hull was made; `message` adds the note on the volume
+
+    @functools.cached_property
+    def _measured(self) -> tuple[float, str]:
+        return self.measure()
+
+    @property
+    def volume(self) -> float:
+        """Converged volume estimate (m^3, or m^2 area for planar).  Spatial hulls refine it on first
+        use (see `hull_volume`), so a control loop that never asks pays nothing for it."""
+        return self._measured[0]
+
+    @property
+    def message(self) -> str:
+        note = self._measured[1]
+        return f"{self.summary}; {note}" if note else self.summary
 
     @property
     def planar(self) -> bool:
@@ -120,22 +133,19 @@ def _circle_neighbours(count: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _spatial_measures(center, directions, radii, tri, omega, triple, coarse_tri, coarse_omega, vertices):
-    """(converged volume, polyhedron volume, surface) of a star-shaped hull; fills `vertices`.
+def _spatial_measures(center, directions, radii, tri, triple, vertices):
+    """(polyhedron volume, surface) of a star-shaped hull; fills `vertices`.
 
-    The mesh-only factors (solid angles, unit triple products) come precomputed with the mesh.
+    The unit triple products of the mesh come precomputed with it.
     """
     for i in range(directions.shape[0]):
         for j in range(3):
             vertices[i, j] = center[j] + radii[i] * directions[i, j]
     poly = 0.0
-    fine = 0.0
     surface = 0.0
     for t in range(tri.shape[0]):
         a, b, c = tri[t, 0], tri[t, 1], tri[t, 2]
-        ra, rb, rc = radii[a], radii[b], radii[c]
-        poly += ra * rb * rc * triple[t]
-        fine += omega[t] * (ra ** 3 + rb ** 3 + rc ** 3)
+        poly += radii[a] * radii[b] * radii[c] * triple[t]
         e1x = vertices[b, 0] - vertices[a, 0]
         e1y = vertices[b, 1] - vertices[a, 1]
         e1z = vertices[b, 2] - vertices[a, 2]
@@ -143,24 +153,21 @@ def _spatial_measures(center, directions, radii, tri, omega, triple, coarse_tri,
         e2y = vertices[c, 1] - vertices[a, 1]
         e2z = vertices[c, 2] - vertices[a, 2]
         surface += math.sqrt((e1y * e2z - e1z * e2y) ** 2 + (e1z * e2x - e1x * e2z) ** 2 + (e1x * e2y - e1y * e2x) ** 2)
-    coarse = 0.0
-    for t in range(coarse_tri.shape[0]):
-        coarse += coarse_omega[t] * (radii[coarse_tri[t, 0]] ** 3 + radii[coarse_tri[t, 1]] ** 3 +
-                                     radii[coarse_tri[t, 2]] ** 3)
-    fine /= 9.0
-    coarse /= 9.0
-    volume = (4.0 * fine - coarse) / 3.0 if coarse_tri.shape[0] else fine
-    return volume, poly / 6.0, 0.5 * surface
+    return poly / 6.0, 0.5 * surface
 
 
-def measure_spatial(center, directions, radii, mesh, bounded: bool, message: str) -> Hull:
-    """Volume (converged and polyhedral) and surface of a star-shaped spatial hull."""
+def measure_spatial(center, directions, radii, mesh, bounded: bool, message: str, volume) -> Hull:
+    """Polyhedron volume and surface of a star-shaped spatial hull; `volume()` gives its converged
+    volume and a note on it (see `hull_volume`), when first asked for."""
     verts = np.empty((directions.shape[0], 3))
-    volume, volume_poly, surface = _spatial_measures(center, directions, radii, mesh.triangles, mesh.solid_angle,
-                                                     mesh.triple, mesh.coarse_triangles, mesh.coarse_solid_angle,
-                                                     verts)
+    volume_poly, surface = _spatial_measures(center, directions, radii, mesh.triangles, mesh.triple, verts)
     return Hull(center, True, directions, radii, verts, mesh.triangles, volume, volume_poly, surface, bounded,
                 message)
+
+
+def known(volume: float, note: str = ""):
+    """A `Hull.measure` for a volume already known."""
+    return lambda: (volume, note)
 
 
 @njit(cache=True)
@@ -200,7 +207,7 @@ def measure_planar(center, directions, radii, bounded: bool, message: str) -> Hu
     verts = np.empty((count, 2))
     area, area_poly, perimeter = _planar_measures(center, directions, radii, verts)
     edges = _circle_edges(count)
-    return Hull(center, True, directions, radii, verts, edges, area, area_poly, perimeter, bounded, message)
+    return Hull(center, True, directions, radii, verts, edges, known(area), area_poly, perimeter, bounded, message)
 
 
 @functools.lru_cache(maxsize=None)
@@ -214,7 +221,7 @@ def empty_hull(center, directions, triangles, message: str) -> Hull:
     """The hull reported when the centre is outside the workspace: zero measures, said so."""
     radii = np.zeros(directions.shape[0])
     verts = center + 0.0 * directions
-    return Hull(center, False, directions, radii, verts, triangles, 0.0, 0.0, 0.0, True, message)
+    return Hull(center, False, directions, radii, verts, triangles, known(0.0), 0.0, 0.0, True, message)
 
 
 def triangle_corners(hull: Hull) -> np.ndarray:

@@ -16,6 +16,7 @@ import numpy as np
 from .closure import clear_slack, closure_of_values, side_tables
 from .errors import PoseError
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
+from .hull_volume import mesh_volume, refined_volume, volume_note
 from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
 from .robot import Robot
 from .rotation import planar_yaw
@@ -176,8 +177,8 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
     """Cast and measure the hull from a centre known to be inside (coefficients already identified)."""
     robot, polys = model.robot, model.polys
     directions, mesh, neighbours = hull_directions(robot.dim, subdivisions, planar_rays)
-    radii_scaled = cast_hull(model.surfaces, polys.basis, np.ascontiguousarray(model.to_scaled(center_m)),
-                             directions, neighbours)
+    u0 = np.ascontiguousarray(model.to_scaled(center_m))
+    radii_scaled = cast_hull(model.surfaces, polys.basis, u0, directions, neighbours)
     finite = np.isfinite(radii_scaled)
     bounded = bool(np.all(finite))
     s = robot.frame_scale
@@ -187,7 +188,15 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
         message += f"; some rays never left the workspace and were capped at {UNBOUNDED_RADIUS * s:.3g} m"
     if mesh is None:
         return measure_planar(center_m, directions, radii, bounded, message)
-    return measure_spatial(center_m, directions, radii, mesh, bounded, message)
+
+    def volume() -> tuple[float, str]:
+        if bounded:
+            vol = refined_volume(model.surfaces, polys.basis, u0, mesh, radii_scaled)
+        else:
+            vol = mesh_volume(mesh, radii / s)
+        return vol.volume * s ** 3, volume_note(vol, subdivisions, s ** 3)
+
+    return measure_spatial(center_m, directions, radii, mesh, bounded, message, volume)
 
 
 def _with_hull(model: WorkspaceModel, hull: Hull) -> WorkspaceModel:

@@ -14,7 +14,8 @@ import sys
 import numpy as np
 
 from ..core.errors import CdprError
-from ..core.hull import measure_planar, measure_spatial
+from ..core.hull import known, measure_planar, measure_spatial
+from ..core.hull_volume import mesh_volume
 from ..core.model import DEFAULT_SUBDIVISIONS, build_model, hull_at
 from ..core.rotation import rpy_to_matrix
 from ..core.sphere import octahedron_sphere
@@ -68,8 +69,9 @@ def intersection(models, subdivisions: int = DEFAULT_SUBDIVISIONS) -> dict:
     if first.planar:
         hull = measure_planar(centre, first.directions, radii, True, "intersection")
     else:
-        hull = measure_spatial(centre, first.directions, radii, octahedron_sphere(subdivisions), True,
-                               "intersection")
+        mesh = octahedron_sphere(subdivisions)
+        volume = mesh_volume(mesh, radii).volume  # the hull volume without more rays (scale-free)
+        hull = measure_spatial(centre, first.directions, radii, mesh, True, "intersection", known(volume))
     return {"volume": hull.volume, "center": centre.tolist(), "message": "star-shaped from the common centre"}
 
 

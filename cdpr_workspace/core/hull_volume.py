@@ -1,0 +1,238 @@
+"""Volume of the star-shaped hull, refined adaptively until the rays justify it.
+
+The volume of the part of the workspace star-shaped from the centre m is the
+sum, over a partition of the sphere of directions into spherical triangles,
+of the volume inside each triangle's cone.  Each cone is estimated by the
+tetrahedron (m, three boundary points): exact where the boundary is flat
+(slabs, planar faces seen at grazing angles, where lambda^3 quadrature runs
+away), with an h^2 error where it is curved.  A triangle split at its edge
+midpoints (three new rays) gives four finer cones; the gap between the parent
+and its children estimates the error (Richardson, h^2) and corrects it.
+
+Starting from the octahedron mesh (each level-k triangle is a child of a
+level k-1 one), the triangles carrying the largest share of the estimated
+error are split until the error is below `VOLUME_TOLERANCE` of the volume or
+the ray budget is spent.  A discontinuous radius (a non-star-shaped workspace,
+a ray grazing a boundary) is not an h^2 error: refinement shrinks it, and when
+the estimate does not converge the extrapolation is dropped and the result
+says so instead of reporting a number the rays cannot justify.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .hull import NEIGHBOUR_SLACK
+from .monomials import monomial_values
+from .rays import first_crossing, taylor_shift
+
+#: Refinement stops when the estimated error of the plain sum of the finest cones is below this
+#: fraction of the volume (the Richardson-corrected value reported is then much closer).
+VOLUME_TOLERANCE = 2e-3
+
+#: Refinement may add at most this many times the mesh's own rays ...
+REFINE_RAY_FACTOR = 16
+
+#: ... and split a mesh triangle at most this many times.
+REFINE_DEPTH = 8
+
+#: Each round splits the largest-error triangles carrying this share of the estimated error.
+MARK_SHARE = 0.9
+
+
+@dataclass(frozen=True)
+class HullVolume:
+    """The refined volume of a star-shaped hull (scaled units) and how far it is justified."""
+
+    volume: float       # Richardson-corrected when converged, else the plain sum of the finest cones
+    error: float        # estimated error of `volume`
+    converged: bool     # error <= VOLUME_TOLERANCE * volume
+    extra_rays: int     # rays cast by the refinement
+
+
+@njit(cache=True)
+def cast_rays(shifted, tree, degree_start, directions, limits, minor_index, sign, radii):
+    """First closure exit along each direction from the origin of `shifted`, looking within limits[k] first.
+
+    A ray with no exit before its limit is solved to any range (same radius either way;
+    see `rays.first_crossing`).
+    """
+    nminors = shifted.shape[0]
+    ray = np.empty((nminors, 4))
+    mono = np.empty(tree.shape[0])
+    roots = np.empty(3 * nminors + 3)
+    owner = np.empty(3 * nminors + 3, dtype=np.int64)
+    values = np.empty(nminors)
+    for k in range(directions.shape[0]):
+        monomial_values(tree, directions[k], mono)
+        for s in range(nminors):
+            for j in range(4):
+                acc = 0.0
+                for i in range(degree_start[j], degree_start[j + 1]):
+                    acc += shifted[s, i] * mono[i]
+                ray[s, j] = acc
+        t = first_crossing(ray, minor_index, sign, True, roots, owner, values, limits[k])[0]
+        if t == np.inf and limits[k] < np.inf:
+            t = first_crossing(ray, minor_index, sign, True, roots, owner, values, np.inf)[0]
+        radii[k] = t
+
+
+def _tetra(directions, radii, tri) -> np.ndarray:
+    """Volume of the tetrahedron (centre, three boundary points) of each triangle."""
+    a, b, c = (directions[tri[:, j]] * radii[tri[:, j], None] for j in range(3))
+    return np.einsum("ij,ij->i", np.cross(a, b), c) / 6.0
+
+
+@njit(cache=True)
+def _family_estimates(est, child, share):
+    """(fine sum, Richardson value) over the leaves; fills each leaf's error share.
+
+    A family (a triangle and its four children) has gap = children - parent; by h^2 convergence
+    gap / 3 is the error of the children's sum, and a leaf child's share is a quarter of it (its
+    correction in the Richardson value and its error estimate).  A leaf without a parent
+    (level-0 mesh) counts its whole tetrahedron as error.
+    """
+    n = est.shape[0]
+    orphan = np.ones(n, dtype=np.bool_)
+    correction = np.zeros(n)
+    for p in range(n):
+        c = child[p]
+        if c < 0:
+            continue
+        gap = est[c] + est[c + 1] + est[c + 2] + est[c + 3] - est[p]
+        for k in range(c, c + 4):
+            correction[k] = gap / 12.0
+            orphan[k] = False
+    fine = 0.0
+    value = 0.0
+    for t in range(n):
+        share[t] = 0.0
+        if child[t] >= 0:
+            continue
+        fine += est[t]
+        value += est[t] + correction[t]
+        share[t] = abs(est[t]) if orphan[t] else abs(correction[t])
+    return fine, value
+
+
+class _Tree:
+    """Spherical triangles as a tree: the mesh's coarse level as roots, splits as children."""
+
+    def __init__(self, mesh, radii):
+        self.dirs = np.asarray(mesh.directions)
+        self.radii = np.asarray(radii, dtype=float)
+        fine, coarse = np.asarray(mesh.triangles), np.asarray(mesh.coarse_triangles)
+        nc = coarse.shape[0]
+        self.tri = np.vstack([coarse, fine])
+        self.child = np.full(self.tri.shape[0], -1, dtype=np.int64)  # first of 4 consecutive children
+        self.child[:nc] = nc + 4 * np.arange(nc)  # the mesh lists each coarse triangle's children together
+        self.depth = np.zeros(self.tri.shape[0], dtype=np.int64)  # splits below the mesh level
+        self.depth[:nc] = -1
+        self.est = _tetra(self.dirs, self.radii, self.tri)
+        self.edge_keys = np.zeros(0, dtype=np.int64)   # sorted (lo << 31) + hi of split edges
+        self.edge_vertex = np.zeros(0, dtype=np.int64)  # the midpoint ray of each
+
+    def estimates(self):
+        """(fine sum, Richardson value, per-triangle error share) over the current leaves."""
+        share = np.empty(self.est.size)
+        fine, value = _family_estimates(self.est, self.child, share)
+        return fine, value, share
+
+    def split(self, which: np.ndarray):
+        """Split triangles `which` at their edge midpoints; returns the new rays' (directions, edge ends).
+
+        The children's estimates follow in `add_rays`, once the new rays are cast.
+        """
+        tri = self.tri[which]
+        ends = np.stack([tri, np.roll(tri, -1, axis=1)], axis=-1)  # (k, 3, 2): edges ab, bc, ca
+        lo, hi = ends.min(axis=-1).ravel(), ends.max(axis=-1).ravel()
+        keys = lo * (1 << 31) + hi
+        uniq, inverse = np.unique(keys, return_inverse=True)
+        pos = np.minimum(np.searchsorted(self.edge_keys, uniq), max(self.edge_keys.size - 1, 0))
+        known = self.edge_keys[pos] == uniq if self.edge_keys.size else np.zeros(uniq.size, dtype=bool)
+        vertex = np.empty(uniq.size, dtype=np.int64)
+        vertex[known] = self.edge_vertex[pos[known]]
+        fresh = ~known
+        vertex[fresh] = self.dirs.shape[0] + np.arange(int(fresh.sum()))
+        order = np.argsort(np.concatenate([self.edge_keys, uniq[fresh]]), kind="stable")
+        self.edge_keys = np.concatenate([self.edge_keys, uniq[fresh]])[order]
+        self.edge_vertex = np.concatenate([self.edge_vertex, vertex[fresh]])[order]
+        new_ends = np.column_stack([uniq[fresh] >> 31, uniq[fresh] & ((1 << 31) - 1)])
+        v = self.dirs[new_ends[:, 0]] + self.dirs[new_ends[:, 1]]
+        new_dirs = v / np.linalg.norm(v, axis=1)[:, None]
+        mid = vertex[inverse].reshape(-1, 3)
+        a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+        ab, bc, ca = mid[:, 0], mid[:, 1], mid[:, 2]
+        children = np.stack([np.column_stack(t) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))],
+                            axis=1).reshape(-1, 3)
+        self.child[which] = self.tri.shape[0] + 4 * np.arange(len(which))
+        self.tri = np.vstack([self.tri, children])
+        self.child = np.concatenate([self.child, np.full(4 * len(which), -1, dtype=np.int64)])
+        self.depth = np.concatenate([self.depth, np.repeat(self.depth[which] + 1, 4)])
+        return np.ascontiguousarray(new_dirs), new_ends
+
+    def add_rays(self, dirs, radii):
+        """Append the cast rays of the last split and estimate its children."""
+        self.dirs = np.vstack([self.dirs, dirs])
+        self.radii = np.concatenate([self.radii, radii])
+        new = self.tri[self.est.size:]
+        self.est = np.concatenate([self.est, _tetra(self.dirs, self.radii, new)])
+
+
+def _result(fine: float, value: float, error: float, extra: int, tolerance: float) -> HullVolume:
+    """Richardson value when the estimated error is within tolerance, else the plain sum and its error."""
+    if error <= tolerance * abs(value):
+        return HullVolume(value, error, True, extra)
+    return HullVolume(fine, error + abs(value - fine), False, extra)
+
+
+def mesh_volume(mesh, radii: np.ndarray, tolerance: float = VOLUME_TOLERANCE) -> HullVolume:
+    """Volume of a hull with `radii` on the octahedron `mesh`, without casting more rays."""
+    fine, value, share = _Tree(mesh, radii).estimates()
+    return _result(fine, value, float(share.sum()), 0, tolerance)
+
+
+def refined_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray,
+                   tolerance: float = VOLUME_TOLERANCE) -> HullVolume:
+    """Volume (scaled) of the hull with finite scaled `radii` on `mesh` from scaled centre u0, refined."""
+    tree = _Tree(mesh, radii)
+    shifted = None
+    budget = REFINE_RAY_FACTOR * mesh.directions.shape[0]
+    extra = 0
+    while True:
+        fine, value, share = tree.estimates()
+        error = float(share.sum())
+        if error <= tolerance * abs(value) or extra >= budget:
+            break
+        open_ = np.nonzero((share > 0.0) & (tree.depth < REFINE_DEPTH))[0]
+        if open_.size == 0:
+            break
+        order = open_[np.argsort(-share[open_], kind="stable")]
+        count = int(np.searchsorted(np.cumsum(share[order]), MARK_SHARE * error)) + 1
+        count = min(count, order.size, max(1, (budget - extra) // 3))
+        new_dirs, ends = tree.split(order[:count])
+        if shifted is None:
+            shifted = np.empty_like(surfaces.coeffs)
+            taylor_shift(surfaces.coeffs, *basis.shift, u0, shifted)
+        new_radii = np.empty(new_dirs.shape[0])
+        limits = NEIGHBOUR_SLACK * np.maximum(tree.radii[ends[:, 0]], tree.radii[ends[:, 1]])
+        cast_rays(shifted, basis.tree, basis.degree_start, new_dirs, limits, surfaces.index,
+                  surfaces.sign, new_radii)
+        if not np.all(np.isfinite(new_radii)):  # a refinement ray that never left: keep the plain sum
+            return HullVolume(fine, np.inf, False, extra + new_dirs.shape[0])
+        tree.add_rays(new_dirs, new_radii)
+        extra += new_dirs.shape[0]
+    return _result(fine, value, error, extra, tolerance)
+
+
+def volume_note(vol: HullVolume, level: int, unit: float) -> str:
+    """What the volume is worth, for the hull message (`unit`: scaled volume -> m^3)."""
+    rays = f" with {vol.extra_rays} refinement rays" if vol.extra_rays else ""
+    if vol.converged:
+        return f"volume converged{rays} (estimated error {100 * vol.error / max(abs(vol.volume), 1e-300):.2g} %)"
+    return (f"volume NOT converged at level {level}{rays}: plain sum of the finest cones, estimated error "
+            f"{vol.error * unit:.3g} m^3; it is not extrapolated (a radius jumps: the workspace may not be "
+            "star-shaped from the centre, or a ray grazes the boundary)")
