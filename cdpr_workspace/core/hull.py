@@ -84,9 +84,17 @@ class Hull:
         return self._measured[0]
 
     @property
+    def volume_note(self) -> str:
+        """What `volume` is worth (converged or not, and its estimated error); empty when exact."""
+        return self._measured[1]
+
+    @property
+    def volume_converged(self) -> bool:
+        return "NOT converged" not in self.volume_note
+
+    @property
     def message(self) -> str:
-        note = self._measured[1]
-        return f"{self.summary}; {note}" if note else self.summary
+        return f"{self.summary}; {self.volume_note}" if self.volume_note else self.summary
 
     @property
     def planar(self) -> bool:

@@ -255,3 +255,8 @@ def full_volume(model, lines: int | None = None) -> FullVolume:
         message += (f"; NOT converged: the even and odd lines differ by {2 * error:.3g}, an estimated error of "
                     f"{100 * error / volume:.2g} %")
     return FullVolume(volume, error, converged, count, message)
+
+
+def star_fraction(volume: float, full: FullVolume) -> float:
+    """volume / volume_full: the share of the workspace a hull sees from its centre (0 when empty)."""
+    return float(volume / full.volume) if full.volume > 0.0 else 0.0

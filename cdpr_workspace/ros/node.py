@@ -33,6 +33,7 @@ from ..core.model import build_model
 from ..runtime.resources import bundled_robot
 from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix
+from ..core.volume_full import full_volume, star_fraction
 from ..runtime.tracking import WorkspaceTracker
 from ..runtime import defaults
 from ..runtime.warmup import warm_up
@@ -221,6 +222,13 @@ class WorkspaceNode(Node):
         self._last_hull_pub = now
 
     def _on_volume(self, request, response):
+        kinds = GetWorkspaceVolume.Request
+        if request.workspace not in (kinds.WORKSPACE_NODE, kinds.WORKSPACE_CLOSURE):
+            response.success = False
+            response.workspace = request.workspace
+            response.message = (f"workspace {request.workspace}: only the wrench-closure volume "
+                                f"(WORKSPACE_CLOSURE = {kinds.WORKSPACE_CLOSURE}) is measured by this node")
+            return response
         try:
             if request.use_current_orientation:
                 rotation = self.tracker.model.rotation
@@ -236,9 +244,13 @@ class WorkspaceNode(Node):
             response.message = str(exc)
             return response
         hull = model.hull
+        full = full_volume(model)
         response.success = True
-        response.message = hull.message
+        response.workspace = kinds.WORKSPACE_CLOSURE
+        response.message = hull.message if full.converged else f"{hull.message}; {full.message}"
         response.volume = float(hull.volume)
+        response.volume_full = float(full.volume)
+        response.star_fraction = star_fraction(hull.volume, full)
         response.volume_polyhedron = float(hull.volume_polyhedron)
         response.surface = float(hull.surface)
         c = np.zeros(3)

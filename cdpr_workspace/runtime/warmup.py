@@ -7,8 +7,11 @@ import time
 import numpy as np
 
 from ..core.distance import signed_distance
+from ..core.hull_volume import refined_volume
 from ..core.model import build_model
 from ..core.robot import make_robot
+from ..core.sphere import octahedron_sphere
+from ..core.volume_full import full_volume
 
 
 def warm_up() -> float:
@@ -29,6 +32,10 @@ def warm_up() -> float:
         signed_distance(model, center)
         signed_distance(model, center + 5.0)
         model.contains(np.atleast_2d(center))
+        full_volume(model, 16)
+        if robot.dim == 3:  # tolerance 0: the refinement casts rays whatever the first estimate
+            refined_volume(model.surfaces, model.polys.basis, model.to_scaled(center), octahedron_sphere(1),
+                           model.hull.radii / robot.frame_scale, tolerance=0.0)
     return time.perf_counter() - start
 
 

@@ -14,6 +14,7 @@ from ..core.errors import CdprError
 from ..core.model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, build_model, check_position
 from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix, rpy_to_matrix
+from ..core.volume_full import DEFAULT_LINES, DEFAULT_LINES_PLANAR, full_volume, star_fraction
 from . import bags
 
 
@@ -38,11 +39,17 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"octahedron subdivisions (default {DEFAULT_SUBDIVISIONS})")
     vol.add_argument("--rays", type=int, default=DEFAULT_PLANAR_RAYS,
                      help=f"rays of a planar boundary (default {DEFAULT_PLANAR_RAYS})")
+    vol.add_argument("--lines", type=int, default=None,
+                     help="lines of the whole-workspace measure (default "
+                          f"{DEFAULT_LINES} spatial, {DEFAULT_LINES_PLANAR} planar)")
     for name, text in (("distance", "signed distance to the workspace boundary"),
                        ("contains", "is the position wrench-closure")):
         p = sub.add_parser(name, help=text)
         _add_robot(p)
-        p.add_argument("--position", nargs="+", type=float, required=True, help="platform position (m)")
+        where = p.add_mutually_exclusive_group(required=True)
+        where.add_argument("--position", nargs="+", type=float, help="platform position (m)")
+        where.add_argument("--positions", metavar="FILE.csv",
+                           help="one position a line, comma-separated, no header; answers are lists in file order")
     ren = sub.add_parser("render", help="PNG picture of the workspace (several --rpy: side by side)")
     ren.add_argument("--robot", required=True, help="robot YAML file")
     ren.add_argument("--rpy", nargs=3, type=float, action="append", metavar=("R", "P", "Y"),
@@ -124,26 +131,74 @@ def run(args) -> dict:
 
         return write_mesh(build_model(robot, rotation, subdivisions=args.subdivisions), args.out, args.format)
     if args.command == "volume":
-        model = build_model(robot, rotation, center=args.center, subdivisions=args.subdivisions,
-                            planar_rays=args.rays)
-        hull = model.hull
-        return {
-            "robot": robot.name, "motion_pattern": robot.pattern.value,
-            "motion_pattern_inferred": robot.pattern_inferred,
-            "volume": hull.volume, "volume_polyhedron": hull.volume_polyhedron, "surface": hull.surface,
-            "center": hull.center.tolist(), "center_inside": hull.center_inside, "bounded": hull.bounded,
-            "vertices": int(hull.vertices.shape[0]),
-            "triangles": int(hull.triangles.shape[0]) if not hull.planar else 0,
-            "message": hull.message, "notes": list(robot.notes),
-        }
+        return _volume(robot, rotation, args)
+    if args.positions:
+        positions = read_positions(args.positions, robot)  # before any work: a bad line fails fast
+        model = build_model(robot, rotation)
+        if args.command == "contains":
+            return {"robot": robot.name, "inside": [bool(v) for v in model.contains(positions)]}
+        results = [signed_distance(model, p) for p in positions]
+        return {"robot": robot.name, "distance": [_finite(r.distance) for r in results],
+                "distance_upper": [_upper(r) for r in results], "inside": [r.inside for r in results],
+                "nearest": [r.nearest.tolist() for r in results], "model_valid": model.valid}
     position = check_position(robot, args.position)  # before any work: a bad position fails fast
     model = build_model(robot, rotation)
     if args.command == "contains":
         return {"robot": robot.name, "position": position.tolist(), "inside": bool(model.contains(position)[0])}
     result = signed_distance(model, position)
     return {"robot": robot.name, "position": position.tolist(), "distance": _finite(result.distance),
+            "distance_upper": _upper(result),
             "inside": result.inside, "nearest": result.nearest.tolist(), "direction": result.direction.tolist(),
             "boundary_found": result.found, "model_valid": model.valid}
+
+
+def _upper(result):
+    """The result's other distance bound, once `DistanceResult` has one (None until then)."""
+    value = getattr(result, "distance_upper", None)
+    return None if value is None else _finite(value)
+
+
+def _volume(robot, rotation, args) -> dict:
+    """Hull volume, whole-workspace volume and what each is worth."""
+    model = build_model(robot, rotation, center=args.center, subdivisions=args.subdivisions, planar_rays=args.rays)
+    hull = model.hull
+    full = full_volume(model, args.lines)
+    notes = list(robot.notes)
+    if not hull.volume_converged:
+        notes.append("volume: " + hull.volume_note)
+    if not full.converged:
+        notes.append("volume_full: " + full.message)
+    return {
+        "robot": robot.name, "motion_pattern": robot.pattern.value,
+        "motion_pattern_inferred": robot.pattern_inferred,
+        "volume": hull.volume, "volume_polyhedron": hull.volume_polyhedron, "surface": hull.surface,
+        "volume_full": full.volume, "volume_full_error": full.error, "star_fraction": star_fraction(hull.volume, full),
+        "center": hull.center.tolist(), "center_inside": hull.center_inside, "bounded": hull.bounded,
+        "vertices": int(hull.vertices.shape[0]),
+        "triangles": int(hull.triangles.shape[0]) if not hull.planar else 0,
+        "message": hull.message, "volume_full_message": full.message, "notes": notes,
+    }
+
+
+def read_positions(path: str, robot) -> np.ndarray:
+    """Positions (n x dim, metres) from a CSV file: one position a line, comma-separated, no header.
+
+    Blank lines are skipped; a line that is not `dim` finite numbers is an error naming its number.
+    """
+    rows = []
+    with open(path, encoding="utf-8") as fh:
+        for number, line in enumerate(fh, start=1):
+            if not line.strip():
+                continue
+            try:
+                values = [float(v) for v in line.split(",")]
+                rows.append(check_position(robot, values))
+            except (ValueError, CdprError) as exc:
+                raise CdprError(f"{path}, line {number}: {exc}; each line needs {robot.dim} comma-separated "
+                                "numbers (metres), no header") from None
+    if not rows:
+        raise CdprError(f"{path} holds no positions: write one position a line, comma-separated")
+    return np.array(rows)
 
 
 def _print_text(out: dict) -> None:
