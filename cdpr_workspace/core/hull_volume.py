@@ -20,6 +20,7 @@ says so instead of reporting a number the rays cannot justify.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,9 @@ REFINE_RAY_FACTOR = 16
 
 #: ... and split a mesh triangle at most this many times.
 REFINE_DEPTH = 8
+
+#: A leaf's error is at least this fraction of its spread (see `_cone_estimates`).
+SPREAD_WEIGHT = 0.25
 
 #: Each round splits the largest-error triangles carrying this share of the estimated error.
 MARK_SHARE = 0.9
@@ -80,14 +84,36 @@ def cast_rays(shifted, tree, degree_start, directions, limits, minor_index, sign
         radii[k] = t
 
 
-def _tetra(directions, radii, tri) -> np.ndarray:
-    """Volume of the tetrahedron (centre, three boundary points) of each triangle."""
-    a, b, c = (directions[tri[:, j]] * radii[tri[:, j], None] for j in range(3))
-    return np.einsum("ij,ij->i", np.cross(a, b), c) / 6.0
+@njit(cache=True)
+def _cone_estimates(directions, radii, tri, tetra, spread):
+    """Per triangle: the tetrahedron (centre, three boundary points), and its spread.
+
+    The spread is |lambda^3 quadrature - tetrahedron|: both estimate the same cone volume, and
+    where one corner sees far (a ray slipping along a thin slab between corners that see near)
+    they disagree, although the triangle's children may all agree with it: the corners alone
+    cannot rule out a large hidden volume there.  Solid angles as in `sphere.solid_angles`.
+    """
+    for t in range(tri.shape[0]):
+        a, b, c = tri[t, 0], tri[t, 1], tri[t, 2]
+        ax, ay, az = directions[a, 0], directions[a, 1], directions[a, 2]
+        bx, by, bz = directions[b, 0], directions[b, 1], directions[b, 2]
+        cx, cy, cz = directions[c, 0], directions[c, 1], directions[c, 2]
+        triple = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
+        den = 1.0 + (ax * bx + ay * by + az * bz) + (bx * cx + by * cy + bz * cz) + (cx * ax + cy * ay + cz * az)
+        omega = 2.0 * math.atan2(triple, den)
+        ra, rb, rc = radii[a], radii[b], radii[c]
+        tetra[t] = ra * rb * rc * triple / 6.0
+        spread[t] = abs(omega * (ra ** 3 + rb ** 3 + rc ** 3) / 9.0 - tetra[t])
+
+
+def _cones(directions, radii, tri) -> tuple[np.ndarray, np.ndarray]:
+    tetra, spread = np.empty(tri.shape[0]), np.empty(tri.shape[0])
+    _cone_estimates(directions, radii, np.ascontiguousarray(tri), tetra, spread)
+    return tetra, spread
 
 
 @njit(cache=True)
-def _family_estimates(est, child, share):
+def _family_estimates(est, spread, child, share):
     """(fine sum, Richardson value) over the leaves; fills each leaf's error share.
 
     A family (a triangle and its four children) has gap = children - parent; by h^2 convergence
@@ -114,7 +140,7 @@ def _family_estimates(est, child, share):
             continue
         fine += est[t]
         value += est[t] + correction[t]
-        share[t] = abs(est[t]) if orphan[t] else abs(correction[t])
+        share[t] = abs(est[t]) if orphan[t] else max(abs(correction[t]), SPREAD_WEIGHT * spread[t])
     return fine, value
 
 
@@ -131,14 +157,14 @@ class _Tree:
         self.child[:nc] = nc + 4 * np.arange(nc)  # the mesh lists each coarse triangle's children together
         self.depth = np.zeros(self.tri.shape[0], dtype=np.int64)  # splits below the mesh level
         self.depth[:nc] = -1
-        self.est = _tetra(self.dirs, self.radii, self.tri)
+        self.est, self.spread = _cones(self.dirs, self.radii, self.tri)
         self.edge_keys = np.zeros(0, dtype=np.int64)   # sorted (lo << 31) + hi of split edges
         self.edge_vertex = np.zeros(0, dtype=np.int64)  # the midpoint ray of each
 
     def estimates(self):
         """(fine sum, Richardson value, per-triangle error share) over the current leaves."""
         share = np.empty(self.est.size)
-        fine, value = _family_estimates(self.est, self.child, share)
+        fine, value = _family_estimates(self.est, self.spread, self.child, share)
         return fine, value, share
 
     def split(self, which: np.ndarray):
@@ -179,7 +205,9 @@ class _Tree:
         self.dirs = np.vstack([self.dirs, dirs])
         self.radii = np.concatenate([self.radii, radii])
         new = self.tri[self.est.size:]
-        self.est = np.concatenate([self.est, _tetra(self.dirs, self.radii, new)])
+        tetra, spread = _cones(self.dirs, self.radii, new)
+        self.est = np.concatenate([self.est, tetra])
+        self.spread = np.concatenate([self.spread, spread])
 
 
 def _result(fine: float, value: float, error: float, extra: int, tolerance: float) -> HullVolume:
