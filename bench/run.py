@@ -30,6 +30,7 @@ from cdpr_workspace.core.model import build_model, hull_at  # noqa: E402
 from cdpr_workspace.core.polynomials import identify  # noqa: E402
 from cdpr_workspace.core.robot import load_robot  # noqa: E402
 from cdpr_workspace.core.sphere import octahedron_sphere  # noqa: E402
+from cdpr_workspace.core.volume_full import full_volume  # noqa: E402
 from cdpr_workspace.runtime.warmup import warm_up  # noqa: E402
 
 CONFIG = ROOT / "config"
@@ -75,6 +76,10 @@ def core_cases(quick: bool) -> dict:
                                                                  subdivisions=level), rep // 2)) * 1e3
         res[f"volume_r7_k{level}"] = hull.volume
         res[f"volume_polyhedron_r7_k{level}"] = hull.volume_polyhedron
+    # the refined volume (computed on first use of hull.volume) and the whole-workspace measure
+    res["volume_ms_r7_k4"] = med(timed(lambda: hull_at(r7_model, np.array([2.0, 1.5, 1.0])).volume, rep // 10)) * 1e3
+    res["volume_full_ms_r7"] = med(timed(lambda: full_volume(r7_model), rep // 5)) * 1e3
+    res["volume_full_r7"] = full_volume(r7_model).volume
     # distance: random interior and exterior positions
     rng = np.random.default_rng(0)
     for key in ("3r3t_m7", "3r3t_m8", "2r3t_m7", "1r2t_m4"):

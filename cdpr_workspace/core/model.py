@@ -29,8 +29,9 @@ DEFAULT_PLANAR_RAYS = 360
 #: A hull centre must have every minor at least this large (relative to its coefficients).
 CENTER_MARGIN = 1e-6
 
-#: Lines per axis of the automatic centre search, tried in turn until one meets the workspace.
-CENTER_LINES = (233, 2584)
+#: Passes of the automatic centre search, tried in turn until one meets the workspace: lines
+#: parallel to z (y planar) only, then more lines parallel to every axis.
+CENTER_PASSES = ((144, False), (2584, True))
 #: Centre candidates tested per batch.
 CENTER_BATCH = 32
 
@@ -207,18 +208,19 @@ def _choose_center(model: WorkspaceModel) -> tuple[np.ndarray | None, str]:
     """A point well inside the workspace, away from every boundary surface, and where it was sought.
 
     The workspace lies inside the convex hull of the points c_i = a_i - R b_i (see
-    `volume_full`), so lines parallel to each axis across their bounding box see all of it,
-    however thin: the exact closure intervals along them give the workspace's centroid and,
+    `volume_full`), so lines across their bounding box see all of it, however thin across the
+    lines: the exact closure intervals along them give the workspace's centroid and,
     as candidates, the midpoints of each line's longest interval.  The centroid is taken when
     it is inside, else the candidate nearest to it.  A candidate on (or within rounding of)
     the zero set of a surface is skipped: its closure status would be decided by rounding
     noise.  Returns (None, where it looked) when no line meets the workspace.
     """
     lo, hi = (v * model.robot.frame_scale + model.robot.frame_center for v in closure_box(model.polys.cs))
-    where = (f"lines parallel to each axis through the box {np.round(lo, 3).tolist()} to {np.round(hi, 3).tolist()} m "
+    where = (f"lines parallel to every axis through the box {np.round(lo, 3).tolist()} to {np.round(hi, 3).tolist()} m "
              "around the points a_i - R b_i, which holds the whole workspace")
-    for lines in CENTER_LINES:
-        scans = [scan_lines(model, axis, lines) for axis in reversed(range(model.dim))]
+    for lines, every_axis in CENTER_PASSES:
+        axes = range(model.dim) if every_axis else [model.dim - 1]
+        scans = [scan_lines(model, axis, lines) for axis in axes]
         points = np.vstack([scan.interval_midpoints() for scan in scans])
         if points.shape[0] == 0:
             continue

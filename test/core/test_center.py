@@ -63,7 +63,7 @@ def test_empty_workspace_message_says_where_it_looked():
     model = build_model(load_robot(ROOT / "test/data/robots/r7.yaml"), rpy_to_matrix(0.0, 0.0, 0.5))
     assert not model.valid
     msg = model.hull.message
-    assert "lines parallel to each axis" in msg and "a_i - R b_i" in msg and " m " in msg
+    assert "lines parallel to every axis" in msg and "a_i - R b_i" in msg and " m " in msg
 
 
 def test_long_finite_radii_are_not_capped():
