@@ -244,7 +244,7 @@ def refined_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray,
         new_dirs, ends = tree.split(order[:count])
         if shifted is None:
             shifted = np.empty_like(surfaces.coeffs)
-            taylor_shift(surfaces.coeffs, *basis.shift, u0, shifted)
+            taylor_shift(surfaces.coeffs, basis.shift, u0, shifted)
         new_radii = np.empty(new_dirs.shape[0])
         limits = NEIGHBOUR_SLACK * np.maximum(tree.radii[ends[:, 0]], tree.radii[ends[:, 1]])
         cast_rays(shifted, basis.tree, basis.degree_start, new_dirs, limits, surfaces.index,

@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .monomials import ShiftPairs
 from .rays import ROOT_MERGE_TOL, real_roots, status_at, taylor_shift
 
 #: Lines across the box: a Fibonacci number (spatial lattice), and planar lines.
@@ -35,38 +36,34 @@ FULL_TOLERANCE = 5e-3
 class LineTables(NamedTuple):
     """Arrays the line kernels read: surfaces, the shift pairs of one line axis, closure tables.
 
-    coeffs (nsurf, nmono) surface coefficients; pair_a, pair_power, pair_gamma, pair_factor:
-    the Taylor-shift pairs whose lower monomial is a power of the line's axis (coefficient
-    of t^power along the line); index, sign: closure tables over the surfaces.
+    coeffs (nsurf, nmono) surface coefficients; shift: the Taylor-shift pairs whose lower
+    monomial is a power of the line's axis, with `beta` holding that power (so the shift gives
+    the coefficient of t^power along the line); index, sign: closure tables over the surfaces.
     """
 
     coeffs: np.ndarray
-    pair_a: np.ndarray
-    pair_power: np.ndarray
-    pair_gamma: np.ndarray
-    pair_factor: np.ndarray
+    shift: ShiftPairs
     index: np.ndarray
     sign: np.ndarray
 
 
 def line_tables(surfaces, basis, axis: int) -> LineTables:
     """The tables of lines parallel to coordinate `axis` (0, 1 or 2)."""
-    pa, pb, pg, pf = _axis_pairs(basis, axis)
-    return LineTables(surfaces.coeffs, pa, pb, pg, pf, surfaces.index, surfaces.sign)
+    return LineTables(surfaces.coeffs, _axis_pairs(basis, axis), surfaces.index, surfaces.sign)
 
 
 _AXIS_PAIRS: dict = {}
 
 
-def _axis_pairs(basis, axis: int) -> tuple:
-    """Shift pairs (alpha, beta) with beta = axis^power, as (alpha, power, gamma, factor); built once per basis."""
+def _axis_pairs(basis, axis: int) -> ShiftPairs:
+    """Shift pairs (alpha, beta) with beta = axis^power, with the power as `beta`; built once per basis."""
     key = (id(basis), axis)
     if key not in _AXIS_PAIRS:
         pa, pb, pg, pf = basis.shift
         beta = basis.exponents[pb]
         keep = np.all(np.delete(beta, axis, axis=1) == 0, axis=1)
-        pairs = (np.ascontiguousarray(pa[keep]), np.ascontiguousarray(beta[keep, axis]),
-                 np.ascontiguousarray(pg[keep]), np.ascontiguousarray(pf[keep]))
+        pairs = ShiftPairs(np.ascontiguousarray(pa[keep]), np.ascontiguousarray(beta[keep, axis]),
+                           np.ascontiguousarray(pg[keep]), np.ascontiguousarray(pf[keep]))
         for arr in pairs:
             arr.setflags(write=False)
         _AXIS_PAIRS[key] = (basis, pairs)  # the basis is kept so its id stays unique
@@ -81,8 +78,7 @@ def line_intervals(tables, origin, length, ray, roots, values, out):
     out[0] = total closure length, out[1] = integral of t over it, out[2], out[3] = start
     and end of the longest closure interval (both 0 when there is none).
     """
-    taylor_shift(tables.coeffs, tables.pair_a, tables.pair_power, tables.pair_gamma, tables.pair_factor,
-                 origin, ray)
+    taylor_shift(tables.coeffs, tables.shift, origin, ray)
     count = 0
     roots[0] = 0.0
     count = 1

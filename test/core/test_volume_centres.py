@@ -9,12 +9,12 @@ import re
 
 import numpy as np
 import pytest
+from volume_refs import monte_carlo_volume, visible_fraction
 
 from cdpr_workspace.core.model import build_model, hull_at
 from cdpr_workspace.core.robot import load_robot, make_robot
 
 from references import CONFIG, ROOT, closure_reference, structure_matrix_metres
-from volume_refs import monte_carlo_volume, visible_fraction
 
 TOLERANCE = 0.005
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from volume_refs import monte_carlo_volume, visible_fraction
 
 from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot, make_robot
@@ -9,7 +10,6 @@ from cdpr_workspace.core.rotation import rpy_to_matrix
 from cdpr_workspace.core.volume_full import full_volume
 
 from references import CONFIG, ROOT
-from volume_refs import monte_carlo_volume, visible_fraction
 
 #: An 8-cable robot (rounded from a random draw) whose workspace is not star-shaped from its centre.
 NOT_STAR = np.array([

@@ -4,12 +4,12 @@ import pytest
 import rclpy
 from cdpr_workspace_msgs.srv import GetWorkspaceVolume
 from rclpy.parameter import Parameter
+from volume_refs import monte_carlo_volume
 
 from cdpr_workspace.ros.node import WorkspaceNode
 
 from references import ROOT
 from rosutil import Harness
-from volume_refs import monte_carlo_volume
 
 R7 = ROOT / "test/data/robots/r7.yaml"
 
