@@ -38,7 +38,7 @@ def test_flat_anchor_layout_centre_is_found_below_the_anchors():
     model = build_model(flat_suspended())
     lo, hi = model.robot.anchors.min(axis=0), model.robot.anchors.max(axis=0)
     # the anchors' box, where the centre used to be sought, holds no closure position (LP)
-    grid = np.stack(np.meshgrid(*[np.linspace(l, h, 7) for l, h in zip(lo, hi)], indexing="ij"), -1).reshape(-1, 3)
+    grid = np.stack(np.meshgrid(*[np.linspace(a, b, 7) for a, b in zip(lo, hi)], indexing="ij"), -1).reshape(-1, 3)
     assert not any(lp_inside(model, p) for p in grid[::7])
     assert model.valid, model.hull.message
     c = model.hull.center
