@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import json
+import re
 import subprocess
 import sys
 import textwrap
@@ -175,7 +176,8 @@ def test_core_tests_run_without_ros():
         sys.exit(code)
         """)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    assert " passed" in proc.stdout and "error" not in proc.stdout.lower()
+    summary = proc.stdout.strip().splitlines()[-1]
+    assert " passed" in summary and not re.search(r"\d+ (error|failed)", summary), summary
 
 
 def test_offline_replay_runs_without_ros(tmp_path):

@@ -84,8 +84,65 @@ def _polish(c0, c1, c2, c3, t):
 
 
 @njit(cache=True)
+def _quadratic_roots(c0, c1, c2, out, at):
+    """Real roots of c0 + c1 t + c2 t^2 (c2 != 0) into out[at:], without cancellation; returns their count."""
+    disc = c1 * c1 - 4.0 * c2 * c0
+    if disc < 0.0:
+        return 0
+    sq = math.sqrt(disc)
+    qq = -0.5 * (c1 + sq) if c1 >= 0.0 else -0.5 * (c1 - sq)
+    if qq == 0.0:
+        out[at] = 0.0
+        return 1
+    out[at] = qq / c2
+    out[at + 1] = c0 / qq
+    return 2
+
+
+@njit(cache=True)
+def _ahead(t, scale):
+    """A root that may lie ahead on a ray (t > 0 up to rounding): only such roots are worth polishing."""
+    return t > -1e-9 * (1.0 + scale)
+
+
+@njit(cache=True)
+def _with_deflated(c0, c1, c2, c3, r, out):
+    """One real root r of the cubic (polished), then the real roots of the quadratic left after
+    dividing it out, polished too: returns the count in out[:3].
+
+    The division runs from the constant term when r is the largest root in magnitude (|r|^3 >=
+    |c0 / c3|, the cube of the roots' geometric mean) and from the leading term otherwise, the
+    stable order in each case.  So the small roots of a nearly quadratic cubic (tiny c3: one huge
+    root near -c2 / c3) come from a well-conditioned quadratic, not from the cubic formula's
+    cancellation of huge terms.
+    """
+    r = _polish(c0, c1, c2, c3, r)
+    out[0] = r
+    if r == 0.0:
+        q2, q1, q0 = c3, c2, c1
+    elif abs(r) ** 3 * abs(c3) >= abs(c0):
+        q0 = -c0 / r
+        q1 = (q0 - c1) / r
+        q2 = c3
+    else:
+        q2 = c3
+        q1 = c2 + c3 * r
+        q0 = c1 + q1 * r
+    n = 1 + _quadratic_roots(q0, q1, q2, out, 1)
+    scale = abs(c2 / c3)
+    for k in range(1, n):
+        if _ahead(out[k], scale):
+            out[k] = _polish(c0, c1, c2, c3, out[k])
+    return n
+
+
+@njit(cache=True)
 def real_roots(c0, c1, c2, c3, out):
-    """Real roots of c0 + c1 t + c2 t^2 + c3 t^3 into out[:3]; returns their count."""
+    """Real roots of c0 + c1 t + c2 t^2 + c3 t^3 into out[:3]; returns their count.
+
+    A cubic gives one root by Cardano's or the trigonometric formula (the largest in magnitude
+    when there are three) and the others from the quadratic left after dividing it out.
+    """
     big = max(abs(c0), abs(c1), abs(c2), abs(c3))
     if big == 0.0:
         return 0
@@ -103,11 +160,9 @@ def real_roots(c0, c1, c2, c3, out):
             w = -0.5 * q - sq if q > 0.0 else -0.5 * q + sq
             uu = np.cbrt(w)
             y = uu - p / (3.0 * uu) if uu != 0.0 else 0.0
-            out[0] = _polish(c0, c1, c2, c3, y + shift)
-            return 1
+            return _with_deflated(c0, c1, c2, c3, y + shift, out)
         if p == 0.0:
-            out[0] = _polish(c0, c1, c2, c3, shift)
-            return 1
+            return _with_deflated(c0, c1, c2, c3, shift, out)
         rad = math.sqrt(-p / 3.0)
         arg = -q / (2.0 * rad * rad * rad)
         if arg > 1.0:
@@ -115,27 +170,14 @@ def real_roots(c0, c1, c2, c3, out):
         elif arg < -1.0:
             arg = -1.0
         phi = math.acos(arg) / 3.0
+        largest = 0.0
         for k in range(3):
             t = 2.0 * rad * math.cos(phi - 2.0 * math.pi * k / 3.0) + shift
-            # only roots that can lie ahead on the ray are worth polishing
-            out[k] = _polish(c0, c1, c2, c3, t) if t > -1e-9 * (1.0 + abs(shift)) else t
-        return 3
+            if abs(t) > abs(largest):
+                largest = t
+        return _with_deflated(c0, c1, c2, c3, largest, out)
     if abs(c2) > tol:
-        disc = c1 * c1 - 4.0 * c2 * c0
-        if disc < 0.0:
-            return 0
-        sq = math.sqrt(disc)
-        qq = -0.5 * (c1 + sq) if c1 >= 0.0 else -0.5 * (c1 - sq)
-        n = 0
-        if qq != 0.0:
-            out[n] = qq / c2
-            n += 1
-            out[n] = c0 / qq
-            n += 1
-        else:
-            out[n] = 0.0
-            n += 1
-        return n
+        return _quadratic_roots(c0, c1, c2, out, 0)
     if abs(c1) > tol:
         out[0] = -c0 / c1
         return 1

@@ -38,12 +38,12 @@ class LineTables(NamedTuple):
 
     coeffs (nsurf, nmono) surface coefficients; shift: the Taylor-shift pairs whose lower
     monomial is a power of the line's axis, with `beta` holding that power (so the shift gives
-    the coefficient of t^power along the line); index, sign: closure tables over the surfaces.
+    the coefficient of t^power along the line); surface_index, sign: closure tables over the surfaces.
     """
 
     coeffs: np.ndarray
     shift: ShiftPairs
-    index: np.ndarray
+    surface_index: np.ndarray
     sign: np.ndarray
 
 
@@ -102,7 +102,7 @@ def line_intervals(tables, origin, length, ray, roots, values, out):
     for k in range(count):
         t0 = roots[k]
         t1 = roots[k + 1] if k + 1 < count else length
-        inside = t1 - t0 > ROOT_MERGE_TOL and status_at(ray, 0.5 * (t0 + t1), tables.index, tables.sign, values)
+        inside = t1 - t0 > ROOT_MERGE_TOL and status_at(ray, 0.5 * (t0 + t1), tables.surface_index, tables.sign, values)
         if inside:
             total += t1 - t0
             moment += 0.5 * (t1 * t1 - t0 * t0)

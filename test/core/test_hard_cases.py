@@ -89,8 +89,6 @@ def test_near_degenerate_geometry_still_matches_the_reference():
         assert near_reference_boundary(robot, np.eye(3), pts[i], 6, 1e-6), (pts[i], ours[i], ref[i])
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11 smaller defects (helper 'volume'): the automatic centre lies "
-                   "on a boundary within rounding, hull radii 4e-13 m to the 20 m cap, volume 617 m^3, valid")
 def test_near_degenerate_geometry_claims_no_workspace_the_reference_lacks():
     anchors, platform = NEARLY_2R3T
     robot = make_robot("nearly_2r3t", anchors, platform)

@@ -44,7 +44,7 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
 
 
 NEARLY_QUADRATIC = (-1.43352743e-01, 4.67570575e-01, -9.25732268e-04)  # a surface's ray polynomial seen in a hull
-#: Known bad (issue found here): just above DEGREE_DROP_TOL * max |c| the cubic formula loses the small root.
+#: Once lost: just above DEGREE_DROP_TOL * max |c| the cubic formula alone loses the small root.
 LOST = [1e-13, -1e-13, 6.30337197e-14]
 LEADING = [s * 10.0 ** e for e in range(-15, -7) for s in (1.0, -1.0) if s * 10.0 ** e not in LOST]
 
@@ -60,15 +60,30 @@ def _bracketed_root(c0, c1, c2, c3):
     return 0.5 * (lo + hi)
 
 
-LOST_REASON = ("real_roots loses or misplaces the small root when the cubic coefficient is just above "
-               "DEGREE_DROP_TOL: c3 = 1e-13 gives -4.85 (unpolished, negative) for 0.3068, c3 = 6.3e-14 gives 0.306776 "
-               "(1e-6 off); hulls then miss a boundary (found by test_properties' rigid-motion invariance)")
-
-
-@pytest.mark.parametrize("c3", LEADING + [pytest.param(c3, marks=pytest.mark.xfail(strict=True, reason=LOST_REASON))
-                                for c3 in LOST])
+@pytest.mark.parametrize("c3", LEADING + LOST)
 def test_real_roots_keep_the_small_root_of_a_nearly_quadratic_cubic(c3):
     out = np.empty(3)
     n = real_roots(*NEARLY_QUADRATIC, c3, out)
     root = _bracketed_root(*NEARLY_QUADRATIC, c3)
     assert np.min(np.abs(out[:n] - root)) < 1e-9, (c3, out[:n], root)
+
+
+def test_real_roots_find_every_real_root_of_random_cubics():
+    """Against numpy's companion-matrix eigenvalues, on cubics built from known roots (one to three
+    real ones, magnitudes over six decades, so that one root may dwarf the others)."""
+    rng = np.random.default_rng(7)
+    out = np.empty(3)
+    for _ in range(3000):
+        scale = 10.0 ** rng.uniform(-3, 3, size=3)
+        roots = rng.choice([-1.0, 1.0], size=3) * scale
+        if rng.uniform() < 0.3:  # a complex pair instead of two real roots
+            re, im = roots[1], abs(roots[2])
+            poly = np.polynomial.polynomial.polyfromroots([roots[0], complex(re, im), complex(re, -im)]).real
+            real = roots[:1]
+        else:
+            poly = np.polynomial.polynomial.polyfromroots(roots)
+            real = roots
+        n = real_roots(*poly, out)
+        found = np.sort(out[:n])
+        for r in real:
+            assert np.min(np.abs(found - r)) <= 1e-7 * (1.0 + abs(r)), (poly, real, found)
