@@ -151,7 +151,7 @@ def status_at(ray, t, surface_index, sign, values):
 
 
 @njit(cache=True)
-def _root_free(c0, c1, c2, c3, limit):
+def root_free(c0, c1, c2, c3, limit):
     """True when c0 + c1 t + c2 t^2 + c3 t^3 has no root in [0, limit]: the terms that can pull
     the value towards zero, each at its largest, cannot outweigh c0."""
     if c0 > 0.0:
@@ -167,7 +167,7 @@ def first_crossing(ray, surface_index, sign, status0, roots, owner, values, limi
 
     Returns (inf, -1) when the status does not change before `limit` (np.inf: anywhere on the
     ray).  A finite limit lets surfaces be skipped without solving them when a sign bound
-    shows the cubic has no root in [0, limit] (`_root_free`), and the status after a root
+    shows the cubic has no root in [0, limit] (`root_free`), and the status after a root
     is then sampled before the limit, where the skipped surfaces keep their sign.  Scratch:
     `roots` (float) and `owner` (int) hold 3 * nsurfaces + 3 values (the last three
     are per-surface scratch), `values` nsurfaces.  `surface_index`, `sign`: the closure tables
@@ -179,7 +179,7 @@ def first_crossing(ray, surface_index, sign, status0, roots, owner, values, limi
     tmp = roots[base:]
     bounded = limit < np.inf
     for s in range(nsurfaces):
-        if bounded and _root_free(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], limit):
+        if bounded and root_free(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], limit):
             continue  # no root of this surface before the limit
         k = real_roots(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], tmp)
         for i in range(k):

@@ -13,8 +13,14 @@ star-shaped hull cannot see are handled too.  Phases, one module each:
    its own best hit), on edges and corners between distinct surfaces, then on
    nodal curves of factored minors; a foot point counts when the ray towards it
    meets the boundary exactly there (a verified local minimum);
-3. `search`: when none is verified, a shrinking pattern search on the sphere.
+3. `search`: when none is verified, a shrinking pattern search on the sphere;
+4. `certify`: a certified lower bound on the distance from polynomial bounds over cones
+   of directions, and rays along the cones where it falls short (a closer hit found so
+   replaces the best).
 
+Inside, the published distance is the certified lower bound and the verified boundary
+point gives the upper one; outside, the verified point gives the distance (the true one is
+no farther) and the certificate the other bound.
 Positive inside, negative outside.  All in scaled units inside the kernel;
 the tables come as named tuples (`tables`).
 """
@@ -31,6 +37,7 @@ from ..closure import PINCH_TOL, is_closure, min_cable_length
 from ..model import check_position
 from ..rays import taylor_shift
 from ..sphere import circle_directions, octahedron_sphere
+from .certify import GAP_TARGET, certify
 from .project import faces_edges_corners, nodal_curves
 from .scan import scan
 from .search import pattern_search
@@ -45,10 +52,20 @@ SCAN_LEVEL = 1
 SCAN_RAYS_PLANAR = 36
 
 
-class DistanceResult(NamedTuple):
-    """Signed distance (m), inside flag, nearest boundary point (m) and unit direction to it.
+#: Radius (scaled units) up to which the certificate looks when no boundary was found in any
+#: direction: the distance is then reported as at least this much, never as infinite.
+UNBOUNDED_CERTIFICATE = 10.0
 
-    A named tuple: built once per query at control rate, it must cost next to nothing.
+
+class DistanceResult(NamedTuple):
+    """Signed distance (m) and its other bound, inside flag, nearest boundary point (m) and unit
+    direction to it.
+
+    `distance` never exceeds the true signed distance to the closure boundary: inside it is a
+    certified lower bound, outside minus the distance to `nearest`, a verified boundary point.
+    `distance_upper` is the other bound: inside the distance to `nearest`, outside minus a
+    certified lower bound.  A named tuple: built once per query at control rate, it must cost
+    next to nothing.
     """
 
     distance: float
@@ -56,6 +73,7 @@ class DistanceResult(NamedTuple):
     nearest: np.ndarray
     direction: np.ndarray
     found: bool  # False when no boundary was reached in any direction (empty or unbounded workspace)
+    distance_upper: float
 
 
 @njit(cache=True)
@@ -63,51 +81,60 @@ def distance_kernel(flat_tables, scan_dirs, position, out, stats):
     """Core of `signed_distance`, from a position in metres to everything in metres.
 
     `flat_tables`: `WorkspaceModel.query_tables` (see `tables.distance_tables`).
-    Returns (signed distance, inside, code): code 0 found, 1 no boundary in any direction
-    (distance +-inf), 2 position not finite.  out[0] = nearest boundary point, out[1] = unit
-    direction to it.  stats (int64[4]) counts scan rays, projections, projection rays and
-    pattern-search rays.
+    Returns (signed distance, signed upper bound, inside, code): code 0 found, 1 no boundary in
+    any direction (distance_upper +-inf), 2 position not finite.  out[0] = nearest boundary
+    point, out[1] = unit direction to it.  stats (int64[5]) counts scan rays (and certificate
+    axis rays), projections, projection rays, pattern-search rays and certificate cones.
     """
     tables = named_tables(flat_tables)
     dim = position.shape[0]
     u = np.empty(dim)
     for j in range(dim):
         if not math.isfinite(position[j]):
-            return np.nan, False, 2
+            return np.nan, np.nan, False, 2
         u[j] = (position[j] - tables.frame_center[j]) / tables.frame_scale
-    t, inside = scaled_distance(tables, scan_dirs, u, out[1], stats)
+    lower, t, inside = scaled_distance(tables, scan_dirs, u, out[1], stats)
+    scale = tables.frame_scale
     if not math.isfinite(t):
         out[0] = position
         out[1] = 0.0
-        return (np.inf if inside else -np.inf), inside, 1
-    dist = t * tables.frame_scale
+        return (lower * scale if inside else -np.inf), (np.inf if inside else -lower * scale), inside, 1
+    dist = t * scale
     for j in range(dim):
         out[0, j] = position[j] + dist * out[1, j]
-    return (dist if inside else -dist), inside, 0
+    if inside:
+        return lower * scale, dist, inside, 0
+    return -dist, -lower * scale, inside, 0
 
 
 @njit(cache=True)
 def scaled_distance(tables, scan_dirs, u, out_dir, stats):
-    """Unsigned distance t (scaled units) and inside flag at scaled u; the direction into out_dir."""
+    """(certified lower bound, verified distance t, inside) in scaled units at scaled u; the
+    direction to the verified boundary point into out_dir."""
     dim = u.shape[0]
     caster, proj = make_scratch(tables, dim)
-    shifted, values = caster.shifted, caster.values
+    shifted = caster.shifted
     taylor_shift(tables.coeffs, tables.shift, u, shifted)
     nsurf = shifted.shape[0]
+    values = np.empty(nsurf)
     for s in range(nsurf):
         values[s] = shifted[s, 0]
     inside = is_closure(values, tables.surface_index, tables.side_sign)
-    if inside and min_cable_length(tables.zero_length, u) <= PINCH_TOL:
+    pinch = min_cable_length(tables.zero_length, u)
+    if inside and pinch <= PINCH_TOL:
         # a cable of zero length exerts no force: the pose is on the boundary, not inside
         out_dir[:] = 0.0
-        return 0.0, False
+        return 0.0, 0.0, False
     best_dir = np.zeros(dim)
     own_t = np.full(nsurf, np.inf)
     own_dir = np.empty((nsurf, dim))
     best = scan(caster, tables.seeds, scan_dirs, u, inside, best_dir, own_t, own_dir, stats)
+    tol = GAP_TARGET / tables.frame_scale
     if not math.isfinite(best[0]):
+        lower = certify(caster, proj, tables.tensor_weights, tables.quadratic_vars, values, (UNBOUNDED_CERTIFICATE, -1),
+                        best_dir, inside, tol, stats)[0]
         out_dir[:] = 0.0
-        return np.inf, inside
+        return (min(lower, pinch) if inside else lower), np.inf, inside
     start = best_dir * best[0]
     best_t, best_s, verified, faces = faces_edges_corners(caster, proj, inside, start, best, best_dir, own_t, own_dir,
                                                           stats)
@@ -116,8 +143,10 @@ def scaled_distance(tables, scan_dirs, u, out_dir, stats):
                                                 inside, start, faces, (best_t, best_s), best_dir, stats)
     if not verified:
         best_t, best_s = pattern_search(caster, proj.trial, inside, (best_t, best_s), best_dir, stats)
+    lower, best_t, best_s = certify(caster, proj, tables.tensor_weights, tables.quadratic_vars, values,
+                                    (best_t, best_s), best_dir, inside, tol, stats)
     out_dir[:] = best_dir
-    return best_t, inside
+    return (min(lower, pinch) if inside else lower), best_t, inside
 
 
 #: Directions of the first ray scan, by dimension.
@@ -125,9 +154,10 @@ SCAN_DIRECTIONS = {2: circle_directions(SCAN_RAYS_PLANAR), 3: octahedron_sphere(
 
 
 def signed_distance(model, position, stats=None) -> DistanceResult:
-    """Signed distance (m) from `position` (m) to the workspace boundary at the model's orientation.
+    """Signed distance (m) from `position` (m) to the workspace boundary at the model's orientation,
+    with its certified other bound (see `DistanceResult`).
 
-    `stats` (optional int64[4]) accumulates the work done (see `distance_kernel`).  The
+    `stats` (optional int64[5]) accumulates the work done (see `distance_kernel`).  The
     arrays of the model come as one prepared tuple (`WorkspaceModel.query_tables`), so a
     query costs one Numba call and two small arrays besides the kernel itself.
     """
@@ -136,8 +166,8 @@ def signed_distance(model, position, stats=None) -> DistanceResult:
     if pos.shape != (dim,):
         pos = check_position(model.robot, position)  # reshapes, or names what is wrong
     out = np.empty((2, dim))
-    dist, inside, code = distance_kernel(model.query_tables, SCAN_DIRECTIONS[dim], pos, out,
-                                         np.zeros(4, dtype=np.int64) if stats is None else stats)
+    dist, upper, inside, code = distance_kernel(model.query_tables, SCAN_DIRECTIONS[dim], pos, out,
+                                                np.zeros(5, dtype=np.int64) if stats is None else stats)
     if code == 2:
         check_position(model.robot, pos)  # raises the error that names the bad coordinate
-    return DistanceResult(dist, inside, out[0], out[1], code == 0)
+    return DistanceResult(dist, inside, out[0], out[1], code == 0, upper)

@@ -8,6 +8,7 @@ type cannot be swapped silently.  `DistanceTables` is built once per model
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -27,6 +28,8 @@ class DistanceTables(NamedTuple):
     derivative_factor: np.ndarray  # (3, nmono) (see `monomials.derivative_tables`)
     surface_index: np.ndarray      # closure tables over the surfaces (`surfaces.BoundarySurfaces`)
     side_sign: np.ndarray
+    tensor_weights: np.ndarray     # (nmono,) 1 / multinomial(alpha): squared coefficients to tensor norms
+    quadratic_vars: np.ndarray     # (nmono, 2) int64, the variables (i, j) of each quadratic monomial
     zero_length: np.ndarray        # (m, dim) where each cable has zero length (a_i - R b_i, scaled)
     seeds: np.ndarray              # (dim, n) known boundary points, the hull centre first
     frame_center: np.ndarray       # (dim,) metres
@@ -40,8 +43,12 @@ def distance_tables(model) -> tuple:
     per call, a seventh of a query.  The kernel names it again with `named_tables`.
     """
     basis, sf = model.polys.basis, model.surfaces
+    exps = basis.exponents
+    weights = np.array([math.prod(math.factorial(x) for x in e) / math.factorial(sum(e)) for e in exps.tolist()])
+    quadratic = np.array([[j for j in range(3) for _ in range(e[j])] if sum(e) == 2 else [-1, -1]
+                          for e in exps.tolist()], dtype=np.int64)
     tables = DistanceTables(sf.coeffs, basis.shift, basis.tree, basis.degree_start, *basis.derivative, sf.index,
-                            sf.sign, model.polys.cs, model.seed_points, model.robot.frame_center,
+                            sf.sign, weights, quadratic, model.polys.cs, model.seed_points, model.robot.frame_center,
                             float(model.robot.frame_scale))
     return tuple(tuple(field) if isinstance(field, ShiftPairs) else field for field in tables)
 

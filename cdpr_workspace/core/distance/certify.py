@@ -1,0 +1,487 @@
+"""Phase 4 of a distance query: a certified bound on the distance, from the other side.
+
+The boundary lies in the union of the surfaces' zero sets (and the points where a cable has
+zero length).  The sphere of directions around the query point is covered by cones
+(octahedron triangles, or arcs in the plane, subdivided adaptively); in each cone a
+polynomial bound on every surface along every direction of the cone shows how far the
+surface keeps its sign.  From those radii and the closure tables, the radius up to which
+the closure status cannot change in the cone follows; the smallest over the cones is a
+certified lower bound on the distance to the boundary.
+
+Cone bound.  Let e be the cone's axis, e1 (e2) tangent, tau = tan(half-angle).  Every
+direction of the cone is (e + v) / |e + v| with v = a e1 + b e2, |v| <= tau.  With the
+Taylor coefficients c_alpha at the query point, p(s (e + v)) = sum_k s^k h_k(e + v), h_k
+the homogeneous part of degree k, and exactly h_k(e + v) = h_k(e) + grad h_k(e) . v + R_k
+with |R_k| <= A_k sum_{j >= 2} C(k, j) tau^j, A_k = sum_{|alpha| = k} |c_alpha| (each
+coordinate of e is at most 1 and of v at most tau).  So sign(p(0)) p(s (e + v)) is at least
+min over sigma in {-1, 1}^2 of the cubic
+    |p(0)| + sum_k s^k (sign(p(0)) h_k(e) - tau (sigma_1 g1_k + sigma_2 g2_k) - R_k),
+gj_k = grad h_k(e) . e_j, and the surface keeps its sign for s below the first positive
+root of every such cubic; points of the cone at distance t have s <= t.  The bound is exact
+to second order in tau: near the nearest point the tangential gradient vanishes.
+
+Closure from the radii: inside, a row of the closure tables keeps both signs while one
+positive and one negative term keep theirs, so the status holds up to
+min over rows of min(max over positive terms, max over negative terms) of the radii.
+Outside, a row whose terms all have one strict sign keeps the pose outside up to the
+smallest radius of its terms.  For redundant robots a surface's zero set can cross the
+interior; the bound stays valid (a sign change of one term does not change the status, and
+the max over terms allows for it), it is only less tight where all of a row's terms of one
+sign change sign near the point without the status changing.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..monomials import monomial_jet
+from ..rays import real_roots, root_free
+from .scan import cast
+
+#: Cones are subdivided until their bound is within this (metres) of the verified distance:
+#: half the 1 mm gap promised at the 99th percentile.
+GAP_TARGET = 0.5e-3
+#: Subdivision levels below the octahedron faces (or quadrant arcs): 2^-9 of a right angle,
+#: cones of 0.1 degree, where the second-order bound is within 1e-6 of the radius.
+MAX_DEPTH = 9
+#: Cones evaluated at most per query (a bound on the cost; the bound stays safe when it stops).
+CONE_BUDGET = 120
+#: The published bound is lowered by this (relative) for the rounding of the shifted coefficients.
+ROUNDING_MARGIN = 1e-9
+#: Bisection steps on the trust-region multiplier (the radius to ~1e-12 relative).
+BISECTIONS = 60
+#: Stack depth of the subdivision: three siblings wait per level, plus the first cover.
+STACK_SIZE = 8 + 3 * (MAX_DEPTH + 1) + 4
+
+
+@njit(cache=True)
+def _first_root(a0, a1, a2, a3, limit, tmp):
+    """First root in (0, limit) of a0 + a1 s + a2 s^2 + a3 s^3 with a0 > 0; `limit` if none."""
+    if root_free(a0, a1, a2, a3, limit):
+        return limit
+    best = limit
+    for i in range(real_roots(a0, a1, a2, a3, tmp)):
+        if 0.0 < tmp[i] < best:
+            best = tmp[i]
+    return best
+
+
+@njit(cache=True)
+def cone_radius(shifted, s, degree_start, norms, e, tau, limit, mono, de1, de2, tmp):
+    """No point of the cone (axis e, tan of half-angle tau) nearer than this is a zero of surface
+    s; at most `limit`.  mono: the monomials at e, de1, de2 their derivatives along the tangents."""
+    c0 = shifted[s, 0]
+    if c0 == 0.0:
+        return 0.0
+    sg = 1.0 if c0 > 0.0 else -1.0
+    q1 = q2 = q3 = 0.0
+    g11 = g12 = g13 = 0.0
+    g21 = g22 = g23 = 0.0
+    for k in range(1, 4):
+        q = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        for a in range(degree_start[k], degree_start[k + 1]):
+            c = shifted[s, a]
+            q += c * mono[a]
+            g1 += c * de1[a]
+            g2 += c * de2[a]
+        if k == 1:
+            q1, g11, g21 = q, g1, g2
+        elif k == 2:
+            q2, g12, g22 = q, g1, g2
+        else:
+            q3, g13, g23 = q, g1, g2
+    t2 = tau * tau
+    b2 = norms[s, 1] * t2                     # |h_2(v)|
+    b3 = norms[s, 2] * (3.0 * t2 + t2 * tau)  # |3 T(e, v, v) + h_3(v)|
+    r = limit
+    for i in range(2):
+        s1 = 1.0 if i == 0 else -1.0
+        for m in range(2 if e.shape[0] == 3 else 1):
+            s2 = 1.0 if m == 0 else -1.0
+            a1 = sg * q1 - tau * (s1 * g11 + s2 * g21)
+            a2 = sg * q2 - tau * (s1 * g12 + s2 * g22) - b2
+            a3 = sg * q3 - tau * (s1 * g13 + s2 * g23) - b3
+            r = _first_root(abs(c0), a1, a2, a3, r, tmp)
+    return r
+
+
+@njit(cache=True)
+def _axis_jet(tree, e, e1, e2, mono, dmono, de1, de2):
+    """Monomials at e and their derivatives along the tangents e1, e2."""
+    monomial_jet(tree, e, mono, dmono)
+    for a in range(mono.shape[0]):
+        x = 0.0
+        y = 0.0
+        for j in range(e.shape[0]):
+            x += dmono[a, j] * e1[j]
+            y += dmono[a, j] * e2[j]
+        de1[a] = x
+        de2[a] = y
+
+
+@njit(cache=True)
+def surface_norms(shifted, degree_start, weights, norms):
+    """norms[s] = (|grad|, F_2, F_3): F_k = sqrt(sum over |alpha| = k of c_alpha^2 / multinomial(alpha)),
+    the Frobenius norm of the symmetric tensor of degree k, which bounds |h_k(w)| by F_k |w|^k."""
+    for s in range(shifted.shape[0]):
+        for k in range(1, 4):
+            acc = 0.0
+            for a in range(degree_start[k], degree_start[k + 1]):
+                acc += shifted[s, a] * shifted[s, a] * weights[a]
+            norms[s, k - 1] = math.sqrt(acc)
+
+
+@njit(cache=True)
+def ball_radius(c0, norms, limit, tmp):
+    """No zero of a surface nearer than this (at most `limit`): |p(w) - p(0)| <= |grad| |w| +
+    F_2 |w|^2 + F_3 |w|^3."""
+    if c0 == 0.0:
+        return 0.0
+    return _first_root(abs(c0), -norms[0], -norms[1], -norms[2], limit, tmp)
+
+
+@njit(cache=True)
+def status_radius(values, radii, surface_index, side_sign, inside, limit):
+    """(radius, surface): up to the radius (at most `limit`) the closure status at the point
+    cannot change, given the surfaces' sign-keeping radii (see the module docstring); the
+    surface whose radius limits it (-1 when none does)."""
+    if inside:
+        out = limit
+        which = -1
+        for j in range(surface_index.shape[0]):
+            pos = 0.0
+            neg = 0.0
+            pos_s = -1
+            neg_s = -1
+            for c in range(surface_index.shape[1]):
+                s = surface_index[j, c]
+                v = side_sign[j, c] * values[s]
+                if v > 0.0 and radii[s] >= pos:
+                    pos = radii[s]
+                    pos_s = s
+                elif v < 0.0 and radii[s] >= neg:
+                    neg = radii[s]
+                    neg_s = s
+            if pos < out:
+                out = pos
+                which = pos_s
+            if neg < out:
+                out = neg
+                which = neg_s
+        return out, which
+    out = 0.0
+    which = -1
+    for j in range(surface_index.shape[0]):
+        pos = False
+        neg = False
+        zero = False
+        r = limit
+        r_s = -1
+        for c in range(surface_index.shape[1]):
+            if side_sign[j, c] == 0.0:
+                continue  # an identically zero minor: never on either side
+            s = surface_index[j, c]
+            v = side_sign[j, c] * values[s]
+            if v > 0.0:
+                pos = True
+            elif v < 0.0:
+                neg = True
+            else:
+                zero = True
+            if radii[s] < r:
+                r = radii[s]
+                r_s = s
+        if not zero and not (pos and neg) and r > out:
+            out = r  # this row keeps every term on one strict side: still outside
+            which = r_s
+    return out, which
+
+
+@njit(cache=True)
+def _tangents(e, e1, e2):
+    """Orthonormal e1, e2 perpendicular to unit e (e2 zero in the plane)."""
+    if e.shape[0] == 2:
+        e1[0] = -e[1]
+        e1[1] = e[0]
+        return
+    a = 0 if abs(e[0]) < 0.6 else 1
+    e1[:] = 0.0
+    e1[a] = 1.0
+    dot = e[a]
+    for j in range(3):
+        e1[j] -= dot * e[j]
+    n = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+    for j in range(3):
+        e1[j] /= n
+    e2[0] = e[1] * e1[2] - e[2] * e1[1]
+    e2[1] = e[2] * e1[0] - e[0] * e1[2]
+    e2[2] = e[0] * e1[1] - e[1] * e1[0]
+
+
+@njit(cache=True)
+def _first_cover(dim, stack):
+    """The first cones onto the stack: the 8 octahedron faces, or 4 quadrant arcs (as angles)."""
+    if dim == 2:
+        for k in range(4):
+            stack[k, 0, 0] = 0.5 * math.pi * k
+            stack[k, 0, 1] = 0.5 * math.pi * (k + 1)
+            stack[k, 3, 0] = 0.0
+        return 4
+    n = 0
+    for sx in (1.0, -1.0):
+        for sy in (1.0, -1.0):
+            for sz in (1.0, -1.0):
+                stack[n, :3, :] = 0.0
+                stack[n, 0, 0] = sx
+                stack[n, 1, 1] = sy
+                stack[n, 2, 2] = sz
+                stack[n, 3, 0] = 0.0
+                n += 1
+    return n
+
+
+@njit(cache=True)
+def _cone(cone, dim, e):
+    """Axis (into e) and tan of the half-angle of a stacked cone (triangle rows 0-2, or arc)."""
+    if dim == 2:
+        a, b = cone[0, 0], cone[0, 1]
+        mid = 0.5 * (a + b)
+        e[0] = math.cos(mid)
+        e[1] = math.sin(mid)
+        return math.tan(0.5 * (b - a))
+    norm = 0.0
+    for j in range(3):
+        e[j] = cone[0, j] + cone[1, j] + cone[2, j]
+        norm += e[j] * e[j]
+    norm = math.sqrt(norm)
+    cmin = 1.0
+    for j in range(3):
+        e[j] /= norm
+    for i in range(3):
+        cmin = min(cmin, cone[i, 0] * e[0] + cone[i, 1] * e[1] + cone[i, 2] * e[2])
+    return math.sqrt(max(1.0 - cmin * cmin, 0.0)) / cmin
+
+
+@njit(cache=True)
+def _push_children(stack, n, cone, dim):
+    """Replace a cone by its 4 sub-triangles (midpoints on the sphere) or 2 half-arcs."""
+    depth = cone[3, 0] + 1.0
+    if dim == 2:
+        a, b = cone[0, 0], cone[0, 1]
+        mid = 0.5 * (a + b)
+        for lo, hi in ((a, mid), (mid, b)):
+            stack[n, 0, 0] = lo
+            stack[n, 0, 1] = hi
+            stack[n, 3, 0] = depth
+            n += 1
+        return n
+    mids = np.empty((3, 3))
+    for i in range(3):
+        k = (i + 1) % 3
+        norm = 0.0
+        for j in range(3):
+            mids[i, j] = cone[i, j] + cone[k, j]
+            norm += mids[i, j] ** 2
+        norm = math.sqrt(norm)
+        for j in range(3):
+            mids[i, j] /= norm
+    # corners (v0, m01, m20), (m01, v1, m12), (m20, m12, v2), and the middle (m01, m12, m20)
+    for c in range(4):
+        for j in range(3):
+            if c == 0:
+                stack[n, 0, j], stack[n, 1, j], stack[n, 2, j] = cone[0, j], mids[0, j], mids[2, j]
+            elif c == 1:
+                stack[n, 0, j], stack[n, 1, j], stack[n, 2, j] = mids[0, j], cone[1, j], mids[1, j]
+            elif c == 2:
+                stack[n, 0, j], stack[n, 1, j], stack[n, 2, j] = mids[2, j], mids[1, j], cone[2, j]
+            else:
+                stack[n, 0, j], stack[n, 1, j], stack[n, 2, j] = mids[0, j], mids[1, j], mids[2, j]
+        stack[n, 3, 0] = depth
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def _quadratic_form(shifted, s, quadratic_vars, degree_start, hess):
+    """hess: the symmetric matrix of the quadratic part of surface s (w^T hess w = h_2(w))."""
+    hess[:, :] = 0.0
+    for a in range(degree_start[2], degree_start[3]):
+        i = quadratic_vars[a, 0]
+        j = quadratic_vars[a, 1]
+        if i == j:
+            hess[i, i] = shifted[s, a]
+        else:
+            hess[i, j] = 0.5 * shifted[s, a]
+            hess[j, i] = 0.5 * shifted[s, a]
+
+
+@njit(cache=True)
+def _trust_region(lam, gam, mu, a, cubic):
+    """(radius, margin): the minimiser of gam . y + sum lam_i y_i^2 on the sphere of the radius
+    that the multiplier mu gives, and a + that minimum - cubic radius^3 (a lower bound of
+    sign(p(0)) p over the ball)."""
+    rho2 = 0.0
+    val = 0.0
+    for i in range(lam.shape[0]):
+        y = -gam[i] / (2.0 * (lam[i] + mu))
+        rho2 += y * y
+        val += gam[i] * y + lam[i] * y * y
+    rho = math.sqrt(rho2)
+    return rho, a + val - cubic * rho2 * rho
+
+
+@njit(cache=True)
+def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hess, toward):
+    """No zero of surface s nearer than this (at most `limit`), from the exact minimum of its
+    linear and quadratic parts over a ball (the trust-region subproblem, by its multiplier)
+    less F_3 r^3 for the cubic part: exact for quadric surfaces, third-order otherwise.  When
+    the radius is below `limit`, `toward` gets the unit direction of the minimiser there."""
+    c0 = shifted[s, 0]
+    if c0 == 0.0:
+        return 0.0
+    dim = hess.shape[0]
+    sg = 1.0 if c0 > 0.0 else -1.0
+    _quadratic_form(shifted, s, quadratic_vars, degree_start, hess)
+    lam, vec = np.linalg.eigh(sg * hess)
+    gam = np.zeros(dim)
+    for i in range(dim):
+        for j in range(dim):
+            gam[i] += vec[j, i] * sg * shifted[s, 1 + j]
+    a = abs(c0)
+    cubic = norms[2]
+    if lam[0] > 0.0:
+        rho0, margin0 = _trust_region(lam, gam, 0.0, a, 0.0)
+        if margin0 > 0.0:
+            # a convex quadratic part positive at its minimum: only the cubic part can make a zero
+            rest = margin0 / cubic if cubic > 0.0 else np.inf
+            return min(limit, max(rho0 if a + margin0 - a - cubic * rho0 ** 3 > 0.0 else 0.0, rest ** (1.0 / 3.0)))
+    low = max(0.0, -lam[0])
+    # mu from high (small ball, margin > 0) down towards `low` (large ball): margin falls monotonically
+    high = low + 1.0
+    rho, margin = _trust_region(lam, gam, high, a, cubic)
+    for _ in range(200):
+        if margin > 0.0:
+            break
+        high = low + 2.0 * (high - low)
+        rho, margin = _trust_region(lam, gam, high, a, cubic)
+    if margin <= 0.0:
+        return 0.0
+    if rho >= limit:
+        return limit
+    lo_x = 0.0
+    hi_x = high - low
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo_x + hi_x)
+        if mid <= 0.0 or mid == hi_x:
+            break
+        r_mid, m_mid = _trust_region(lam, gam, low + mid, a, cubic)
+        if m_mid > 0.0:
+            hi_x, rho = mid, r_mid  # certified up to r_mid
+            if rho >= limit:
+                return limit
+        else:
+            lo_x = mid
+    # the minimiser on that sphere: where the surface comes nearest (exactly so for a quadric)
+    mu = low + hi_x
+    for j in range(dim):
+        acc = 0.0
+        for i in range(dim):
+            acc += vec[j, i] * (-gam[i] / (2.0 * (lam[i] + mu)))
+        toward[j] = acc / rho
+    return rho
+
+
+@njit(cache=True)
+def _surface_tree(caster, proj, s, norms, best, best_dir, inside, tol, stats, budget):
+    """Smallest cone radius of surface s over an adaptive cover of the sphere, at most the best
+    hit t; returns (radius, t, surface, budget left).  Cones more than `tol` short of t are
+    subdivided, and a ray is cast along their axis: a closer hit replaces the best."""
+    shifted = caster.shifted
+    nmono = shifted.shape[1]
+    dim = best_dir.shape[0]
+    best_t, best_s = best
+    mono, dmono = proj.mono, proj.dmono
+    de1 = np.empty(nmono)
+    de2 = np.empty(nmono)
+    tmp = np.empty(3)
+    e = np.empty(dim)
+    e1 = np.zeros(dim)
+    e2 = np.zeros(dim)
+    stack = np.empty((STACK_SIZE, 4, 3))
+    n = _first_cover(dim, stack)
+    radius = best_t
+    while n > 0:
+        n -= 1
+        cone = stack[n].copy()
+        tau = _cone(cone, dim, e)
+        _tangents(e, e1, e2)
+        _axis_jet(caster.tree, e, e1, e2, mono, dmono, de1, de2)
+        r = cone_radius(shifted, s, caster.degree_start, norms, e, tau, best_t, mono, de1, de2, tmp)
+        budget -= 1
+        stats[4] += 1
+        if r < best_t - tol:
+            t, hit = cast(caster, e, inside, best_t)  # a closer boundary along the axis?
+            stats[0] += 1
+            if t < best_t:
+                best_t, best_s = t, hit
+                best_dir[:] = e
+        if r >= best_t - tol or cone[3, 0] >= MAX_DEPTH or budget <= 0 or n + 4 > STACK_SIZE:
+            radius = min(radius, r)  # certified to the target, or refined as far as allowed
+        else:
+            n = _push_children(stack, n, cone, dim)
+    return min(radius, best_t), best_t, best_s, budget
+
+
+@njit(cache=True)
+def certify(caster, proj, weights, quadratic_vars, values, best, best_dir, inside, tol, stats):
+    """Certified radius around the query point (origin of caster.shifted) within which the
+    closure status cannot change, at most the best hit t; returns (radius, t, surface).
+
+    values: the surfaces' values at the point; weights: 1 / multinomial(alpha) per monomial.
+    Every surface first gets a ball radius (`ball_radius`); while the status radius over them
+    falls more than `tol` short of the best hit, the surface that limits it is refined, first
+    by the trust-region bound (`quadratic_radius`), then, inside, over cones (`_surface_tree`).
+    Outside, the bound is limited by its row-wise nature (near an edge seen from outside, two
+    surfaces must change sign, and the row bound only knows that one must), which cones do not
+    improve: they are not tried there.  stats[4] counts the cones evaluated.
+    """
+    shifted = caster.shifted
+    nsurf = shifted.shape[0]
+    best_t, best_s = best
+    norms = np.empty((nsurf, 3))
+    surface_norms(shifted, caster.degree_start, weights, norms)
+    radii = np.empty(nsurf)
+    tmp = np.empty(3)
+    hess = np.empty((best_dir.shape[0], best_dir.shape[0]))
+    toward = np.empty(best_dir.shape[0])
+    for s in range(nsurf):
+        radii[s] = ball_radius(values[s], norms[s], best_t, tmp)
+    level = np.zeros(nsurf, dtype=np.int64)  # 0 ball, 1 trust region, 2 cones
+    budget = CONE_BUDGET
+    while True:
+        r, limiting = status_radius(values, radii, caster.surface_index, caster.side_sign, inside, best_t)
+        if r >= best_t - tol or limiting < 0 or level[limiting] == (2 if inside else 1) or budget <= 0:
+            break  # certified, or refined as far as allowed (outside: no cones, see `certify`)
+        level[limiting] += 1
+        if level[limiting] == 1:
+            toward[:] = 0.0
+            q = quadratic_radius(shifted, limiting, quadratic_vars, caster.degree_start, norms[limiting], best_t, hess,
+                                 toward)
+            radii[limiting] = max(radii[limiting], q)
+            if 0.0 < q < best_t - tol:
+                t, hit = cast(caster, toward, inside, best_t)  # is the surface's nearest point on the boundary?
+                stats[0] += 1
+                if t < best_t:
+                    best_t, best_s = t, hit
+                    best_dir[:] = toward
+        else:
+            cones, best_t, best_s, budget = _surface_tree(caster, proj, limiting, norms, (best_t, best_s), best_dir,
+                                                          inside, tol, stats, budget)
+            radii[limiting] = max(radii[limiting], cones)
+    r = min(status_radius(values, radii, caster.surface_index, caster.side_sign, inside, best_t)[0], best_t)
+    return r * (1.0 - ROUNDING_MARGIN), best_t, best_s
