@@ -14,7 +14,9 @@ def distance_message(answer: Answer, stamp_msg, frame_id: str, now: float, pose_
     out = WorkspaceDistance()
     out.header.stamp = stamp_msg
     out.header.frame_id = frame_id
+    out.workspace = f.workspace
     out.distance = f.distance
+    out.distance_upper = f.distance_upper
     out.inside = f.inside
     out.nearest.x, out.nearest.y, out.nearest.z = f.nearest
     out.direction.x, out.direction.y, out.direction.z = f.direction

@@ -142,7 +142,8 @@ def run(args) -> dict:
         return {"robot": robot.name, "position": position.tolist(), "inside": bool(model.contains(position)[0])}
     result = signed_distance(model, position)
     return {"robot": robot.name, "position": position.tolist(), "distance": _finite(result.distance),
-            "inside": result.inside, "nearest": result.nearest.tolist(), "direction": result.direction.tolist(),
+            "distance_upper": _finite(result.distance_upper), "inside": result.inside,
+            "nearest": result.nearest.tolist(), "direction": result.direction.tolist(),
             "boundary_found": result.found, "model_valid": model.valid}
 
 

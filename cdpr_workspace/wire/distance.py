@@ -13,10 +13,16 @@ import numpy as np
 from ..runtime.tracking import Answer
 
 
+#: `WorkspaceDistance.WORKSPACE_CLOSURE`: the distance is to the wrench-closure workspace.
+WORKSPACE_CLOSURE = 0
+
+
 class DistanceFields(NamedTuple):
     """Values of `cdpr_workspace_msgs/WorkspaceDistance` (header aside), SI units."""
 
-    distance: float
+    workspace: int
+    distance: float        # never above the true signed distance (certified inside, verified outside)
+    distance_upper: float  # never below it
     inside: bool
     nearest: tuple[float, float, float]
     direction: tuple[float, float, float]
@@ -36,6 +42,7 @@ def distance_fields(answer: Answer, now: float, pose_timeout: float) -> Distance
     """Message values for one answer; `now` (s, on the clock of the stamps) decides pose_age and stale."""
     r = answer.result
     age = float(now - answer.stamp)
-    return DistanceFields(float(r.distance), bool(r.inside), _xyz(r.nearest), _xyz(r.direction),
+    return DistanceFields(WORKSPACE_CLOSURE, float(r.distance), float(r.distance_upper), bool(r.inside),
+                          _xyz(r.nearest), _xyz(r.direction),
                           bool(answer.model_valid), bool(age > pose_timeout), age,
                           int(answer.generation) & 0xFFFFFFFF)

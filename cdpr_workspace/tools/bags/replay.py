@@ -40,7 +40,8 @@ def _distance_message(store, fields, stamp, frame_id: str):
     """A rosbags WorkspaceDistance from the shared message fields."""
     t = store.types
     header = t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
-    return t[DISTANCE_TYPE](header=header, distance=fields.distance, inside=fields.inside,
+    return t[DISTANCE_TYPE](header=header, workspace=fields.workspace, distance=fields.distance,
+                            distance_upper=fields.distance_upper, inside=fields.inside,
                             nearest=t["geometry_msgs/msg/Point"](*fields.nearest),
                             direction=t["geometry_msgs/msg/Vector3"](*fields.direction),
                             model_valid=fields.model_valid, stale=fields.stale, pose_age=fields.pose_age,
