@@ -48,9 +48,12 @@ GAP_TARGET = 0.5e-3
 #: cones of 0.1 degree, where the second-order bound is within 1e-6 of the radius.
 MAX_DEPTH = 9
 #: Cones evaluated at most per query (a bound on the cost; the bound stays safe when it stops).
-CONE_BUDGET = 120
+CONE_BUDGET = 48
 #: The published bound is lowered by this (relative) for the rounding of the shifted coefficients.
 ROUNDING_MARGIN = 1e-9
+#: Golden-section steps over the combinations of two terms of a row side (`pair_radius`).
+PAIR_STEPS = 12
+GOLDEN = 0.6180339887498949
 #: Bisection steps on the trust-region multiplier (the radius to ~1e-12 relative).
 BISECTIONS = 60
 #: Stack depth of the subdivision: three siblings wait per level, plus the first cover.
@@ -146,19 +149,24 @@ def ball_radius(c0, norms, limit, tmp):
 
 
 @njit(cache=True)
-def status_radius(values, radii, surface_index, side_sign, inside, limit):
-    """(radius, surface): up to the radius (at most `limit`) the closure status at the point
-    cannot change, given the surfaces' sign-keeping radii (see the module docstring); the
-    surface whose radius limits it (-1 when none does)."""
+def status_radius(values, radii, surface_index, side_sign, inside, limit, row_bounds, limiting):
+    """Radius (at most `limit`) up to which the closure status at the point cannot change, given
+    the surfaces' sign-keeping radii (see the module docstring) and, inside, bounds of whole
+    sides of rows (row_bounds[j, 0] positive terms, [j, 1] negative ones, see `pair_radius`).
+    limiting[:] = (surface, row, side) that limit it (-1 when none)."""
+    limiting[:] = -1
     if inside:
         out = limit
-        which = -1
         for j in range(surface_index.shape[0]):
-            pos = 0.0
-            neg = 0.0
+            pos = row_bounds[j, 0]
+            neg = row_bounds[j, 1]
             pos_s = -1
             neg_s = -1
+            terms = False
             for c in range(surface_index.shape[1]):
+                if side_sign[j, c] == 0.0:
+                    continue  # an identically zero minor: never on either side
+                terms = True
                 s = surface_index[j, c]
                 v = side_sign[j, c] * values[s]
                 if v > 0.0 and radii[s] >= pos:
@@ -167,24 +175,27 @@ def status_radius(values, radii, surface_index, side_sign, inside, limit):
                 elif v < 0.0 and radii[s] >= neg:
                     neg = radii[s]
                     neg_s = s
+            if not terms:
+                continue  # every minor of the row vanishes identically: it never fails
             if pos < out:
                 out = pos
-                which = pos_s
+                limiting[0], limiting[1], limiting[2] = pos_s, j, 0
             if neg < out:
                 out = neg
-                which = neg_s
-        return out, which
+                limiting[0], limiting[1], limiting[2] = neg_s, j, 1
+        return out
     out = 0.0
-    which = -1
     for j in range(surface_index.shape[0]):
         pos = False
         neg = False
         zero = False
+        terms = False
         r = limit
         r_s = -1
         for c in range(surface_index.shape[1]):
             if side_sign[j, c] == 0.0:
                 continue  # an identically zero minor: never on either side
+            terms = True
             s = surface_index[j, c]
             v = side_sign[j, c] * values[s]
             if v > 0.0:
@@ -196,10 +207,10 @@ def status_radius(values, radii, surface_index, side_sign, inside, limit):
             if radii[s] < r:
                 r = radii[s]
                 r_s = s
-        if not zero and not (pos and neg) and r > out:
+        if terms and not zero and not (pos and neg) and r > out:
             out = r  # this row keeps every term on one strict side: still outside
-            which = r_s
-    return out, which
+            limiting[0], limiting[1], limiting[2] = r_s, j, -1
+    return out
 
 
 @njit(cache=True)
@@ -397,6 +408,49 @@ def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hes
 
 
 @njit(cache=True)
+def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, limit, hess, toward):
+    """A bound for a row side of two terms sa p_a, sb p_b (both positive at the point): the side
+    changes sign only where both are <= 0, so where every combination lam sa p_a + (1 - lam)
+    sb p_b is too; the largest radius over lam (golden section) of `quadratic_radius` bounds it."""
+    nmono = shifted.shape[1]
+    combo = np.empty((1, nmono))
+    norms = np.empty((1, 3))
+    lo = 0.0
+    hi = 1.0
+    best = 0.0
+    x1 = hi - GOLDEN * (hi - lo)
+    x2 = lo + GOLDEN * (hi - lo)
+    f1 = _combined_radius(shifted, a, b, sa, sb, x1, combo, norms, quadratic_vars, degree_start, weights, limit,
+                          hess, toward)
+    f2 = _combined_radius(shifted, a, b, sa, sb, x2, combo, norms, quadratic_vars, degree_start, weights, limit,
+                          hess, toward)
+    for _ in range(PAIR_STEPS):
+        if f1 < f2:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + GOLDEN * (hi - lo)
+            f2 = _combined_radius(shifted, a, b, sa, sb, x2, combo, norms, quadratic_vars, degree_start, weights,
+                                  limit, hess, toward)
+        else:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - GOLDEN * (hi - lo)
+            f1 = _combined_radius(shifted, a, b, sa, sb, x1, combo, norms, quadratic_vars, degree_start, weights,
+                                  limit, hess, toward)
+        best = max(best, f1, f2)
+        if best >= limit:
+            break
+    return max(best, f1, f2)
+
+
+@njit(cache=True)
+def _combined_radius(shifted, a, b, sa, sb, lam, combo, norms, quadratic_vars, degree_start, weights, limit, hess,
+                     toward):
+    for k in range(shifted.shape[1]):
+        combo[0, k] = lam * sa * shifted[a, k] + (1.0 - lam) * sb * shifted[b, k]
+    surface_norms(combo, degree_start, weights, norms)
+    return quadratic_radius(combo, 0, quadratic_vars, degree_start, norms[0], limit, hess, toward)
+
+
+@njit(cache=True)
 def _surface_tree(caster, proj, s, norms, best, best_dir, inside, tol, stats, budget):
     """Smallest cone radius of surface s over an adaptive cover of the sphere, at most the best
     hit t; returns (radius, t, surface, budget left).  Cones more than `tol` short of t are
@@ -438,6 +492,36 @@ def _surface_tree(caster, proj, s, norms, best, best_dir, inside, tol, stats, bu
 
 
 @njit(cache=True)
+def _pair_of(values, radii, index, side_sign, row, side, out):
+    """The two terms of largest radius on one side of a row into out[0], out[1]; False if fewer."""
+    first = -1
+    second = -1
+    for c in range(index.shape[1]):
+        if side_sign[row, c] == 0.0:
+            continue
+        s = index[row, c]
+        v = side_sign[row, c] * values[s]
+        if (v > 0.0) if side == 0 else (v < 0.0):
+            if first < 0 or radii[s] > radii[first]:
+                second = first
+                first = s
+            elif second < 0 or radii[s] > radii[second]:
+                second = s
+    out[0] = first
+    out[1] = second
+    return second >= 0
+
+
+@njit(cache=True)
+def _term_sign(side_sign, index, row, s, side):
+    """Factor making the term of surface s on that side of the row positive at the point."""
+    for c in range(index.shape[1]):
+        if index[row, c] == s and side_sign[row, c] != 0.0:
+            return side_sign[row, c] if side == 0 else -side_sign[row, c]
+    return 0.0
+
+
+@njit(cache=True)
 def certify(caster, proj, weights, quadratic_vars, values, best, best_dir, inside, tol, stats):
     """Certified radius around the query point (origin of caster.shifted) within which the
     closure status cannot change, at most the best hit t; returns (radius, t, surface).
@@ -462,26 +546,41 @@ def certify(caster, proj, weights, quadratic_vars, values, best, best_dir, insid
     for s in range(nsurf):
         radii[s] = ball_radius(values[s], norms[s], best_t, tmp)
     level = np.zeros(nsurf, dtype=np.int64)  # 0 ball, 1 trust region, 2 cones
+    index, side_sign = caster.surface_index, caster.side_sign
+    row_bounds = np.zeros((index.shape[0], 2))
+    paired = np.zeros((index.shape[0], 2), dtype=np.bool_)
+    limiting = np.empty(3, dtype=np.int64)
     budget = CONE_BUDGET
     while True:
-        r, limiting = status_radius(values, radii, caster.surface_index, caster.side_sign, inside, best_t)
-        if r >= best_t - tol or limiting < 0 or level[limiting] == (2 if inside else 1) or budget <= 0:
-            break  # certified, or refined as far as allowed (outside: no cones, see `certify`)
-        level[limiting] += 1
-        if level[limiting] == 1:
+        r = status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting)
+        s, row, side = limiting[0], limiting[1], limiting[2]
+        if r >= best_t - tol or s < 0 or budget <= 0:
+            break
+        if level[s] == 0:
+            level[s] = 1
             toward[:] = 0.0
-            q = quadratic_radius(shifted, limiting, quadratic_vars, caster.degree_start, norms[limiting], best_t, hess,
-                                 toward)
-            radii[limiting] = max(radii[limiting], q)
+            q = quadratic_radius(shifted, s, quadratic_vars, caster.degree_start, norms[s], best_t, hess, toward)
+            radii[s] = max(radii[s], q)
             if 0.0 < q < best_t - tol:
                 t, hit = cast(caster, toward, inside, best_t)  # is the surface's nearest point on the boundary?
                 stats[0] += 1
                 if t < best_t:
                     best_t, best_s = t, hit
                     best_dir[:] = toward
+        elif inside and side >= 0 and not paired[row, side] and _pair_of(values, radii, index, side_sign, row, side,
+                                                                          limiting):
+            paired[row, side] = True
+            a, b = limiting[0], limiting[1]
+            sa = _term_sign(side_sign, index, row, a, side)
+            sb = _term_sign(side_sign, index, row, b, side)
+            row_bounds[row, side] = pair_radius(shifted, a, b, sa, sb, quadratic_vars, caster.degree_start, weights,
+                                                best_t, hess, toward)
+        elif inside and level[s] == 1:
+            level[s] = 2
+            cones, best_t, best_s, budget = _surface_tree(caster, proj, s, norms, (best_t, best_s), best_dir, inside,
+                                                          tol, stats, budget)
+            radii[s] = max(radii[s], cones)
         else:
-            cones, best_t, best_s, budget = _surface_tree(caster, proj, limiting, norms, (best_t, best_s), best_dir,
-                                                          inside, tol, stats, budget)
-            radii[limiting] = max(radii[limiting], cones)
-    r = min(status_radius(values, radii, caster.surface_index, caster.side_sign, inside, best_t)[0], best_t)
+            break  # refined as far as it goes (outside: no cones, see above)
+    r = min(status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting), best_t)
     return r * (1.0 - ROUNDING_MARGIN), best_t, best_s

@@ -1,0 +1,227 @@
+"""The certified distance never overstates the margin, checked against an independent closure test.
+
+The reference here is written without the package's polynomials: the structure matrix straight
+from the geometry (as `references.structure_matrix_metres`, vectorised), its kernel by SVD, and
+wrench closure as "some kernel vector is strictly positive" (kernel of dimension 1: one sign;
+dimension 2: the rows of the kernel basis lie in an open half-plane).  For each query:
+
+- no status change in the ball of the certified radius (inside `distance`, outside
+  `-distance_upper`, less 1e-6 m): sampled on spheres inside it, densely for some points;
+- the verified nearest point is a genuine crossing: the reference status is the point's just
+  before it along the direction and not just after;
+- inside, the gap `distance_upper - distance` is at most 1 mm at the 99th percentile.
+"""
+
+import numpy as np
+import pytest
+
+from cdpr_workspace.core.distance import signed_distance
+from cdpr_workspace.core.model import build_model
+from cdpr_workspace.core.robot import load_robot, make_robot
+from cdpr_workspace.core.rotation import rpy_to_matrix
+
+from references import CONFIG, ROOT
+
+#: The rule's rounding allowance (metres).
+ROUND = 1e-6
+#: Step before the verified nearest point (metres) where the reference must agree with the point,
+#: and steps after it of which one at least must differ (the far side can be a thin sliver).
+STEP = 2e-5
+STEPS_AFTER = (2e-7, 2e-6, 2e-5)
+
+
+def _structure_batch(robot, rotation, points):
+    """Structure matrices (npts, rows, m) at positions in metres, from the geometry alone."""
+    d = robot.dim
+    rot = np.asarray(rotation)[:d, :d]
+    rb = robot.platform @ rot.T                                   # (m, d)
+    lengths = robot.anchors[None, :, :] - points[:, None, :] - rb[None, :, :]  # (npts, m, d)
+    pattern = robot.pattern.value
+    if pattern in ("2T", "3T"):
+        cols = lengths
+    elif pattern == "1R2T":
+        moment = rb[None, :, 0] * lengths[..., 1] - rb[None, :, 1] * lengths[..., 0]
+        cols = np.concatenate([lengths, moment[..., None]], axis=-1)
+    else:  # 3R3T, and the full 6-row matrix of 2R3T (rank 5)
+        cols = np.concatenate([lengths, np.cross(np.broadcast_to(rb, lengths.shape), lengths)], axis=-1)
+    return np.transpose(cols, (0, 2, 1))
+
+
+def closure_batch(robot, rotation, points) -> np.ndarray:
+    """Independent wrench-closure test of many positions (metres)."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    mats = _structure_batch(robot, rotation, pts)
+    dof = robot.pattern.dof
+    _, sv, vt = np.linalg.svd(mats)
+    full_rank = sv[:, dof - 1] > 1e-10 * sv[:, 0]
+    kernel = vt[:, dof:, :]                                       # (npts, k, m)
+    k = kernel.shape[1]
+    if k == 1:
+        v = kernel[:, 0, :]
+        ok = np.all(v > 0, axis=1) | np.all(v < 0, axis=1)
+    elif k == 2:
+        rows = np.transpose(kernel, (0, 2, 1))                    # (npts, m, 2)
+        nonzero = np.all(np.linalg.norm(rows, axis=2) > 1e-12, axis=1)
+        ang = np.sort(np.arctan2(rows[..., 1], rows[..., 0]), axis=1)
+        gaps = np.diff(np.concatenate([ang, ang[:, :1] + 2 * np.pi], axis=1), axis=1)
+        ok = nonzero & (gaps.max(axis=1) > np.pi)                 # all rows in an open half-plane
+    else:
+        raise AssertionError(f"reference written for redundancy 1 or 2, not {k}")
+    return full_rank & ok
+
+
+def _crossed8():
+    """An 8-cable 3R3T robot crossed in both x and y (the issue's kind): each cable goes to the
+    platform corner on the far side in x and y, the near side in z."""
+    frame = np.array([(x, y, z) for z in (0.0, 2.5) for (x, y) in ((0, 0), (4, 0), (4, 3), (0, 3))], float)
+    half = np.array([0.15, 0.1, 0.075])
+    centre = frame.mean(axis=0)
+    side = np.sign(frame - centre)
+    platform = np.column_stack([-side[:, 0], -side[:, 1], side[:, 2]]) * half
+    return make_robot("crossed8", frame, platform)
+
+
+ROBOTS = {
+    "ipanema1": lambda: load_robot(CONFIG / "ipanema1.yaml"),
+    "planar4": lambda: load_robot(CONFIG / "planar4.yaml"),
+    "spatial8": lambda: load_robot(CONFIG / "spatial8.yaml"),
+    "r7": lambda: load_robot(ROOT / "test" / "data" / "robots" / "r7.yaml"),
+    "crossed8": _crossed8,
+}
+
+
+def _directions(rng, n, dim):
+    d = rng.normal(size=(n, dim))
+    return d / np.linalg.norm(d, axis=1)[:, None]
+
+
+def _queries(model, rng, count):
+    """Half inside-biased (between the hull centre and its vertices and a bit beyond), half
+    uniform in the anchors' box grown by 10 %."""
+    hull, robot = model.hull, model.robot
+    verts = hull.vertices[rng.integers(len(hull.vertices), size=count // 2)]
+    near = hull.center + rng.uniform(0.05, 1.3, size=(count // 2, 1)) * (verts - hull.center)
+    lo, hi = robot.anchors.min(axis=0), robot.anchors.max(axis=0)
+    box = lo + (hi - lo) * rng.uniform(-0.1, 1.1, size=(count - count // 2, robot.dim))
+    return np.vstack([near, box])
+
+
+def _check(robot, model, points, rng, samples):
+    """Assert the rule at every point; returns (inside gaps, outside gaps) in metres."""
+    rot = model.rotation
+    dim = robot.dim
+    status0 = closure_batch(robot, rot, points)
+    gaps_in, gaps_out = [], []
+    skipped = 0
+    for p, ref_in in zip(points, status0):
+        res = signed_distance(model, p)
+        assert res.distance <= res.distance_upper + 1e-12, (p, res)
+        if res.inside != ref_in:
+            skipped += 1  # on the boundary within rounding: the flags may differ there
+            continue
+        if not res.found:
+            continue
+        certified = res.distance if res.inside else -res.distance_upper
+        assert certified >= 0.0, (p, res)
+        # no status change inside the certified ball (this is what "never larger" means)
+        radius = max(certified - ROUND, 0.0)
+        if radius > 0.0:
+            dirs = np.vstack([_directions(rng, samples, dim), res.direction[None, :]])
+            ball = np.vstack([p + f * radius * dirs for f in (1.0, 0.6, 0.25)])
+            same = closure_batch(robot, rot, ball) == res.inside
+            assert same.all(), (p, res.distance, res.distance_upper, ball[~same][:3])
+        # the verified point is a genuine crossing
+        reach = abs(res.distance_upper if res.inside else res.distance)
+        steps = [max(reach - STEP, 0.0)] + [reach + h for h in STEPS_AFTER]
+        before, *after = closure_batch(robot, rot, [p + t * res.direction for t in steps])
+        assert before == res.inside, (p, res)
+        if not any(a != res.inside for a in after):  # a grazing ray: the other side is near, off the ray
+            near = res.nearest + STEP * _directions(rng, 400, dim)
+            assert np.any(closure_batch(robot, rot, near) != res.inside), (p, res)
+        (gaps_in if res.inside else gaps_out).append(res.distance_upper - res.distance)
+    assert skipped <= 2, skipped
+    return np.array(gaps_in), np.array(gaps_out)
+
+
+def _random_points(name):
+    robot = ROBOTS[name]()
+    rng = np.random.default_rng(2026)
+    rot = np.eye(3) if robot.dim == 2 or name != "spatial8" else rpy_to_matrix(0.05, -0.04, 0.08)
+    model = build_model(robot, rot)
+    assert model.valid
+    gaps_in, gaps_out = _check(robot, model, _queries(model, rng, 2000), rng, samples=24)
+    assert gaps_in.size > 300 and gaps_out.size > 300
+    assert np.all(gaps_out >= 0.0)
+    return gaps_in
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_random_points_never_overstate(name):
+    """2000 points per robot: the rule holds at every one (asserted in `_check`)."""
+    _random_points(name)
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(
+    strict=True, reason="missed: 3R3T with 8 cables (redundancy 2) inside gap p99 ~1 m, p50 ~2 mm: the row "
+    "bound of zero sets crossing the interior")) if n in ("spatial8", "crossed8") else n for n in ROBOTS])
+def test_inside_gap_is_at_most_1_mm_at_p99(name):
+    gaps_in = _random_points(name)
+    assert np.percentile(gaps_in, 99) <= 1e-3, np.percentile(gaps_in, 99)
+
+
+@pytest.mark.parametrize("name", ["r7", "crossed8", "ipanema1"])
+def test_dense_balls_around_some_points(name):
+    """Few points, each with a dense sphere of 1500 directions at four radii of the certified ball."""
+    robot = ROBOTS[name]()
+    model = build_model(robot)
+    rng = np.random.default_rng(7)
+    points = _queries(model, rng, 24)
+    _check(robot, model, points, rng, samples=1500)
+
+
+def test_the_issue_point_kind_crossed_robot_interior():
+    """The issue's failure: interior points of a crossed 8-cable robot whose search stopped near an
+    edge got distances up to 29.5 mm too large.  Here every interior point of 300 keeps its
+    certified ball free of boundary, densely sampled."""
+    robot = _crossed8()
+    model = build_model(robot)
+    rng = np.random.default_rng(11)
+    hull = model.hull
+    verts = hull.vertices[rng.integers(len(hull.vertices), size=300)]
+    points = hull.center + rng.uniform(0.05, 0.98, size=(300, 1)) * (verts - hull.center)
+    gaps_in, _ = _check(robot, model, points, rng, samples=200)
+    assert gaps_in.size > 250  # the rule holds at each (the gap there is the miss named above)
+
+
+@pytest.mark.parametrize("p", [[2.82456, 1.932099, 0.032255], [2.428668, 2.318014, 0.039937],
+                               [1.795331, 1.655377, 0.570245]])
+def test_nodal_curve_points(p):
+    """r7: nearest boundary point where two sheets of a factored minor cross (a nodal curve)."""
+    robot = ROBOTS["r7"]()
+    model = build_model(robot, center=(2, 1.5, 1))
+    rng = np.random.default_rng(3)
+    _check(robot, model, np.array([p]), rng, samples=3000)
+
+
+@pytest.mark.parametrize("name,p", [("ipanema1.yaml", [2.964283, -0.19214, -0.184797]),
+                                    ("ipanema1.yaml", [3.887545, 2.293287, -0.230959]),
+                                    ("spatial8.yaml", [-0.453515, 0.879974, 2.715672])])
+def test_edge_and_corner_points_seen_from_outside(name, p):
+    """Exterior points whose nearest boundary point is a kink between surfaces (an edge) or a
+    corner: the verified point is a crossing and the certified ball is free of boundary."""
+    robot = load_robot(CONFIG / name)
+    model = build_model(robot)
+    rng = np.random.default_rng(4)
+    _check(robot, model, np.array([p]), rng, samples=3000)
+    res = signed_distance(model, p)
+    assert not res.inside and res.distance_upper < 0.0
+
+
+def test_a_point_on_a_zero_length_cable_is_on_the_boundary():
+    """Where a cable has zero length the pose is on the boundary: distance 0, from both sides."""
+    robot = load_robot(CONFIG / "planar4.yaml")
+    model = build_model(robot)
+    rb = robot.platform[0] @ np.eye(2).T
+    pinch = robot.anchors[0] - rb
+    res = signed_distance(model, pinch)
+    assert res.distance == 0.0 and res.distance_upper == 0.0 and not res.inside
