@@ -67,7 +67,8 @@ def test_interior_distance_matches_reference(name):
         res = signed_distance(model, p)
         assert res.inside and res.distance > 0
         ref = reference_distance(model, p, rng)
-        assert abs(res.distance - ref) < 1e-3, (name, p, res.distance, ref)
+        assert abs(res.distance_upper - ref) < 1e-3, (name, p, res.distance_upper, ref)  # the verified point
+        assert res.distance <= ref + 1e-6, (name, p, res.distance, ref)  # the published margin: never larger
         # the nearest point is on the boundary: the status flips across it
         n = res.direction
         assert model.contains(res.nearest - 1e-6 * n)[0] and not model.contains(res.nearest + 1e-6 * n)[0]
@@ -107,7 +108,9 @@ def test_nearest_point_on_a_nodal_edge_of_a_factored_minor():
     for p in ([2.82456, 1.932099, 0.032255], [2.428668, 2.318014, 0.039937], [1.795331, 1.655377, 0.570245]):
         res = signed_distance(model, p)
         ref = reference_distance(model, np.array(p), rng)
-        assert abs(abs(res.distance) - ref) < 1e-4, (p, res.distance, ref)
+        verified = res.distance_upper if res.inside else -res.distance
+        assert abs(verified - ref) < 1e-4, (p, res.distance, ref)
+        assert abs(res.distance) <= ref + 1e-6 if res.inside else -res.distance_upper <= ref + 1e-6
         ball = res.nearest + 1e-5 * rng.normal(size=(400, 3))
         status = model.contains(ball)
         assert status.any() and not status.all()
@@ -137,4 +140,5 @@ def test_exterior_kink_between_tangent_surfaces_is_reached(p):
     res = signed_distance(model, p)
     ref = reference_distance(model, np.array(p), np.random.default_rng(1))
     assert not res.inside
-    assert -res.distance <= ref + 1e-4, (p, res.distance, ref)
+    assert ref - 1e-3 <= -res.distance <= ref + 1e-4, (p, res.distance, ref)  # reached, and not trivially 0
+    assert -res.distance_upper <= ref + 1e-6, (p, res.distance_upper, ref)  # the certified bound is below

@@ -85,7 +85,8 @@ def test_replay_against_independent_closure(offline):
     robot = load_robot(ROBOT)
     msgs = _read_distances(offline["leave_reenter"][1])
     for m in msgs[::37]:
-        p = np.array([m.nearest.x, m.nearest.y, m.nearest.z]) - abs(m.distance) * np.array(
+        reach = m.distance_upper if m.inside else -m.distance  # the verified nearest point's distance
+        p = np.array([m.nearest.x, m.nearest.y, m.nearest.z]) - reach * np.array(
             [m.direction.x, m.direction.y, m.direction.z])
         assert m.inside == closure_reference(structure_matrix_metres(robot, np.eye(3), p), 5)
 

@@ -77,7 +77,9 @@ def test_distances_match_core_and_independent_closure(harness):
         assert msg.inside == closure_reference(structure_matrix_metres(robot, np.eye(3), p), 5)
         assert msg.model_valid and not msg.stale and msg.header.frame_id == "world"
         n = np.array([msg.nearest.x, msg.nearest.y, msg.nearest.z])
-        assert np.linalg.norm(n - p) == pytest.approx(abs(msg.distance), rel=1e-9, abs=1e-12)
+        assert msg.distance_upper == pytest.approx(core.distance_upper, abs=1e-9)
+        reach = msg.distance_upper if msg.inside else -msg.distance  # the verified nearest point's distance
+        assert np.linalg.norm(n - p) == pytest.approx(reach, rel=1e-9, abs=1e-12)
 
 
 def test_hull_reaches_late_subscriber_and_is_viewer_ready(harness):
