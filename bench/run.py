@@ -83,17 +83,23 @@ def core_cases(quick: bool) -> dict:
         pts = [hull.center + rng.uniform(0.1, 1.3) * (v - hull.center)
                for v in hull.vertices[rng.integers(len(hull.vertices), size=400 if quick else 2000)]]
         signed_distance(m, pts[0])
-        times, inside = [], []
+        times, inside, gaps = [], [], []
         for p in pts:
             t = time.perf_counter()
             r = signed_distance(m, p)
             times.append(time.perf_counter() - t)
             inside.append(r.inside)
+            gaps.append(r.distance_upper - r.distance)  # certified gap between the two bounds
         times, inside = np.array(times), np.array(inside)
         suffix = "" if key == "3r3t_m7" else f"_{key}"
         res[f"distance_us_p50{suffix}"] = float(np.percentile(times, 50) * 1e6)
         res[f"distance_us_p99{suffix}"] = float(np.percentile(times, 99) * 1e6)
+        gaps = np.array(gaps)
+        res[f"distance_gap_mm_p99{suffix}"] = float(np.percentile(gaps, 99) * 1e3)
+        res[f"distance_gap_mm_p99_inside{suffix}"] = float(np.percentile(gaps[inside], 99) * 1e3)
         if key == "3r3t_m7":  # the controller's usual case, and the rest
+            res["certified_distance_us_p50_r7"] = res["distance_us_p50"]  # every answer is certified now
+            res["certified_distance_us_p99_r7"] = res["distance_us_p99"]
             res["distance_us_p50_inside"] = float(np.percentile(times[inside], 50) * 1e6)
             res["distance_us_p99_inside"] = float(np.percentile(times[inside], 99) * 1e6)
             res["distance_us_p50_outside"] = float(np.percentile(times[~inside], 50) * 1e6)
