@@ -139,7 +139,7 @@ def run(args) -> dict:
             return {"robot": robot.name, "inside": [bool(v) for v in model.contains(positions)]}
         results = [signed_distance(model, p) for p in positions]
         return {"robot": robot.name, "distance": [_finite(r.distance) for r in results],
-                "distance_upper": [_upper(r) for r in results], "inside": [r.inside for r in results],
+                "distance_upper": [_finite(r.distance_upper) for r in results], "inside": [r.inside for r in results],
                 "nearest": [r.nearest.tolist() for r in results], "model_valid": model.valid}
     position = check_position(robot, args.position)  # before any work: a bad position fails fast
     model = build_model(robot, rotation)
@@ -147,15 +147,9 @@ def run(args) -> dict:
         return {"robot": robot.name, "position": position.tolist(), "inside": bool(model.contains(position)[0])}
     result = signed_distance(model, position)
     return {"robot": robot.name, "position": position.tolist(), "distance": _finite(result.distance),
-            "distance_upper": _upper(result),
-            "inside": result.inside, "nearest": result.nearest.tolist(), "direction": result.direction.tolist(),
+            "distance_upper": _finite(result.distance_upper), "inside": result.inside,
+            "nearest": result.nearest.tolist(), "direction": result.direction.tolist(),
             "boundary_found": result.found, "model_valid": model.valid}
-
-
-def _upper(result):
-    """The result's other distance bound, once `DistanceResult` has one (None until then)."""
-    value = getattr(result, "distance_upper", None)
-    return None if value is None else _finite(value)
 
 
 def _volume(robot, rotation, args) -> dict:

@@ -6,7 +6,6 @@ typestore, and the hull markers are written straight to CDR (`wire.markers`).
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 
@@ -56,9 +55,8 @@ def _distance_message(store, fields, stamp, frame_id: str):
     """A rosbags WorkspaceDistance from the shared message fields."""
     t = store.types
     header = t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
-    # the closure workspace; no upper bound of the distance is computed yet, so it is said to be unknown
-    return t[DISTANCE_TYPE](header=header, workspace=t[DISTANCE_TYPE].WORKSPACE_CLOSURE, distance=fields.distance,
-                            distance_upper=math.nan, inside=fields.inside,
+    return t[DISTANCE_TYPE](header=header, workspace=fields.workspace, distance=fields.distance,
+                            distance_upper=fields.distance_upper, inside=fields.inside,
                             nearest=t["geometry_msgs/msg/Point"](*fields.nearest),
                             direction=t["geometry_msgs/msg/Vector3"](*fields.direction),
                             model_valid=fields.model_valid, stale=fields.stale, pose_age=fields.pose_age,
