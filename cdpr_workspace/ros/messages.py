@@ -9,7 +9,8 @@ from ..wire.distance import distance_fields
 
 
 def distance_message(answer: Answer, stamp_msg, frame_id: str, now: float, pose_timeout: float) -> WorkspaceDistance:
-    """WorkspaceDistance for one answer; `now` (s) decides pose_age and stale."""
+    """WorkspaceDistance for one answer; `now` (s) decides pose_age and stale. An answer from a model built for
+    another orientation (a background recompute in flight) is stale too: it is not the truth for this pose."""
     f = distance_fields(answer, now, pose_timeout)
     out = WorkspaceDistance()
     out.header.stamp = stamp_msg
@@ -20,6 +21,6 @@ def distance_message(answer: Answer, stamp_msg, frame_id: str, now: float, pose_
     out.direction.x, out.direction.y, out.direction.z = f.direction
     out.model_valid = f.model_valid
     out.pose_age = f.pose_age
-    out.stale = f.stale
+    out.stale = f.stale or answer.model_behind
     out.model_generation = f.model_generation
     return out

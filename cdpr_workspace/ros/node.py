@@ -3,8 +3,17 @@
 A thin ROS 2 layer over `tracking.WorkspaceTracker`:
   sub  platform_pose        geometry_msgs/PoseStamped   (sensor-data QoS)
   pub  workspace_distance   cdpr_workspace_msgs/WorkspaceDistance  (at control_rate_hz, or per pose)
-  pub  workspace_hull       visualization_msgs/MarkerArray  (transient local: late joiners get it)
+  pub  workspace_hull       visualization_msgs/MarkerArray  (transient local, and republished every
+                            hull_republish_s for volatile subscribers)
+  pub  /diagnostics         diagnostic_msgs/DiagnosticArray (1 Hz)
   srv  get_workspace_volume cdpr_workspace_msgs/GetWorkspaceVolume
+
+`WorkspaceLogic` is the node's behaviour in four steps (configure, activate, deactivate, cleanup). The plain
+`WorkspaceNode` runs configure and activate at construction; `lifecycle.WorkspaceLifecycleNode` runs them from
+the managed-node transitions.
+
+Times: stamps, `pose_age` and `stale` are judged on the node's clock (ROS time, so `use_sim_time` works); the
+timers (control rate, hull republish, diagnostics) run on the steady clock, as a control loop runs in real time.
 """
 
 from __future__ import annotations
@@ -19,142 +28,194 @@ import numpy as np
 import rclpy
 from cdpr_workspace_msgs.msg import WorkspaceDistance
 from cdpr_workspace_msgs.srv import GetWorkspaceVolume
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from ..core.errors import CdprError, PoseError
-from ..wire.markers import build_marker_array
-from .messages import distance_message
+from ..core.errors import CdprError, PoseError, RobotFileError
 from ..core.model import build_model
-from ..runtime.resources import bundled_robot
 from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix
-from ..runtime.tracking import WorkspaceTracker
 from ..runtime import defaults
+from ..runtime.background import BackgroundRecompute
+from ..runtime.resources import bundled_robot
+from ..runtime.tracking import WorkspaceTracker
 from ..runtime.warmup import warm_up
+from ..wire.markers import build_marker_array
 from ..wire.pose import unpack_pose
+from . import diagnostics, parameters
+from .messages import distance_message
+from .parameters import Effect
 
-PUBLISH_MODES = ("timer", "on_pose")
-
-
-def _descriptor(text: str, kind: int, lo=None, hi=None, step=0) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=text, type=kind)
-    if lo is not None and kind == ParameterType.PARAMETER_DOUBLE:
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
-    elif lo is not None and kind == ParameterType.PARAMETER_INTEGER:
-        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=step)]
-    return d
+NODE_NAME = "cdpr_workspace_node"
+DIAGNOSTICS_PERIOD_S = 1.0
+HULL_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-class WorkspaceNode(Node):
-    """Publishes the signed workspace distance and the hull of a cable robot."""
+def robot_path(value: str) -> str:
+    """The robot file a `robot_file` value names: empty = the bundled default robot."""
+    if value:
+        return value
+    try:
+        return bundled_robot(defaults.ROBOT_FILE)
+    except FileNotFoundError as exc:
+        raise RobotFileError(f"robot_file is empty and the bundled {defaults.ROBOT_FILE} is not installed ({exc}); "
+                             "set robot_file to a robot YAML file") from None
 
-    def __init__(self, **kwargs):
-        super().__init__("cdpr_workspace_node", **kwargs)
-        P = ParameterType
-        self.declare_parameter("robot_file", bundled_robot(defaults.ROBOT_FILE),
-                               _descriptor("robot YAML file; changing it at run time swaps the robot", P.PARAMETER_STRING))
-        self.declare_parameter("control_rate_hz", 500.0,
-                               _descriptor("rate of workspace_distance in timer mode", P.PARAMETER_DOUBLE, 1.0, 5000.0))
-        self.declare_parameter("publish_mode", "timer",
-                               _descriptor("'timer': at control_rate_hz from the newest pose; 'on_pose': answer "
-                                           "every pose as it arrives", P.PARAMETER_STRING))
-        self.declare_parameter("orientation_tolerance_rad", defaults.ORIENTATION_TOLERANCE_RAD,
-                               _descriptor("recompute the model when the orientation moved more than this",
-                                           P.PARAMETER_DOUBLE, 0.0, 0.5))
-        self.declare_parameter("subdivisions", defaults.DEFAULT_SUBDIVISIONS,
-                               _descriptor("octahedron subdivisions of the hull", P.PARAMETER_INTEGER, 0, 6, 1))
-        self.declare_parameter("frame_id", defaults.FRAME_ID, _descriptor("frame of the anchors", P.PARAMETER_STRING))
-        self.declare_parameter("center", [0.0],
-                               _descriptor("hull centre [x, y(, z)] in metres; [0.0] (one value) = automatic",
-                                           P.PARAMETER_DOUBLE_ARRAY))
-        self.declare_parameter("mesh_rgb", list(defaults.MESH_RGB),
-                               _descriptor("hull mesh colour (per-vertex)", P.PARAMETER_DOUBLE_ARRAY))
-        self.declare_parameter("mesh_alpha", defaults.MESH_ALPHA,
-                               _descriptor("hull mesh opacity (per-vertex alpha)", P.PARAMETER_DOUBLE, 0.0, 1.0))
-        self.declare_parameter("pose_timeout_s", defaults.POSE_TIMEOUT_S,
-                               _descriptor("a pose older than this is answered with stale = true",
-                                           P.PARAMETER_DOUBLE, 0.0, 3600.0))
-        self.declare_parameter("pose_queue_depth", 10,
-                               _descriptor("keep-last depth of the platform_pose subscription (best effort); "
-                                           "read at start-up", P.PARAMETER_INTEGER, 1, 1000, 1))
-        self.declare_parameter("executor", "single_threaded",
-                               _descriptor("'single_threaded' (rclpy SingleThreadedExecutor) or 'events' (rclpy's "
-                                           "experimental EventsExecutor); read at start-up", P.PARAMETER_STRING))
-        self.declare_parameter("hull_max_rate_hz", 5.0,
-                               _descriptor("at most this many hull publications per second",
-                                           P.PARAMETER_DOUBLE, 0.01, 100.0))
 
-        robot = load_robot(self._param("robot_file"))
+class WorkspaceLogic:
+    """The node's behaviour; mixed into an rclpy Node or LifecycleNode (`self` is that node)."""
+
+    def _init_logic(self) -> None:
+        """Declare parameters and callbacks; nothing is loaded yet."""
+        parameters.declare(self)
+        self.p = parameters.values(self)  # current values, read on the hot path without rclpy's lock
+        reason = parameters.check(self.p)  # start-up values (overrides, params file) skip the on-set callback
+        if reason is not None:
+            raise CdprError(f"parameter: {reason}")
+        self.tracker: WorkspaceTracker | None = None
+        self.background: BackgroundRecompute | None = None
+        self.counters = diagnostics.Counters()
+        self.distance_pub = self.hull_pub = self.diagnostics_pub = self.pose_sub = self.volume_srv = None
+        self._own_timers: dict[str, object] = {}
+        self._pending = None  # (robot, model, center, subdivisions) checked by the on-set callback
+        self._warn_times: dict[str, float] = {}
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+    # -- lifecycle steps ------------------------------------------------------
+    def _configure(self) -> None:
+        """Load the robot, build its model at identity, compile or load the kernels."""
+        robot = load_robot(robot_path(self.p["robot_file"]))
         for note in robot.notes:
             self.get_logger().info(f"robot {robot.name}: {note}")
-        self.tracker = WorkspaceTracker(robot, self._param("orientation_tolerance_rad"), self._param("subdivisions"),
-                                        self._center_param())
-        self.tracker.recompute(np.eye(3))
+        tracker = WorkspaceTracker(robot, self.p["orientation_tolerance_rad"], self.p["subdivisions"],
+                                   parameters.center_value(self.p["center"]), frame_id=self.p["frame_id"],
+                                   jump_back_s=self.p["jump_back_s"])
+        tracker.recompute(np.eye(3))
         seconds = warm_up()
         self.get_logger().info(f"kernels warm ({seconds:.2f} s)")
-
-        self._latest = None          # newest validated pose
-        self._answered_stamp = None  # stamp of the pose answered last
+        self.tracker = tracker
+        self.background = BackgroundRecompute(tracker)
+        self.counters = diagnostics.Counters(last_recompute_s=self._now())
+        self._latest = None          # newest validated pose and its stamp message
         self._answered_this_period = False  # timer mode: a pose was answered since the last tick
         self._hull_dirty = True
+        self._hull_data = None       # serialised MarkerArray of the current model
         self._hull_topology = None
         self._last_hull_pub = -math.inf
-        self._warn_times: dict[str, float] = {}
+        self._resets_logged = 0
+        self._poses_seen = False
 
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.hull_pub = self.create_publisher(MarkerArray, "workspace_hull", latched)
+    def _activate(self) -> None:
+        """Publish, subscribe, serve, start the timers."""
+        self.hull_pub = self.create_publisher(MarkerArray, "workspace_hull", HULL_QOS)
         self.distance_pub = self.create_publisher(WorkspaceDistance, "workspace_distance", 10)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.volume_srv = self.create_service(GetWorkspaceVolume, "get_workspace_volume", self._on_volume)
-        self.add_on_set_parameters_callback(self._on_parameters)
         self._publish_hull(force=True)
-        self.timer = self.create_timer(1.0 / self._param("control_rate_hz"), self._on_timer)
-        pose_qos = QoSProfile(depth=self._param("pose_queue_depth"), reliability=qos_profile_sensor_data.reliability,
+        self._make_timers()
+        self._own_timers["diagnostics"] = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics,
+                                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        depth = self.p["pose_queue_depth"]
+        pose_qos = QoSProfile(depth=depth, reliability=qos_profile_sensor_data.reliability,
                               durability=qos_profile_sensor_data.durability, history=qos_profile_sensor_data.history)
         self.pose_sub = self.create_subscription(PoseStamped, "platform_pose", self._on_pose, pose_qos)
+        robot = self.tracker.robot
         self.get_logger().info(
             f"ready: robot {robot.name} ({robot.pattern.value}, {robot.num_cables} cables), "
-            f"volume {self.tracker.model.hull.volume:.4g} at identity; mode {self._param('publish_mode')}")
+            f"volume {self.tracker.model.hull.volume:.4g} at identity; mode {self.p['publish_mode']}, "
+            f"recompute {self.p['recompute']}")
 
-    # -- parameters -------------------------------------------------------
-    def _param(self, name: str):
-        return self.get_parameter(name).value
+    def _deactivate(self) -> None:
+        """Stop answering: every publisher, subscription, service and timer is destroyed."""
+        for name in list(self._own_timers):
+            self.destroy_timer(self._own_timers.pop(name))
+        for attr, destroy in (("pose_sub", self.destroy_subscription), ("volume_srv", self.destroy_service),
+                              ("distance_pub", self.destroy_publisher), ("hull_pub", self.destroy_publisher),
+                              ("diagnostics_pub", self.destroy_publisher)):
+            entity = getattr(self, attr)
+            if entity is not None:
+                destroy(entity)
+                setattr(self, attr, None)
 
-    def _center_param(self):
-        c = list(self._param("center"))
-        return None if len(c) <= 1 else tuple(c)
+    def _cleanup(self) -> None:
+        """Release the robot, its model and the worker thread."""
+        self._deactivate()
+        if self.background is not None:
+            self.background.close()
+        self.tracker = self.background = None
 
-    def _on_parameters(self, params) -> SetParametersResult:
-        for p in params:
-            if p.name == "robot_file":
-                try:
-                    robot = load_robot(p.value)
-                    self.tracker.replace_robot(robot)
-                except CdprError as exc:
-                    self.get_logger().error(f"robot_file rejected, keeping {self.tracker.robot.name}: {exc}")
-                    return SetParametersResult(successful=False, reason=str(exc))
-                self.get_logger().info(f"robot_file: now {robot.name} ({robot.pattern.value})")
-                self._hull_dirty = True
-            elif p.name == "publish_mode" and p.value not in PUBLISH_MODES:
-                return SetParametersResult(successful=False, reason=f"publish_mode must be one of {PUBLISH_MODES}")
-            elif p.name == "orientation_tolerance_rad":
-                self.tracker.orientation_tolerance = float(p.value)
-            elif p.name == "subdivisions":
-                self.tracker.subdivisions = int(p.value)
-                self._hull_dirty = True
-            elif p.name == "control_rate_hz":
-                self.timer.cancel()
-                self.timer = self.create_timer(1.0 / float(p.value), self._on_timer)
-            elif p.name in ("mesh_rgb",) and len(p.value) != 3:
-                return SetParametersResult(successful=False, reason="mesh_rgb needs three values in [0, 1]")
+    @property
+    def active(self) -> bool:
+        return self.distance_pub is not None
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _make_timers(self) -> None:
+        """(Re)create the control and hull timers; old ones are destroyed, not only cancelled."""
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        for name in ("control", "hull"):
+            if name in self._own_timers:
+                self.destroy_timer(self._own_timers.pop(name))
+        self._own_timers["control"] = self.create_timer(1.0 / self.p["control_rate_hz"], self._on_timer, clock=steady)
+        if self.p["hull_republish_s"] > 0:
+            self._own_timers["hull"] = self.create_timer(self.p["hull_republish_s"], self._republish_hull, clock=steady)
+
+    # -- parameters -----------------------------------------------------------
+    def _check_parameters(self, params) -> SetParametersResult:
+        """On-set: check the whole set; build the model a MODEL change needs. No side effect but `_pending`."""
+        self._pending = None
+        changes = {p.name: p.value for p in params}
+        reason = parameters.check(changes)
+        if reason is None and self.tracker is not None and Effect.MODEL in parameters.effects(changes):
+            try:
+                robot = load_robot(robot_path(changes["robot_file"])) if "robot_file" in changes else self.tracker.robot
+                center = parameters.center_value(changes.get("center", self.p["center"]))
+                level = int(changes.get("subdivisions", self.p["subdivisions"]))
+                model = build_model(robot, self.tracker.model.rotation, center=center, subdivisions=level)
+                self._pending = (robot, model, center, level)
+            except CdprError as exc:
+                reason = str(exc)
+        if reason is not None:
+            self.get_logger().error(f"parameters rejected: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
-    # -- poses and distance -----------------------------------------------
+    def _apply_parameters(self, params) -> None:
+        """Post-set: make every accepted change take effect."""
+        names = [p.name for p in params if p.name in parameters.BY_NAME]
+        self.p.update({n: self.get_parameter(n).value for n in names})
+        tracker = self.tracker
+        if tracker is None:
+            return  # not configured: configure reads the values
+        effects = parameters.effects(names)
+        if self._pending is not None:
+            robot, model, center, level = self._pending
+            self._pending = None
+            tracker.replace(robot, model, center, level)
+            self.background.invalidate()
+            self._on_new_model(float("nan"))
+            self.get_logger().info(f"model rebuilt: robot {robot.name} ({robot.pattern.value}), centre "
+                                   f"{'automatic' if center is None else center}, subdivisions {level}")
+        if Effect.TRACKER in effects:
+            tracker.orientation_tolerance = float(self.p["orientation_tolerance_rad"])
+            tracker.jump_back_s = float(self.p["jump_back_s"])
+        if Effect.HULL in effects:
+            tracker.frame_id = self.p["frame_id"]
+            self._hull_dirty = True
+        if self.active:
+            if Effect.TIMERS in effects:
+                self._make_timers()
+            if Effect.HULL in effects or Effect.MODEL in effects:
+                self._publish_hull(force=True)
+
+    # -- poses and distance ---------------------------------------------------
     def _warn(self, key: str, text: str, period: float = 2.0) -> None:
         now = time.monotonic()
         if now - self._warn_times.get(key, -math.inf) >= period:
@@ -163,13 +224,20 @@ class WorkspaceNode(Node):
 
     def _on_pose(self, msg: PoseStamped) -> None:
         raw = unpack_pose(msg)
+        tracker = self.tracker
+        self._poses_seen = True
         try:
-            pose = self.tracker.validate(raw.stamp, raw.position, raw.quaternion)
+            pose = tracker.validate(raw.stamp, raw.position, raw.quaternion, raw.frame_id, self._now())
         except PoseError as exc:
-            self._warn(type(exc).__name__ + str(exc)[:20], f"bad pose: {exc}")
+            self._warn(tracker.last_reject, f"bad pose ({tracker.last_reject}): {exc}")
             return
+        finally:
+            if tracker.guard_resets != self._resets_logged:
+                self._resets_logged = tracker.guard_resets
+                self.get_logger().info(f"pose stamps or clock jumped back more than {tracker.jump_back_s} s "
+                                       "(bag loop or simulation reset): out-of-order guard restarted")
         self._latest = (pose, msg.header.stamp)
-        if self._param("publish_mode") == "on_pose":
+        if self.p["publish_mode"] == "on_pose":
             self._answer()
         elif not self._answered_this_period:
             # timer mode: the first pose of a control period is answered as it arrives (no wait
@@ -180,45 +248,76 @@ class WorkspaceNode(Node):
     def _on_timer(self) -> None:
         """End of a control period in timer mode: a period without a pose gets the newest answer
         now (flagged stale once old), so the rate holds; one that had its answer gets no other."""
-        if self._param("publish_mode") != "timer":
+        if self.p["publish_mode"] != "timer":
+            self._take_background_model()
             return
         if self._answered_this_period:
             self._answered_this_period = False
         else:
             self._answer()
 
+    def _take_background_model(self) -> None:
+        model = self.background.take()
+        if model is not None:
+            self.tracker.swap(model)
+            self._on_new_model(self.background.last_build_s)
+
+    def _on_new_model(self, build_s: float) -> None:
+        self._hull_dirty = True
+        self.counters.last_recompute_s = self._now()
+        self.counters.last_build_ms = build_s * 1e3
+
     def _answer(self) -> None:
         if self._latest is None:
             return  # no pose yet: publish nothing rather than a made-up number
         pose, stamp_msg = self._latest
-        before = self.tracker.generation
+        tracker = self.tracker
+        background = self.p["recompute"] == "background"
+        if background:
+            self._take_background_model()
+        before = tracker.generation
+        start = time.perf_counter()
         try:
-            answer = self.tracker.answer(pose)
+            answer = tracker.answer(pose, recompute=not background)
         except CdprError as exc:
             self._warn("answer", f"cannot answer pose: {exc}")
             return
-        if self.tracker.generation != before:
-            self._hull_dirty = True
-        now = self.get_clock().now().nanoseconds * 1e-9
-        out = distance_message(answer, stamp_msg, self._param("frame_id"), now, self._param("pose_timeout_s"))
+        if answer.model_behind:
+            self.background.request(pose.rotation)
+        elif tracker.generation != before:
+            self._on_new_model(time.perf_counter() - start)
+        out = distance_message(answer, stamp_msg, self.p["frame_id"], self._now(), self.p["pose_timeout_s"])
         self.distance_pub.publish(out)
+        self.counters.count(out.stale, answer.model_behind)
         self._publish_hull()
 
-    # -- hull and volume --------------------------------------------------
+    # -- hull, diagnostics, volume ----------------------------------------------
     def _publish_hull(self, force: bool = False) -> None:
+        """Publish the hull of a new model (at most hull_max_rate_hz), or now with `force`."""
         if not (self._hull_dirty or force):
             return
         now = time.monotonic()
-        if not force and now - self._last_hull_pub < 1.0 / self._param("hull_max_rate_hz"):
+        if not force and now - self._last_hull_pub < 1.0 / self.p["hull_max_rate_hz"]:
             return
-        model = self.tracker.model
-        topology = (model.robot.name, model.robot.num_cables, model.hull.triangles.shape, model.hull.center_inside)
-        data = build_marker_array(model, self._param("frame_id"), self._param("mesh_rgb"), self._param("mesh_alpha"),
-                                  delete_all=topology != self._hull_topology)
-        self.hull_pub.publish(data)  # pre-serialised CDR: 0.6 ms instead of about 100 ms with Point objects
-        self._hull_topology = topology
-        self._hull_dirty = False
+        if self._hull_dirty or self._hull_data is None:
+            model = self.tracker.model
+            topology = (model.robot.name, model.robot.num_cables, model.hull.triangles.shape,
+                        model.hull.center_inside)
+            self._hull_data = build_marker_array(model, self.p["frame_id"], self.p["mesh_rgb"], self.p["mesh_alpha"],
+                                                 delete_all=topology != self._hull_topology)
+            self._hull_topology = topology
+            self._hull_dirty = False
+        self.hull_pub.publish(self._hull_data)  # pre-serialised CDR: 0.6 ms instead of about 100 ms with Points
         self._last_hull_pub = now
+
+    def _republish_hull(self) -> None:
+        """Periodic: the current hull again, so a volatile subscriber (RViz's default) gets it too."""
+        self._publish_hull(force=True)
+
+    def _on_diagnostics(self) -> None:
+        status = diagnostics.report(self.counters, self.tracker, self._now(), DIAGNOSTICS_PERIOD_S,
+                                    self.tracker.robot.name, self._poses_seen)
+        self.diagnostics_pub.publish(diagnostics.array(status, self.get_clock().now().to_msg()))
 
     def _on_volume(self, request, response):
         try:
@@ -227,7 +326,7 @@ class WorkspaceNode(Node):
             else:
                 o = request.orientation
                 rotation = quaternion_to_matrix(o.x, o.y, o.z, o.w)
-            level = int(request.subdivisions) or int(self._param("subdivisions"))
+            level = int(request.subdivisions) or int(self.p["subdivisions"])
             if level > 6:
                 raise CdprError(f"subdivisions {level} is above the maximum 6")
             model = build_model(self.tracker.robot, rotation, center=self.tracker.center, subdivisions=level)
@@ -249,18 +348,61 @@ class WorkspaceNode(Node):
         return response
 
 
-def main(argv=None) -> int:
-    """Console script `cdpr-workspace-node` (ROS arguments such as --ros-args -p robot_file:=... work)."""
-    from rclpy.signals import SignalHandlerOptions
+class WorkspaceNode(WorkspaceLogic, Node):
+    """Publishes the signed workspace distance and the hull of a cable robot (configured and active at once)."""
 
+    def __init__(self, **kwargs):
+        Node.__init__(self, NODE_NAME, **kwargs)
+        self._init_logic()
+        try:
+            self._configure()
+            self._activate()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def destroy_node(self):
+        if getattr(self, "background", None) is not None:
+            self.background.close()
+        return super().destroy_node()
+
+
+def _make_executor(kind: str):
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    return rclpy.executors.SingleThreadedExecutor()
+
+
+def main(argv=None) -> int:
+    """Console script `cdpr-workspace-node [--lifecycle]` (ROS arguments such as --ros-args -p robot_file:=...)."""
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import remove_ros_args
+
+    args = list(argv if argv is not None else sys.argv)
+    extra = remove_ros_args(args)[1:]
+    unknown = [a for a in extra if a != "--lifecycle"]
+    if unknown:
+        print(f"cdpr-workspace-node: error: unknown argument(s) {unknown}; usage: cdpr-workspace-node [--lifecycle] "
+              "[--ros-args ...]", file=sys.stderr)
+        return 2
     # our own SIGINT/SIGTERM handling, installed before anything else: a signal at any moment
     # (even during start-up) stops the node cleanly with exit status 0
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(True))
-    rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    # the recompute worker thread holds the GIL in slices of this length at most (default 5 ms, more than a
+    # control period): short slices let the answering thread in between
+    sys.setswitchinterval(2e-4)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
-        node = WorkspaceNode()
+        if "--lifecycle" in extra:
+            from .lifecycle import WorkspaceLifecycleNode
+
+            node = WorkspaceLifecycleNode()
+        else:
+            node = WorkspaceNode()
     except CdprError as exc:
         print(f"cdpr-workspace-node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
@@ -269,19 +411,7 @@ def main(argv=None) -> int:
     # scans, so collections during the control loop stay short
     gc.collect()
     gc.freeze()
-    kind = node.get_parameter("executor").value
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
-
-        executor = EventsExecutor()
-    elif kind == "single_threaded":
-        executor = rclpy.executors.SingleThreadedExecutor()
-    else:
-        print(f"cdpr-workspace-node: error: parameter executor must be 'single_threaded' or 'events', got {kind!r}",
-              file=sys.stderr)
-        node.destroy_node()
-        rclpy.try_shutdown()
-        return 2
+    executor = _make_executor(node.get_parameter("executor").value)
     executor.add_node(node)
     try:
         # spin in short slices so a signal (handled between slices) stops the node within 0.1 s

@@ -8,6 +8,8 @@ from ..core.model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS
 ORIENTATION_TOLERANCE_RAD = 1e-3
 #: An answer to a pose older than this (s) is flagged stale.
 POSE_TIMEOUT_S = 0.1
+#: A pose stamp or clock going back by more than this (s) restarts the out-of-order guard.
+JUMP_BACK_S = 1.0
 #: Frame of the anchors and of every output.
 FRAME_ID = "world"
 #: Hull mesh colour and opacity.
@@ -22,5 +24,5 @@ ROBOT_FILE = "ipanema1.yaml"
 #: The pose bag the demo plays.
 DEMO_BAG = "interior_slow"
 
-__all__ = ["DEFAULT_PLANAR_RAYS", "DEFAULT_SUBDIVISIONS", "ORIENTATION_TOLERANCE_RAD", "POSE_TIMEOUT_S", "FRAME_ID",
+__all__ = ["DEFAULT_PLANAR_RAYS", "DEFAULT_SUBDIVISIONS", "ORIENTATION_TOLERANCE_RAD", "POSE_TIMEOUT_S", "JUMP_BACK_S", "FRAME_ID",
            "MESH_RGB", "MESH_ALPHA", "POSE_TOPIC", "DISTANCE_TOPIC", "HULL_TOPIC", "ROBOT_FILE", "DEMO_BAG"]

@@ -36,10 +36,11 @@ class RejectCounts:
     zero_quaternion: int = 0
     out_of_order: int = 0
     not_planar: int = 0
+    wrong_frame: int = 0
 
     @property
     def total(self) -> int:
-        return self.non_finite + self.zero_quaternion + self.out_of_order + self.not_planar
+        return sum(vars(self).values())
 
 
 @dataclass
@@ -50,6 +51,8 @@ class Answer:
     result: DistanceResult
     model_valid: bool
     generation: int
+    #: the model was built for another orientation (a newer one is being built): not the truth for this pose
+    model_behind: bool = False
 
 
 @dataclass
@@ -62,35 +65,66 @@ class WorkspaceTracker:
     center: tuple | None = None
     model: WorkspaceModel | None = None
     generation: int = 0
+    #: poses must be in this frame; an empty frame_id on a pose means "this frame"
+    frame_id: str = defaults.FRAME_ID
+    #: a stamp (or clock) going back by more than this (s) restarts the order guard instead of dropping
+    jump_back_s: float = defaults.JUMP_BACK_S
     last_stamp: float = -math.inf
+    last_now: float = -math.inf
     rejects: RejectCounts = field(default_factory=RejectCounts)
     recomputations: int = 0
+    guard_resets: int = 0
+    #: the RejectCounts field of the last rejected pose
+    last_reject: str = ""
+    _jumped_to: float | None = None
 
-    def validate(self, stamp: float, position, quaternion) -> Pose:
-        """Check a raw pose (stamp s, xyz, quaternion xyzw); raises PoseError and counts why."""
+    def validate(self, stamp: float, position, quaternion, frame_id: str = "", now: float | None = None) -> Pose:
+        """Check a raw pose (stamp s, xyz, quaternion xyzw, frame, receiver's clock `now` s); raises PoseError
+        and counts why. A jump back of `now`, or of the stamps of two poses in a row, by more than jump_back_s
+        (a bag played with --loop, a restarted simulation) restarts the order guard (counted in guard_resets)."""
+        if frame_id and frame_id != self.frame_id:
+            raise self._reject("wrong_frame", f"pose is in frame {frame_id!r}, the node works in {self.frame_id!r}; "
+                               "dropped (transform it first, or set frame_id)")
+        if now is not None:
+            if now < self.last_now - self.jump_back_s:
+                self._reset_guard()
+            self.last_now = now
         pos = np.asarray(position, dtype=float)
         if not (math.isfinite(stamp) and np.all(np.isfinite(pos))):
-            self.rejects.non_finite += 1
-            raise PoseError("pose has a non-finite stamp or position; dropped")
+            raise self._reject("non_finite", "pose has a non-finite stamp or position; dropped")
         try:
             rotation = quaternion_to_matrix(*quaternion)
-        except PoseError:
-            if all(math.isfinite(q) for q in quaternion):
-                self.rejects.zero_quaternion += 1
+        except PoseError as exc:
+            raise self._reject("zero_quaternion" if all(map(math.isfinite, quaternion)) else "non_finite",
+                               str(exc)) from None
+        if stamp < self.last_stamp - self.jump_back_s:
+            # a jump back: one stray old pose is dropped; a second pose on the same new time line (not older
+            # than the first) confirms the jump and restarts the guard
+            if self._jumped_to is not None and stamp >= self._jumped_to:
+                self._reset_guard()
             else:
-                self.rejects.non_finite += 1
-            raise
+                self._jumped_to = stamp
         if stamp < self.last_stamp:
-            self.rejects.out_of_order += 1
-            raise PoseError(f"pose stamp {stamp:.6f} s is older than the last accepted {self.last_stamp:.6f} s; "
-                            "dropped")
+            raise self._reject("out_of_order", f"pose stamp {stamp:.6f} s is older than the last accepted "
+                               f"{self.last_stamp:.6f} s; dropped")
         if self.robot.pattern.planar:
             if abs(rotation[2, 2] - 1.0) > 1e-6:
-                self.rejects.not_planar += 1
-                raise PoseError("planar robot: the orientation must be a rotation about z; dropped")
+                raise self._reject("not_planar", "planar robot: the orientation must be a rotation about z; dropped")
             pos = pos[:2]
         self.last_stamp = stamp
+        self._jumped_to = None
         return Pose(stamp, pos, rotation)
+
+    def _reject(self, reason: str, text: str) -> PoseError:
+        """Count a rejected pose under `reason` (a RejectCounts field); the error to raise."""
+        setattr(self.rejects, reason, getattr(self.rejects, reason) + 1)
+        self.last_reject = reason
+        return PoseError(text)
+
+    def _reset_guard(self) -> None:
+        self.last_stamp = -math.inf
+        self._jumped_to = None
+        self.guard_resets += 1
 
     def needs_recompute(self, rotation: np.ndarray) -> bool:
         """True when no model exists or the orientation moved more than the tolerance."""
@@ -98,26 +132,33 @@ class WorkspaceTracker:
             return True
         return rotation_angle_between(self.model.rotation, rotation) > self.orientation_tolerance
 
-    def recompute(self, rotation: np.ndarray) -> WorkspaceModel:
-        """Build and swap in the model for `rotation`."""
-        self.model = build_model(self.robot, rotation, center=self.center, subdivisions=self.subdivisions)
+    def build(self, rotation: np.ndarray) -> WorkspaceModel:
+        """A model of the current robot and settings at `rotation`, not yet swapped in."""
+        return build_model(self.robot, rotation, center=self.center, subdivisions=self.subdivisions)
+
+    def swap(self, model: WorkspaceModel) -> None:
+        """Make `model` the current one (a new generation)."""
+        self.model = model
         self.generation += 1
         self.recomputations += 1
+
+    def recompute(self, rotation: np.ndarray) -> WorkspaceModel:
+        """Build and swap in the model for `rotation`."""
+        self.swap(self.build(rotation))
         return self.model
 
-    def answer(self, pose: Pose) -> Answer:
-        """Distance of a validated pose, recomputing the model first if the orientation moved."""
-        if self.needs_recompute(pose.rotation):
+    def answer(self, pose: Pose, recompute: bool = True) -> Answer:
+        """Distance of a validated pose. With `recompute` the model is rebuilt first if the orientation moved;
+        without, the current model answers and the answer says whether it is behind the pose's orientation
+        (the caller builds the new one elsewhere)."""
+        if self.model is None or (recompute and self.needs_recompute(pose.rotation)):
             self.recompute(pose.rotation)
         assert self.model is not None
         result = signed_distance(self.model, pose.position)
-        return Answer(pose.stamp, result, self.model.valid and result.found, self.generation)
+        behind = not recompute and self.needs_recompute(pose.rotation)
+        return Answer(pose.stamp, result, self.model.valid and result.found, self.generation, behind)
 
-    def replace_robot(self, robot: Robot) -> None:
-        """Swap in a new robot atomically: the model is rebuilt before anything changes."""
-        rotation = self.model.rotation if self.model is not None else np.eye(3)
-        model = build_model(robot, rotation, center=None, subdivisions=self.subdivisions)
-        self.robot, self.model, self.center = robot, model, None
-        self.generation += 1
-        self.recomputations += 1
-
+    def replace(self, robot: Robot, model: WorkspaceModel, center: tuple | None, subdivisions: int) -> None:
+        """Swap in a robot and its settings with a model already built for them (atomic: no half state)."""
+        self.robot, self.center, self.subdivisions = robot, center, subdivisions
+        self.swap(model)

@@ -98,7 +98,8 @@ def test_live_replay_matches_offline(offline, name):
         # every pose of the bag is answered (the node's default depth favours the newest pose)
         node = WorkspaceNode(parameter_overrides=[Parameter("robot_file", value=str(ROBOT)),
                                                   Parameter("publish_mode", value="on_pose"),
-                                                  Parameter("pose_queue_depth", value=1000)])
+                                                  Parameter("pose_queue_depth", value=1000),
+                                                  Parameter("recompute", value="inline")])  # as offline
         h = Harness(node)
         got = []
         h.client.create_subscription(WorkspaceDistance, "workspace_distance", got.append, 5000)

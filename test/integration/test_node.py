@@ -29,7 +29,9 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability
 def harness():
     rclpy.init()
     node = WorkspaceNode(parameter_overrides=[Parameter("robot_file", value=str(CONFIG / "ipanema1.yaml")),
-                                              Parameter("publish_mode", value="on_pose")])
+                                              Parameter("publish_mode", value="on_pose"),
+                                              # these tests check the answer right after an orientation change
+                                              Parameter("recompute", value="inline")])
     h = Harness(node)
     h.distances = []
     h.client.create_subscription(WorkspaceDistance, "workspace_distance", h.distances.append, 100)

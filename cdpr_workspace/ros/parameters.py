@@ -1,0 +1,138 @@
+"""The node's parameters: one table of names, defaults, ranges and descriptions; checks; what a change does.
+
+Declared from `PARAMETERS` (config/node_params.yaml lists the same names and defaults; a test keeps them equal).
+A set of changes is checked as a whole in the on-set callback (`check`, no side effect) and applied in the
+post-set callback by the node, according to the `Effect` of each changed name. A new parameter is one row here
+(and, if it changes what the node does, one Effect and its handling in the node).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+
+from ..runtime import defaults
+
+PUBLISH_MODES = ("timer", "on_pose")
+EXECUTORS = ("single_threaded", "events")
+RECOMPUTE_MODES = ("background", "inline")
+
+
+class Effect(enum.Enum):
+    """What the node does when a parameter changes."""
+
+    NONE = "read when used"
+    MODEL = "rebuild the model (robot, centre or subdivisions), republish the hull"
+    HULL = "republish the hull (colours, frame)"
+    TIMERS = "recreate the timers"
+    TRACKER = "update the tracker's settings"
+    START_UP = "read at start-up only (read-only)"
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One parameter: default, description, range or choices, and what a change does."""
+
+    name: str
+    default: object
+    description: str
+    effect: Effect = Effect.NONE
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple[str, ...] = ()
+
+    @property
+    def kind(self) -> int:
+        d = self.default
+        if isinstance(d, bool):
+            return ParameterType.PARAMETER_BOOL
+        if isinstance(d, int):
+            return ParameterType.PARAMETER_INTEGER
+        if isinstance(d, float):
+            return ParameterType.PARAMETER_DOUBLE
+        if isinstance(d, str):
+            return ParameterType.PARAMETER_STRING
+        return ParameterType.PARAMETER_DOUBLE_ARRAY
+
+    def descriptor(self) -> ParameterDescriptor:
+        text = self.description + (f" (one of {', '.join(self.choices)})" if self.choices else "")
+        d = ParameterDescriptor(description=text, type=self.kind, read_only=self.effect is Effect.START_UP)
+        if self.lo is not None and self.kind == ParameterType.PARAMETER_DOUBLE:
+            d.floating_point_range = [FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi))]
+        elif self.lo is not None and self.kind == ParameterType.PARAMETER_INTEGER:
+            d.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=1)]
+        return d
+
+
+PARAMETERS: tuple[Spec, ...] = (
+    Spec("robot_file", "", "robot YAML file; empty = the bundled " + defaults.ROBOT_FILE + "; changing it at run "
+         "time swaps the robot", Effect.MODEL),
+    Spec("center", [0.0], "hull centre [x, y(, z)] in metres; [0.0] (one value) = automatic", Effect.MODEL),
+    Spec("subdivisions", defaults.DEFAULT_SUBDIVISIONS, "octahedron subdivisions of the hull", Effect.MODEL, 0, 6),
+    Spec("frame_id", defaults.FRAME_ID, "frame of the anchors and of every output; poses in another frame are "
+         "dropped", Effect.HULL),
+    Spec("mesh_rgb", list(defaults.MESH_RGB), "hull mesh colour, three values in [0, 1]", Effect.HULL),
+    Spec("mesh_alpha", defaults.MESH_ALPHA, "hull mesh opacity", Effect.HULL, 0.0, 1.0),
+    Spec("control_rate_hz", 500.0, "rate of workspace_distance in timer mode", Effect.TIMERS, 1.0, 5000.0),
+    Spec("hull_republish_s", 1.0, "republish the hull this often (s) for volatile subscribers such as RViz's "
+         "default; 0 = only on change", Effect.TIMERS, 0.0, 3600.0),
+    Spec("publish_mode", "timer", "'timer': at control_rate_hz from the newest pose; 'on_pose': answer every pose "
+         "as it arrives", choices=PUBLISH_MODES),
+    Spec("recompute", "background", "'background': build a new model in a worker thread and answer with the old "
+         "one (flagged stale) until the swap; 'inline': build it before answering", choices=RECOMPUTE_MODES),
+    Spec("orientation_tolerance_rad", defaults.ORIENTATION_TOLERANCE_RAD, "recompute the model when the "
+         "orientation moved more than this", Effect.TRACKER, 0.0, 0.5),
+    Spec("jump_back_s", defaults.JUMP_BACK_S, "a pose stamp or the clock going back by more than this (s) restarts "
+         "the out-of-order guard (bag loop, simulation reset)", Effect.TRACKER, 0.0, 1e6),
+    Spec("pose_timeout_s", defaults.POSE_TIMEOUT_S, "an answer to a pose older than this (node clock) is stale",
+         lo=0.0, hi=3600.0),
+    Spec("hull_max_rate_hz", 5.0, "at most this many hull publications per second on change", lo=0.01, hi=100.0),
+    Spec("pose_queue_depth", 10, "keep-last depth of the platform_pose subscription (best effort)", Effect.START_UP,
+         1, 1000),
+    Spec("executor", "single_threaded", "rclpy executor", Effect.START_UP, choices=EXECUTORS),
+)
+
+BY_NAME = {spec.name: spec for spec in PARAMETERS}
+
+
+def declare(node) -> None:
+    """Declare every parameter on `node` (a Node or a LifecycleNode)."""
+    for spec in PARAMETERS:
+        node.declare_parameter(spec.name, spec.default, spec.descriptor())
+
+
+def values(node) -> dict:
+    """The current value of every parameter, by name."""
+    return {spec.name: node.get_parameter(spec.name).value for spec in PARAMETERS}
+
+
+def center_value(value) -> tuple | None:
+    """The `center` parameter as a position, or None for the automatic centre."""
+    c = [float(v) for v in value]
+    return None if len(c) <= 1 else tuple(c)
+
+
+def check(changes: dict) -> str | None:
+    """Why this set of changes (name -> new value) is refused, or None. Ranges and read-only flags are checked
+    by rclpy from the descriptors before this; this checks what descriptors cannot say."""
+    for name, value in changes.items():
+        spec = BY_NAME.get(name)
+        if spec is None:
+            continue  # use_sim_time and other rclpy parameters
+        if spec.choices and value not in spec.choices:
+            return f"{name} must be one of {', '.join(spec.choices)}; got {value!r}"
+        if name == "mesh_rgb" and (len(value) != 3 or not all(0.0 <= v <= 1.0 for v in value)):
+            return f"mesh_rgb needs three values in [0, 1]; got {list(value)}"
+        if name == "center" and (len(value) not in (1, 2, 3) or not all(math.isfinite(v) for v in value)):
+            return f"center needs [0.0] (automatic) or 2 or 3 finite values in metres; got {list(value)}"
+        if name == "frame_id" and not value:
+            return "frame_id must not be empty"
+    return None
+
+
+def effects(names) -> set[Effect]:
+    """What the node must do after these parameters changed."""
+    return {BY_NAME[n].effect for n in names if n in BY_NAME}
