@@ -1,10 +1,19 @@
-"""ament_python package cdpr_workspace (installed into the project venv by `make setup`)."""
+"""ament_python package cdpr_workspace (installed into the project venv by `make setup`, or built by colcon)."""
 
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 package_name = "cdpr_workspace"
+share = "share/" + package_name
+
+
+def bag_files() -> list[tuple[str, list[str]]]:
+    """Every pose bag of test/data (a folder with metadata.yaml), installed as share/cdpr_workspace/bags/NAME."""
+    return [(f"{share}/bags/{bag.parent.name}", sorted(str(f) for f in bag.parent.iterdir() if f.is_file()))
+            for bag in sorted(Path("test/data").glob("*/metadata.yaml"))]
+
 
 setup(
     name=package_name,
@@ -12,8 +21,10 @@ setup(
     packages=find_packages(exclude=["test", "test.*", "bench"]),
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
-        ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        (share, ["package.xml"]),
+        (share + "/config", glob("config/*.yaml")),
+        (share + "/launch", glob("launch/*.launch.py")),
+        *bag_files(),
     ],
     install_requires=["numpy", "numba", "pyyaml", "rosbags"],
     zip_safe=True,

@@ -90,7 +90,9 @@ class WorkspaceLogic:
     # -- lifecycle steps ------------------------------------------------------
     def _configure(self) -> None:
         """Load the robot, build its model at identity, compile or load the kernels."""
-        robot = load_robot(robot_path(self.p["robot_file"]))
+        path = robot_path(self.p["robot_file"])
+        robot = load_robot(path)
+        self.get_logger().info(f"robot file {path}")
         for note in robot.notes:
             self.get_logger().info(f"robot {robot.name}: {note}")
         tracker = WorkspaceTracker(robot, self.p["orientation_tolerance_rad"], self.p["subdivisions"],

@@ -85,14 +85,14 @@ PARAMETERS: tuple[Spec, ...] = (
          "one (flagged stale) until the swap; 'inline': build it before answering", choices=RECOMPUTE_MODES),
     Spec("orientation_tolerance_rad", defaults.ORIENTATION_TOLERANCE_RAD, "recompute the model when the "
          "orientation moved more than this", Effect.TRACKER, 0.0, 0.5),
-    Spec("jump_back_s", defaults.JUMP_BACK_S, "a pose stamp or the clock going back by more than this (s) restarts "
-         "the out-of-order guard (bag loop, simulation reset)", Effect.TRACKER, 0.0, 1e6),
+    Spec("jump_back_s", defaults.JUMP_BACK_S, "the node clock, or the stamps of two poses in a row, going back by "
+         "more than this (s) restart the out-of-order guard (bag loop, simulation reset)", Effect.TRACKER, 0.0, 1e6),
     Spec("pose_timeout_s", defaults.POSE_TIMEOUT_S, "an answer to a pose older than this (node clock) is stale",
          lo=0.0, hi=3600.0),
     Spec("hull_max_rate_hz", 5.0, "at most this many hull publications per second on change", lo=0.01, hi=100.0),
     Spec("pose_queue_depth", 10, "keep-last depth of the platform_pose subscription (best effort)", Effect.START_UP,
          1, 1000),
-    Spec("executor", "single_threaded", "rclpy executor", Effect.START_UP, choices=EXECUTORS),
+    Spec("executor", "single_threaded", "which rclpy executor spins the node", Effect.START_UP, choices=EXECUTORS),
 )
 
 BY_NAME = {spec.name: spec for spec in PARAMETERS}
