@@ -181,6 +181,8 @@ class WorkspaceLogic:
                 center = parameters.center_value(changes.get("center", self.p["center"]))
                 level = int(changes.get("subdivisions", self.p["subdivisions"]))
                 model = build_model(robot, self.tracker.model.rotation, center=center, subdivisions=level)
+                if "center" in changes and center is not None and not model.hull.center_inside:
+                    raise CdprError(f"center {list(center)} refused: {model.hull.message}")
                 self._pending = (robot, model, center, level)
             except CdprError as exc:
                 reason = str(exc)
