@@ -1,0 +1,107 @@
+"""A recompute in the background never holds back an answer: counted, not timed."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from cdpr_workspace_msgs.msg import WorkspaceDistance
+from geometry_msgs.msg import PoseStamped
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+
+from cdpr_workspace.core.distance import signed_distance
+from cdpr_workspace.core.model import build_model
+from cdpr_workspace.core.robot import load_robot
+from cdpr_workspace.core.rotation import quaternion_to_matrix
+from cdpr_workspace.ros.node import WorkspaceNode
+from cdpr_workspace.runtime.background import BackgroundRecompute
+from cdpr_workspace.runtime.tracking import WorkspaceTracker
+
+from references import CONFIG, closure_reference, structure_matrix_metres
+from rosutil import Harness
+
+
+def _yaw(angle):
+    return (0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2))
+
+
+def test_old_model_answers_until_the_swap_and_the_swapped_model_is_the_inline_one():
+    robot = load_robot(CONFIG / "spatial8.yaml")
+    tracker = WorkspaceTracker(robot, subdivisions=5)
+    tracker.recompute(np.eye(3))
+    worker = BackgroundRecompute(tracker)
+    try:
+        p = np.array([2.0, 1.5, 1.25])
+        pose = tracker.validate(1.0, p, _yaw(0.1))
+        first = tracker.answer(pose, recompute=False)
+        assert first.model_behind and first.generation == 1  # answered at once, from the identity model
+        assert worker.request(pose.rotation) and not worker.request(pose.rotation)  # one build at a time
+        answers, model = [first], None
+        while model is None:
+            answers.append(tracker.answer(pose, recompute=False))
+            model = worker.take()
+        assert all(a.model_behind and a.generation == 1 for a in answers)
+        tracker.swap(model)
+        after = tracker.answer(pose, recompute=False)
+        assert not after.model_behind and after.generation == 2
+        inline = build_model(robot, pose.rotation, subdivisions=5)
+        assert np.array_equal(model.hull.radii, inline.hull.radii)
+        assert after.result.distance == signed_distance(inline, p).distance
+        assert after.result.inside == closure_reference(structure_matrix_metres(robot, pose.rotation, p), 6)
+        # a build for settings no longer in force is dropped
+        worker.request(quaternion_to_matrix(*_yaw(0.2)))
+        worker.invalidate()
+        end = time.monotonic() + 30
+        while worker.busy and time.monotonic() < end:
+            assert worker.take() is None
+            time.sleep(0.001)
+        assert not worker.busy
+    finally:
+        worker.close()
+
+
+def test_every_pose_answered_while_the_orientation_changes_every_100_ms():
+    rclpy.init()
+    try:
+        node = WorkspaceNode(parameter_overrides=[Parameter("robot_file", value=str(CONFIG / "ipanema1.yaml")),
+                                                  Parameter("publish_mode", value="on_pose"),
+                                                  Parameter("pose_queue_depth", value=1000)])
+        h = Harness(node)
+        got = []
+        h.client.create_subscription(WorkspaceDistance, "workspace_distance", got.append, 5000)
+        pub = h.client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
+        assert h.wait_for(lambda: pub.get_subscription_count() > 0 and node.distance_pub.get_subscription_count())
+        time.sleep(0.3)
+        msg = PoseStamped()
+        msg.header.frame_id = "world"
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 1.8, 1.5, 0.8
+        sent = []
+        for k in range(500):  # 2 s at 250 Hz; a new orientation every 25 poses (100 ms)
+            yaw = 0.02 * (k // 25)
+            msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z, msg.pose.orientation.w = _yaw(yaw)
+            msg.header.stamp = h.client.get_clock().now().to_msg()
+            sent.append((msg.header.stamp.sec, msg.header.stamp.nanosec, yaw))
+            pub.publish(msg)
+            time.sleep(0.004)
+        h.wait_for(lambda: len(got) >= len(sent), timeout=5.0)
+        recomputes = node.tracker.recomputations
+        h.close()
+    finally:
+        rclpy.shutdown()
+    answered = {(m.header.stamp.sec, m.header.stamp.nanosec) for m in got}
+    missing = [s for s in sent if s[:2] not in answered]
+    assert not missing, f"{len(missing)} of {len(sent)} poses without an answer"
+    assert len(got) == len(sent)
+    # 19 orientation changes, each built in the background: answers from the previous model are flagged stale,
+    # and once the new model is in, answers are fresh and come from it
+    assert recomputes == 1 + 19
+    generations = [m.model_generation for m in got]
+    assert generations == sorted(generations) and generations[-1] == 20
+    flagged = [m for m in got if m.stale]
+    assert 19 <= len(flagged) < len(got) / 2
+    robot = load_robot(CONFIG / "ipanema1.yaml")
+    last = build_model(robot, quaternion_to_matrix(*_yaw(sent[-1][2])))
+    assert not got[-1].stale and got[-1].distance == pytest.approx(signed_distance(last, (1.8, 1.5, 0.8)).distance,
+                                                                   abs=1e-12)
