@@ -1,10 +1,16 @@
 """Flood test: poses at 10 kHz into the real node (separate process) for a while.
 
-    .venv/bin/python bench/load.py [--seconds 30] [--rate-hz 10000] [--json FILE]
+    .venv/bin/python bench/load.py [--seconds 30] [--rate-hz 10000] [--busy-core] [--orientation-step-s 0.1]
+                                   [--json FILE]
 
 Reports the rate of workspace_distance (it must stay at control_rate_hz), the
 age of the answered pose when the answer arrives (the node must answer the
 newest pose, not a backlog), and the node's resident memory at start and end.
+`--busy-core` keeps one core busy with a CPU-bound process (a controller beside
+the node); `--orientation-step-s` turns the platform every so many seconds, so
+each new orientation makes the node recompute. The node's own counts (poses it
+received, answers it sent, from its /diagnostics) tell where poses are lost:
+before the node (DDS, queue depth) or after it (the measuring client).
 """
 
 from __future__ import annotations
@@ -28,37 +34,52 @@ def rss_kib(pid: int) -> int:
     return -1
 
 
-def measuring_client(name: str, depth: int):
-    """(node, arrivals, pose publisher, executor): arrivals collects (arrival time, answered pose stamp)."""
+def measuring_client(name: str, depth: int, diagnostics: list | None = None):
+    """(node, arrivals, pose publisher, executor): arrivals collects (arrival time, answered pose stamp, stale);
+    `diagnostics`, if given, collects the node's /diagnostics values (dicts)."""
     import rclpy
     from cdpr_workspace_msgs.msg import WorkspaceDistance
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data
 
     node = rclpy.create_node(name)
-    arrivals: list[tuple[float, float]] = []
+    arrivals: list[tuple[float, float, bool]] = []
     node.create_subscription(WorkspaceDistance, "workspace_distance",
-                             lambda m: arrivals.append((time.time(), m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)),
+                             lambda m: arrivals.append((time.time(), m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec,
+                                                        m.stale)),
                              depth)
+    if diagnostics is not None:
+        node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diagnostics.extend(
+            {kv.key: kv.value for kv in st.values} for st in m.status), 10)
     pub = node.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     return node, arrivals, pub, ex
 
 
+def busy_process() -> subprocess.Popen:
+    """A CPU-bound process that keeps one core busy until killed."""
+    return subprocess.Popen([sys.executable, "-c", "while True: pass"])
+
+
 def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: float = 500.0,
-          publish_mode: str = "timer", executor: str = "single_threaded") -> dict:
+          publish_mode: str = "timer", executor: str = "single_threaded", busy_core: bool = False,
+          orientation_step_s: float = 0.0, node_params: tuple[str, ...] = ()) -> dict:
     """Publish poses at `rate_hz` into a fresh node process; figures of what comes back."""
     import rclpy
     from geometry_msgs.msg import PoseStamped
 
     exe = pathlib.Path(sys.executable).parent / "cdpr-workspace-node"
-    proc = subprocess.Popen([str(exe), "--ros-args", "-p", f"robot_file:={ROOT / 'config' / 'ipanema1.yaml'}",
-                             "-p", f"control_rate_hz:={control_rate_hz}", "-p", f"publish_mode:={publish_mode}", "-p", f"executor:={executor}"],
+    params = [f"robot_file:={ROOT / 'config' / 'ipanema1.yaml'}", f"control_rate_hz:={control_rate_hz}",
+              f"publish_mode:={publish_mode}", f"executor:={executor}", *node_params]
+    proc = subprocess.Popen([str(exe), "--ros-args", *[a for p in params for a in ("-p", p)]],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
-    node, arrivals, pub, ex = measuring_client("cdpr_workspace_flood", 1000)
+    diagnostics: list[dict] = []
+    node, arrivals, pub, ex = measuring_client("cdpr_workspace_flood", 1000, diagnostics)
+    busy = None
     msg = PoseStamped()
     msg.pose.orientation.w = 1.0
     import gc
@@ -74,10 +95,14 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             ex.spin_once(timeout_sec=0.01)
         if not arrivals:
             raise RuntimeError("the node never answered")
+        if busy_core:
+            busy = busy_process()
         time.sleep(0.5)
         rss_start = rss_kib(proc.pid)
         arrivals.clear()
+        diagnostics.clear()
         sent = 0
+        orientations = 0
         start_wall = time.time()
         start = time.perf_counter()
         period = 1.0 / rate_hz
@@ -97,18 +122,32 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             msg.pose.position.x = 1.8 + 0.2 * np.sin(phase)
             msg.pose.position.y = 1.5 + 0.2 * np.cos(phase)
             msg.pose.position.z = 0.8
+            if orientation_step_s > 0:
+                # a new yaw (0, 0.01, ..., 0.04 rad, again) every orientation_step_s: each one a recompute
+                step = int((now - start) / orientation_step_s)
+                yaw = 0.01 * (step % 5)
+                msg.pose.orientation.z, msg.pose.orientation.w = np.sin(yaw / 2), np.cos(yaw / 2)
+                orientations = step + 1
             pub.publish(msg)
             sent += 1
         end_wall = time.time()
-        end = time.time() + 0.3
-        while time.time() < end:
+        if busy is not None:
+            busy.kill()
+            busy.wait()
+        # the node's own counts: the next diagnostics report after the flood covers all of it
+        reports = len(diagnostics)
+        end = time.time() + 2.5
+        while time.time() < end and len(diagnostics) < reports + 2:
             ex.spin_once(timeout_sec=0.01)
+        node_counts = diagnostics[-1] if diagnostics else {}
         rss_end = rss_kib(proc.pid)
         t0 = time.monotonic()
         proc.send_signal(2)
         proc.wait(timeout=5)
         shutdown_s = time.monotonic() - t0
     finally:
+        if busy is not None and busy.poll() is None:
+            busy.kill()
         if proc.poll() is None:
             proc.kill()
         ex.shutdown()
@@ -136,7 +175,11 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             "answer_age_ms_p99_per_tenth": per_window_p99, "rss_start_kib": rss_start, "rss_end_kib": rss_end,
             "rss_growth_kib": rss_end - rss_start, "shutdown_s": shutdown_s,
             "control_cycles": int(slots[-1] + 1), "missed_cycles": missed, "empty_cycle_slots": empty_slots,
-            "gaps_over_two_cycles": int(np.sum(np.diff(t) > 2 * cycle))}
+            "gaps_over_two_cycles": int(np.sum(np.diff(t) > 2 * cycle)),
+            "stale_answers": int(arr[:, 2].sum()), "orientations": orientations,
+            "node_poses_received_total": int(node_counts.get("poses_received_total", -1)),
+            "node_answers_total": int(node_counts.get("distance_messages_total", -1)),
+            "node_recompute_ms_last": float(node_counts.get("last_recompute_ms", "nan"))}
 
 
 def report(res: dict, json_path: str | None) -> None:
@@ -161,9 +204,13 @@ def main() -> int:
     parser.add_argument("--rate-hz", type=float, default=10_000.0)
     parser.add_argument("--mode", default="timer", choices=["timer", "on_pose"], help="node publish_mode")
     parser.add_argument("--executor", default="single_threaded", choices=["single_threaded", "events"])
+    parser.add_argument("--busy-core", action="store_true", help="keep one core busy with a CPU-bound process")
+    parser.add_argument("--orientation-step-s", type=float, default=0.0, help="new orientation this often (s)")
+    parser.add_argument("--node-param", action="append", default=[], help="extra node parameter NAME:=VALUE")
     parser.add_argument("--json", help="write the figures to this file")
     args = parser.parse_args()
-    report(flood(args.seconds, args.rate_hz, publish_mode=args.mode, executor=args.executor), args.json)
+    report(flood(args.seconds, args.rate_hz, publish_mode=args.mode, executor=args.executor, busy_core=args.busy_core,
+                 orientation_step_s=args.orientation_step_s, node_params=tuple(args.node_param)), args.json)
     return 0
 
 

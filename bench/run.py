@@ -178,11 +178,30 @@ def node_cases(seconds: float) -> dict:
         res[f"node_latency_ms_p99{key}"] = fig["answer_age_ms_p99"]
         res[f"node_messages{key}"] = fig["distance_messages"]
         res[f"node_poses_sent{key}"] = fig["poses_sent"]
+        # where poses are lost: before the node (it received fewer than were sent) or after it (it answered
+        # more than the client got)
+        res[f"node_poses_received{key}"] = fig["node_poses_received_total"]
+        res[f"node_answers_sent{key}"] = fig["node_answers_total"]
         if mode == "timer":
             res["node_missed_cycles"] = fig["missed_cycles"]
             res["node_cycles"] = fig["control_cycles"]
             res["node_empty_cycle_slots"] = fig["empty_cycle_slots"]
             res["node_gaps_over_two_cycles"] = fig["gaps_over_two_cycles"]
+    # real conditions, timer mode at 500 Hz: one core kept busy by a CPU-bound process (a controller beside the
+    # node); the orientation changing every 100 ms (a recompute each time), in the background and, to compare,
+    # inline
+    cases = (("_loaded", dict(busy_core=True)), ("_recompute", dict(orientation_step_s=0.1)),
+             ("_recompute_inline", dict(orientation_step_s=0.1, node_params=("recompute:=inline",))))
+    for key, kwargs in cases:
+        fig = flood(seconds=seconds, rate_hz=1000.0, control_rate_hz=500.0, publish_mode="timer", **kwargs)
+        res[f"node_latency_ms_p50{key}"] = fig["answer_age_ms_p50"]
+        res[f"node_latency_ms_p99{key}"] = fig["answer_age_ms_p99"]
+        res[f"node_missed_cycles{key}"] = fig["missed_cycles"]
+        res[f"node_cycles{key}"] = fig["control_cycles"]
+        res[f"node_gaps_over_two_cycles{key}"] = fig["gaps_over_two_cycles"]
+        res[f"node_stale_answers{key}"] = fig["stale_answers"]
+        if fig["orientations"]:
+            res[f"node_orientations{key}"] = fig["orientations"]
     return res
 
 

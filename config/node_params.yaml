@@ -36,7 +36,9 @@ cdpr_workspace_node:
     pose_timeout_s: 0.1
     # At most this many hull publications per second on change. Range [0.01, 100].
     hull_max_rate_hz: 5.0
-    # Keep-last depth of the platform_pose subscription (best effort). Range [1, 1000]. Read at start-up only.
-    pose_queue_depth: 10
+    # Keep-last depth of the platform_pose subscription (best effort); 0 = by the start-up publish_mode: 100 for
+    # on_pose (every pose answered through scheduling stalls), 10 for timer (the newest pose, not a backlog). Range
+    # [0, 1000]. Read at start-up only.
+    pose_queue_depth: 0
     # Which rclpy executor spins the node. One of: single_threaded, events. Read at start-up only.
     executor: "single_threaded"

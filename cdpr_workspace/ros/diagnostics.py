@@ -21,6 +21,7 @@ STATUS_NAME = "cdpr_workspace_node: workspace"
 class Counters:
     """Totals since start; `since` holds the totals at the previous report."""
 
+    poses: int = 0
     answers: int = 0
     stale: int = 0
     behind: int = 0
@@ -39,8 +40,8 @@ def _kv(key: str, value) -> KeyValue:
     return KeyValue(key=key, value=text)
 
 
-def report(counters: Counters, tracker: WorkspaceTracker | None, now: float, period: float, hardware: str,
-           poses_seen: bool) -> DiagnosticStatus:
+def report(counters: Counters, tracker: WorkspaceTracker | None, now: float, period: float,
+           hardware: str) -> DiagnosticStatus:
     """One status for the last `period` seconds; updates `counters.since`."""
     prev = counters.since
     rejects = vars(tracker.rejects).copy() if tracker is not None else {}
@@ -53,7 +54,7 @@ def report(counters: Counters, tracker: WorkspaceTracker | None, now: float, per
         errors.append("no model (robot not loaded)")
     elif not tracker.model.valid:
         errors.append("workspace empty at this orientation: " + tracker.model.hull.message)
-    if not poses_seen:
+    if not counters.poses:
         warnings.append("no pose received yet")
     if delta["stale"]:
         warnings.append(f"{delta['stale']} stale answers")
@@ -73,6 +74,7 @@ def report(counters: Counters, tracker: WorkspaceTracker | None, now: float, per
         _kv("volume_m3", float(model.hull.volume) if model is not None else float("nan")),
         _kv("distance_messages_per_s", delta["answers"] / period if period > 0 else float("nan")),
         _kv("distance_messages_total", counters.answers),
+        _kv("poses_received_total", counters.poses),
         _kv("stale_answers", delta["stale"]),
         _kv("stale_answers_total", counters.stale),
         _kv("answers_from_previous_model", delta["behind"]),

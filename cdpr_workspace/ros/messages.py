@@ -8,11 +8,14 @@ from ..runtime.tracking import Answer
 from ..wire.distance import distance_fields
 
 
-def distance_message(answer: Answer, stamp_msg, frame_id: str, now: float, pose_timeout: float) -> WorkspaceDistance:
+def distance_message(answer: Answer, stamp_msg, frame_id: str, now: float, pose_timeout: float,
+                     out: WorkspaceDistance | None = None) -> WorkspaceDistance:
     """WorkspaceDistance for one answer; `now` (s) decides pose_age and stale. An answer from a model built for
-    another orientation (a background recompute in flight) is stale too: it is not the truth for this pose."""
+    another orientation (a background recompute in flight) is stale too: it is not the truth for this pose.
+    Every field is written, so the node refills one message (`out`) per answer: building a new rclpy message
+    costs about 60 us, a third of an answer."""
     f = distance_fields(answer, now, pose_timeout)
-    out = WorkspaceDistance()
+    out = WorkspaceDistance() if out is None else out
     out.header.stamp = stamp_msg
     out.header.frame_id = frame_id
     out.distance = f.distance

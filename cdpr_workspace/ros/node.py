@@ -111,7 +111,7 @@ class WorkspaceLogic:
         self._hull_topology = None
         self._last_hull_pub = -math.inf
         self._resets_logged = 0
-        self._poses_seen = False
+        self._distance_msg = WorkspaceDistance()  # refilled for every answer (publish serialises at once)
 
     def _activate(self) -> None:
         """Publish, subscribe, serve, start the timers."""
@@ -123,7 +123,7 @@ class WorkspaceLogic:
         self._make_timers()
         self._own_timers["diagnostics"] = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics,
                                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
-        depth = self.p["pose_queue_depth"]
+        depth = parameters.pose_queue_depth(self.p)
         pose_qos = QoSProfile(depth=depth, reliability=qos_profile_sensor_data.reliability,
                               durability=qos_profile_sensor_data.durability, history=qos_profile_sensor_data.history)
         self.pose_sub = self.create_subscription(PoseStamped, "platform_pose", self._on_pose, pose_qos)
@@ -229,7 +229,7 @@ class WorkspaceLogic:
     def _on_pose(self, msg: PoseStamped) -> None:
         raw = unpack_pose(msg)
         tracker = self.tracker
-        self._poses_seen = True
+        self.counters.poses += 1
         try:
             pose = tracker.validate(raw.stamp, raw.position, raw.quaternion, raw.frame_id, self._now())
         except PoseError as exc:
@@ -290,7 +290,8 @@ class WorkspaceLogic:
             self.background.request(pose.rotation)
         elif tracker.generation != before:
             self._on_new_model(time.perf_counter() - start)
-        out = distance_message(answer, stamp_msg, self.p["frame_id"], self._now(), self.p["pose_timeout_s"])
+        out = distance_message(answer, stamp_msg, self.p["frame_id"], self._now(), self.p["pose_timeout_s"],
+                               self._distance_msg)
         self.distance_pub.publish(out)
         self.counters.count(out.stale, answer.model_behind)
         self._publish_hull()
@@ -320,7 +321,7 @@ class WorkspaceLogic:
 
     def _on_diagnostics(self) -> None:
         status = diagnostics.report(self.counters, self.tracker, self._now(), DIAGNOSTICS_PERIOD_S,
-                                    self.tracker.robot.name, self._poses_seen)
+                                    self.tracker.robot.name)
         self.diagnostics_pub.publish(diagnostics.array(status, self.get_clock().now().to_msg()))
 
     def _on_volume(self, request, response):

@@ -90,8 +90,9 @@ PARAMETERS: tuple[Spec, ...] = (
     Spec("pose_timeout_s", defaults.POSE_TIMEOUT_S, "an answer to a pose older than this (node clock) is stale",
          lo=0.0, hi=3600.0),
     Spec("hull_max_rate_hz", 5.0, "at most this many hull publications per second on change", lo=0.01, hi=100.0),
-    Spec("pose_queue_depth", 10, "keep-last depth of the platform_pose subscription (best effort)", Effect.START_UP,
-         1, 1000),
+    Spec("pose_queue_depth", 0, "keep-last depth of the platform_pose subscription (best effort); 0 = by the "
+         "start-up publish_mode: 100 for on_pose (every pose answered through scheduling stalls), 10 for timer "
+         "(the newest pose, not a backlog)", Effect.START_UP, 0, 1000),
     Spec("executor", "single_threaded", "which rclpy executor spins the node", Effect.START_UP, choices=EXECUTORS),
 )
 
@@ -107,6 +108,12 @@ def declare(node) -> None:
 def values(node) -> dict:
     """The current value of every parameter, by name."""
     return {spec.name: node.get_parameter(spec.name).value for spec in PARAMETERS}
+
+
+def pose_queue_depth(values: dict) -> int:
+    """The depth of the pose subscription: `pose_queue_depth`, or by publish_mode when it is 0."""
+    depth = int(values["pose_queue_depth"])
+    return depth if depth > 0 else (100 if values["publish_mode"] == "on_pose" else 10)
 
 
 def center_value(value) -> tuple | None:
