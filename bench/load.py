@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import pathlib
 import subprocess
 import sys
@@ -59,6 +60,25 @@ def measuring_client(name: str, depth: int, diagnostics: list | None = None):
     return node, arrivals, pub, ex
 
 
+def cpu_seconds(pid: int) -> float:
+    """User plus system CPU time of a process so far (s)."""
+    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _delta(after: dict, before: dict, key: str) -> int:
+    """A node count over the flood, from two diagnostics reports (-1: no report came)."""
+    if key not in after or key not in before:
+        return -1
+    return int(after[key]) - int(before[key])
+
+
+def schedule_threads(policy: int, priority: int) -> None:
+    """Every thread of this process under `policy` (the measuring client runs like the controller it stands for)."""
+    for tid in os.listdir("/proc/self/task"):
+        os.sched_setscheduler(int(tid), policy, os.sched_param(priority))
+
+
 def busy_process() -> subprocess.Popen:
     """A CPU-bound process that keeps one core busy until killed."""
     return subprocess.Popen([sys.executable, "-c", "while True: pass"])
@@ -66,19 +86,21 @@ def busy_process() -> subprocess.Popen:
 
 def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: float = 500.0,
           publish_mode: str = "timer", executor: str = "single_threaded", busy_core: bool = False,
-          orientation_step_s: float = 0.0, node_params: tuple[str, ...] = ()) -> dict:
+          orientation_step_s: float = 0.0, node_params: tuple[str, ...] = (), realtime: int = 0) -> dict:
     """Publish poses at `rate_hz` into a fresh node process; figures of what comes back."""
     import rclpy
     from geometry_msgs.msg import PoseStamped
 
     exe = pathlib.Path(sys.executable).parent / "cdpr-workspace-node"
     params = [f"robot_file:={ROOT / 'config' / 'ipanema1.yaml'}", f"control_rate_hz:={control_rate_hz}",
-              f"publish_mode:={publish_mode}", f"executor:={executor}", *node_params]
+              f"publish_mode:={publish_mode}", f"executor:={executor}", f"realtime_priority:={realtime}", *node_params]
     proc = subprocess.Popen([str(exe), "--ros-args", *[a for p in params for a in ("-p", p)]],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     diagnostics: list[dict] = []
     node, arrivals, pub, ex = measuring_client("cdpr_workspace_flood", 1000, diagnostics)
+    if realtime:
+        schedule_threads(os.SCHED_FIFO, realtime)
     busy = None
     msg = PoseStamped()
     msg.pose.orientation.w = 1.0
@@ -97,8 +119,14 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             raise RuntimeError("the node never answered")
         if busy_core:
             busy = busy_process()
-        time.sleep(0.5)
+        # the node's counts before the flood (its next diagnostics report), to count the flood alone
+        diagnostics.clear()
+        end = time.time() + 2.5
+        while not diagnostics and time.time() < end:
+            ex.spin_once(timeout_sec=0.01)
+        counts_before = diagnostics[-1] if diagnostics else {}
         rss_start = rss_kib(proc.pid)
+        cpu_start = cpu_seconds(proc.pid)
         arrivals.clear()
         diagnostics.clear()
         sent = 0
@@ -141,11 +169,14 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             ex.spin_once(timeout_sec=0.01)
         node_counts = diagnostics[-1] if diagnostics else {}
         rss_end = rss_kib(proc.pid)
+        cpu_used = cpu_seconds(proc.pid) - cpu_start
         t0 = time.monotonic()
         proc.send_signal(2)
         proc.wait(timeout=5)
         shutdown_s = time.monotonic() - t0
     finally:
+        if realtime:
+            schedule_threads(os.SCHED_OTHER, 0)
         if busy is not None and busy.poll() is None:
             busy.kill()
         if proc.poll() is None:
@@ -177,8 +208,9 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             "control_cycles": int(slots[-1] + 1), "missed_cycles": missed, "empty_cycle_slots": empty_slots,
             "gaps_over_two_cycles": int(np.sum(np.diff(t) > 2 * cycle)),
             "stale_answers": int(arr[:, 2].sum()), "orientations": orientations,
-            "node_poses_received_total": int(node_counts.get("poses_received_total", -1)),
-            "node_answers_total": int(node_counts.get("distance_messages_total", -1)),
+            "node_poses_received_total": _delta(node_counts, counts_before, "poses_received_total"),
+            "node_answers_total": _delta(node_counts, counts_before, "distance_messages_total"),
+            "node_cpu_fraction": cpu_used / (end_wall - start_wall),
             "node_recompute_ms_last": float(node_counts.get("last_recompute_ms", "nan"))}
 
 
@@ -207,10 +239,12 @@ def main() -> int:
     parser.add_argument("--busy-core", action="store_true", help="keep one core busy with a CPU-bound process")
     parser.add_argument("--orientation-step-s", type=float, default=0.0, help="new orientation this often (s)")
     parser.add_argument("--node-param", action="append", default=[], help="extra node parameter NAME:=VALUE")
+    parser.add_argument("--realtime", type=int, default=0, help="SCHED_FIFO priority of node and client (0: off)")
     parser.add_argument("--json", help="write the figures to this file")
     args = parser.parse_args()
     report(flood(args.seconds, args.rate_hz, publish_mode=args.mode, executor=args.executor, busy_core=args.busy_core,
-                 orientation_step_s=args.orientation_step_s, node_params=tuple(args.node_param)), args.json)
+                 orientation_step_s=args.orientation_step_s, node_params=tuple(args.node_param),
+                 realtime=args.realtime), args.json)
     return 0
 
 

@@ -21,8 +21,8 @@ cdpr_workspace_node:
     # Republish the hull this often (s) for volatile subscribers such as RViz's default; 0 = only on change. Range
     # [0, 3600].
     hull_republish_s: 1.0
-    # 'timer': at control_rate_hz from the newest pose; 'on_pose': answer every pose as it arrives. One of: timer,
-    # on_pose.
+    # 'timer': at control_rate_hz from the newest pose; 'on_pose': answer every pose as it arrives (no control
+    # timer). One of: timer, on_pose.
     publish_mode: "timer"
     # 'background': build a new model in a worker thread and answer with the old one (flagged stale) until the swap;
     # 'inline': build it before answering. One of: background, inline.
@@ -42,3 +42,6 @@ cdpr_workspace_node:
     pose_queue_depth: 0
     # Which rclpy executor spins the node. One of: single_threaded, events. Read at start-up only.
     executor: "single_threaded"
+    # 0: normal scheduling; 1 to 99: every thread of the node SCHED_FIFO at this priority, so other work on the
+    # machine cannot delay the answers. Range [0, 99]. Read at start-up only.
+    realtime_priority: 0

@@ -50,6 +50,7 @@ from ..wire.pose import unpack_pose
 from . import diagnostics, parameters
 from .messages import distance_message
 from .parameters import Effect
+from .scheduling import set_realtime
 
 NODE_NAME = "cdpr_workspace_node"
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -165,7 +166,9 @@ class WorkspaceLogic:
         for name in ("control", "hull"):
             if name in self._own_timers:
                 self.destroy_timer(self._own_timers.pop(name))
-        self._own_timers["control"] = self.create_timer(1.0 / self.p["control_rate_hz"], self._on_timer, clock=steady)
+        if self.p["publish_mode"] == "timer":  # on_pose: every answer is a pose's, no tick needed
+            self._own_timers["control"] = self.create_timer(1.0 / self.p["control_rate_hz"], self._on_timer,
+                                                            clock=steady)
         if self.p["hull_republish_s"] > 0:
             self._own_timers["hull"] = self.create_timer(self.p["hull_republish_s"], self._republish_hull, clock=steady)
 
@@ -252,9 +255,6 @@ class WorkspaceLogic:
     def _on_timer(self) -> None:
         """End of a control period in timer mode: a period without a pose gets the newest answer
         now (flagged stale once old), so the rate holds; one that had its answer gets no other."""
-        if self.p["publish_mode"] != "timer":
-            self._take_background_model()
-            return
         if self._answered_this_period:
             self._answered_this_period = False
         else:
@@ -412,6 +412,16 @@ def main(argv=None) -> int:
         print(f"cdpr-workspace-node: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    priority = node.get_parameter("realtime_priority").value
+    if priority:
+        try:
+            threads = set_realtime(priority)
+        except CdprError as exc:
+            print(f"cdpr-workspace-node: error: {exc}", file=sys.stderr)
+            node.destroy_node()
+            rclpy.try_shutdown()
+            return 2
+        node.get_logger().info(f"SCHED_FIFO priority {priority} on {threads} threads")
     # everything built so far lives for the whole run: keep it out of the garbage collector's
     # scans, so collections during the control loop stay short
     gc.collect()

@@ -80,7 +80,7 @@ PARAMETERS: tuple[Spec, ...] = (
     Spec("hull_republish_s", 1.0, "republish the hull this often (s) for volatile subscribers such as RViz's "
          "default; 0 = only on change", Effect.TIMERS, 0.0, 3600.0),
     Spec("publish_mode", "timer", "'timer': at control_rate_hz from the newest pose; 'on_pose': answer every pose "
-         "as it arrives", choices=PUBLISH_MODES),
+         "as it arrives (no control timer)", Effect.TIMERS, choices=PUBLISH_MODES),
     Spec("recompute", "background", "'background': build a new model in a worker thread and answer with the old "
          "one (flagged stale) until the swap; 'inline': build it before answering", choices=RECOMPUTE_MODES),
     Spec("orientation_tolerance_rad", defaults.ORIENTATION_TOLERANCE_RAD, "recompute the model when the "
@@ -94,6 +94,8 @@ PARAMETERS: tuple[Spec, ...] = (
          "start-up publish_mode: 100 for on_pose (every pose answered through scheduling stalls), 10 for timer "
          "(the newest pose, not a backlog)", Effect.START_UP, 0, 1000),
     Spec("executor", "single_threaded", "which rclpy executor spins the node", Effect.START_UP, choices=EXECUTORS),
+    Spec("realtime_priority", 0, "0: normal scheduling; 1 to 99: every thread of the node SCHED_FIFO at this "
+         "priority, so other work on the machine cannot delay the answers", Effect.START_UP, 0, 99),
 )
 
 BY_NAME = {spec.name: spec for spec in PARAMETERS}

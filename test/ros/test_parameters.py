@@ -119,14 +119,24 @@ def test_subdivisions_rebuild_the_hull(h):
     assert len(_mesh(h.hulls[-1]).points) == 3 * 8 * 4 ** 2
 
 
-def test_rate_change_replaces_the_timer_and_destroys_the_old_one(h):
+def test_rate_and_mode_changes_replace_the_timers_and_destroy_the_old_ones(h):
     node = h.node
-    before = len(list(node.timers))
+    assert "control" not in node._own_timers  # on_pose: no control tick
+    on_pose_timers = len(list(node.timers))
+    assert node.set_parameters([Parameter("publish_mode", value="timer")])[0].successful
+    assert len(list(node.timers)) == on_pose_timers + 1
     old = node._own_timers["control"]
     for rate in (100.0, 200.0, 300.0):
         assert node.set_parameters([Parameter("control_rate_hz", value=rate)])[0].successful
-    assert len(list(node.timers)) == before and old not in list(node.timers)
+    assert len(list(node.timers)) == on_pose_timers + 1 and old not in list(node.timers)
     assert node._own_timers["control"].timer_period_ns == int(1e9 / 300.0)
+    # timer mode answers at the control rate with no pose coming (flagged stale once old)
+    assert _answer(h, (1.8, 1.5, 0.8)) is not None
+    count = len(h.distances)
+    time.sleep(0.5)
+    assert len(h.distances) - count > 50
+    assert node.set_parameters([Parameter("publish_mode", value="on_pose")])[0].successful
+    assert len(list(node.timers)) == on_pose_timers and "control" not in node._own_timers
 
 
 def test_robot_swap_in_post_set(h):
