@@ -17,7 +17,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from ..runtime import defaults
 
 PUBLISH_MODES = ("timer", "on_pose")
-EXECUTORS = ("single_threaded", "events")
+EXECUTORS = ("events", "single_threaded")
 RECOMPUTE_MODES = ("background", "inline")
 
 
@@ -93,7 +93,9 @@ PARAMETERS: tuple[Spec, ...] = (
     Spec("pose_queue_depth", 0, "keep-last depth of the platform_pose subscription (best effort); 0 = by the "
          "start-up publish_mode: 100 for on_pose (every pose answered through scheduling stalls), 10 for timer "
          "(the newest pose, not a backlog)", Effect.START_UP, 0, 1000),
-    Spec("executor", "single_threaded", "which rclpy executor spins the node", Effect.START_UP, choices=EXECUTORS),
+    Spec("executor", "events", "which rclpy executor spins the node: 'events' (rclpy's EventsExecutor, C++ event "
+         "queue: measured to keep up with 1 kHz poses on a shared machine) or 'single_threaded' (rclpy's "
+         "SingleThreadedExecutor, about twice the CPU per message)", Effect.START_UP, choices=EXECUTORS),
     Spec("realtime_priority", 0, "0: normal scheduling; 1 to 99: every thread of the node SCHED_FIFO at this "
          "priority, so other work on the machine cannot delay the answers", Effect.START_UP, 0, 99),
 )
