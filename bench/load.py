@@ -42,7 +42,7 @@ def measuring_client(name: str, depth: int, diagnostics: list | None = None):
     from cdpr_workspace_msgs.msg import WorkspaceDistance
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
     from rclpy.qos import qos_profile_sensor_data
 
     node = rclpy.create_node(name)
@@ -55,7 +55,9 @@ def measuring_client(name: str, depth: int, diagnostics: list | None = None):
         node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diagnostics.extend(
             {kv.key: kv.value for kv in st.values} for st in m.status), 10)
     pub = node.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
-    ex = SingleThreadedExecutor()
+    # the measuring side spins an EventsExecutor too: with the SingleThreadedExecutor its own wait-set overhead
+    # (about 0.5 ms of Python per spin) delays taking the answers and is counted as the node's latency
+    ex = EventsExecutor()
     ex.add_node(node)
     return node, arrivals, pub, ex
 
@@ -210,6 +212,7 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             "stale_answers": int(arr[:, 2].sum()), "orientations": orientations,
             "node_poses_received_total": _delta(node_counts, counts_before, "poses_received_total"),
             "node_answers_total": _delta(node_counts, counts_before, "distance_messages_total"),
+            "node_control_periods": _delta(node_counts, counts_before, "control_periods_total"),
             "node_cpu_fraction": cpu_used / (end_wall - start_wall),
             "node_recompute_ms_last": float(node_counts.get("last_recompute_ms", "nan"))}
 

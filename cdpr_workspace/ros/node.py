@@ -255,6 +255,7 @@ class WorkspaceLogic:
     def _on_timer(self) -> None:
         """End of a control period in timer mode: a period without a pose gets the newest answer
         now (flagged stale once old), so the rate holds; one that had its answer gets no other."""
+        self.counters.periods += 1
         if self._answered_this_period:
             self._answered_this_period = False
         else:
@@ -358,8 +359,8 @@ class WorkspaceNode(WorkspaceLogic, Node):
 
     def __init__(self, **kwargs):
         Node.__init__(self, NODE_NAME, **kwargs)
-        self._init_logic()
         try:
+            self._init_logic()
             self._configure()
             self._activate()
         except BaseException:

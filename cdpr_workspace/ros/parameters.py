@@ -13,7 +13,9 @@ import math
 from dataclasses import dataclass
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.exceptions import ParameterException
 
+from ..core.errors import CdprError
 from ..runtime import defaults
 
 PUBLISH_MODES = ("timer", "on_pose")
@@ -104,9 +106,13 @@ BY_NAME = {spec.name: spec for spec in PARAMETERS}
 
 
 def declare(node) -> None:
-    """Declare every parameter on `node` (a Node or a LifecycleNode)."""
+    """Declare every parameter on `node` (a Node or a LifecycleNode); a start-up value (-p, params file) of the
+    wrong type or out of range is a CdprError naming the parameter."""
     for spec in PARAMETERS:
-        node.declare_parameter(spec.name, spec.default, spec.descriptor())
+        try:
+            node.declare_parameter(spec.name, spec.default, spec.descriptor())
+        except ParameterException as exc:
+            raise CdprError(f"parameter {spec.name}: {exc}") from None
 
 
 def values(node) -> dict:
