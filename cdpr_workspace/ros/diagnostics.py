@@ -22,7 +22,7 @@ class Counters:
     """Totals since start; `since` holds the totals at the previous report."""
 
     poses: int = 0
-    periods: int = 0  # control periods ended (timer mode)
+    ticks: int = 0  # control timer ticks (timer mode)
     answers: int = 0
     stale: int = 0
     behind: int = 0
@@ -76,7 +76,7 @@ def report(counters: Counters, tracker: WorkspaceTracker | None, now: float, per
         _kv("distance_messages_per_s", delta["answers"] / period if period > 0 else float("nan")),
         _kv("distance_messages_total", counters.answers),
         _kv("poses_received_total", counters.poses),
-        _kv("control_periods_total", counters.periods),
+        _kv("control_ticks_total", counters.ticks),
         _kv("stale_answers", delta["stale"]),
         _kv("stale_answers_total", counters.stale),
         _kv("answers_from_previous_model", delta["behind"]),

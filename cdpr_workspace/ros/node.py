@@ -42,6 +42,7 @@ from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix
 from ..runtime import defaults
 from ..runtime.background import BackgroundRecompute
+from ..runtime.periods import ControlPeriods
 from ..runtime.resources import bundled_robot
 from ..runtime.tracking import WorkspaceTracker
 from ..runtime.warmup import warm_up
@@ -106,7 +107,7 @@ class WorkspaceLogic:
         self.background = BackgroundRecompute(tracker)
         self.counters = diagnostics.Counters(last_recompute_s=self._now())
         self._latest = None          # newest validated pose and its stamp message
-        self._answered_this_period = False  # timer mode: a pose was answered since the last tick
+        self._periods = None  # timer mode: ControlPeriods of the control timer
         self._hull_dirty = True
         self._hull_data = None       # serialised MarkerArray of the current model
         self._hull_topology = None
@@ -166,9 +167,11 @@ class WorkspaceLogic:
         for name in ("control", "hull"):
             if name in self._own_timers:
                 self.destroy_timer(self._own_timers.pop(name))
+        self._periods = None
         if self.p["publish_mode"] == "timer":  # on_pose: every answer is a pose's, no tick needed
-            self._own_timers["control"] = self.create_timer(1.0 / self.p["control_rate_hz"], self._on_timer,
-                                                            clock=steady)
+            period = 1.0 / self.p["control_rate_hz"]
+            self._own_timers["control"] = self.create_timer(period, self._on_timer, clock=steady)
+            self._periods = ControlPeriods(period, time.monotonic())  # the timer ticks at its creation + n periods
         if self.p["hull_republish_s"] > 0:
             self._own_timers["hull"] = self.create_timer(self.p["hull_republish_s"], self._republish_hull, clock=steady)
 
@@ -246,19 +249,16 @@ class WorkspaceLogic:
         self._latest = (pose, msg.header.stamp)
         if self.p["publish_mode"] == "on_pose":
             self._answer()
-        elif not self._answered_this_period:
+        elif self._periods is not None and self._periods.claim_pose(time.monotonic()):
             # timer mode: the first pose of a control period is answered as it arrives (no wait
             # for the tick), and it is the period's only answer
-            self._answered_this_period = True
             self._answer()
 
     def _on_timer(self) -> None:
         """End of a control period in timer mode: a period without a pose gets the newest answer
         now (flagged stale once old), so the rate holds; one that had its answer gets no other."""
-        self.counters.periods += 1
-        if self._answered_this_period:
-            self._answered_this_period = False
-        else:
+        self.counters.ticks += 1
+        if self._periods.claim_tick(time.monotonic()):
             self._answer()
 
     def _take_background_model(self) -> None:

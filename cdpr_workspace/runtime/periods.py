@@ -1,0 +1,40 @@
+"""Control periods of the node's timer mode, judged by time rather than by counting timer ticks.
+
+A period is [start + k * period, start + (k + 1) * period) on the steady clock, `start` being when the control
+timer was created (rcl's timers tick at start + n * period). The first pose of a period is answered as it
+arrives; the tick at the end of a period answers only if that period had no answer. rcl skips the ticks a late
+timer missed; counting periods by time keeps a late tick from swallowing the answers of the periods after it.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+class ControlPeriods:
+    """Which control period a moment falls in, and the last period that has its answer."""
+
+    def __init__(self, period_s: float, start: float):
+        self.period = float(period_s)
+        self.start = float(start)
+        self.answered = -1  # index of the last period that had its answer
+
+    def index(self, t: float) -> int:
+        return math.floor((t - self.start) / self.period)
+
+    def claim_pose(self, t: float) -> bool:
+        """A pose arrived at `t`: True if it is the first of its period (answer it now)."""
+        k = self.index(t)
+        if k > self.answered:
+            self.answered = k
+            return True
+        return False
+
+    def claim_tick(self, t: float) -> bool:
+        """The timer ticked at `t` (at or after the end of a period): True if the period that just ended had no
+        answer (answer now with the newest pose)."""
+        k = self.index(t - 0.5 * self.period)
+        if k > self.answered:
+            self.answered = k
+            return True
+        return False

@@ -1,0 +1,47 @@
+"""Control periods judged by time: one answer per period even when ticks come late or are skipped."""
+
+import numpy as np
+
+from cdpr_workspace.runtime.periods import ControlPeriods
+
+
+def _run(pose_times, tick_times, period, start=0.0):
+    """Replay poses and ticks in time order; the periods (by the definition, computed here) of every answer."""
+    periods = ControlPeriods(period, start)
+    events = sorted([(t, "pose") for t in pose_times] + [(t, "tick") for t in tick_times])
+    answers = []
+    for t, kind in events:
+        if (periods.claim_pose(t) if kind == "pose" else periods.claim_tick(t)):
+            answers.append((t, kind))
+    return answers
+
+
+def test_poses_every_millisecond_late_and_skipped_ticks():
+    period = 0.002
+    poses = np.arange(1, 4000) * 0.001 + 0.0003
+    ticks = list(np.arange(1, 2000) * period + 1e-5)
+    del ticks[500:502]  # a stall: the tick at 1.002 s fires 3 ms late, rcl skips the next one
+    ticks.insert(500, 1.005)
+    answers = _run(poses, ticks, period)
+    pose_periods = [int(np.floor(t / period)) for t, kind in answers if kind == "pose"]
+    assert len(pose_periods) == len(set(pose_periods))  # never two answers in one period
+    assert set(pose_periods) == {int(np.floor(t / period)) for t in poses}  # every period with a pose answered
+    assert all(kind == "pose" for _, kind in answers)  # poses came in every period: ticks had nothing to add
+
+
+def test_ticks_fill_periods_without_poses():
+    period = 0.002
+    poses = [0.0005, 0.0105]  # periods 0 and 5
+    ticks = np.arange(1, 10) * period + 2e-5
+    answers = _run(poses, ticks, period)
+    # ticks end periods 0 to 8; periods 0 and 5 had their pose, the 7 others get the tick's answer
+    assert [kind for _, kind in answers] == ["pose"] + ["tick"] * 4 + ["pose"] + ["tick"] * 3
+
+
+def test_a_tick_late_by_less_than_half_a_period_still_ends_its_own_period():
+    periods = ControlPeriods(0.002, 10.0)
+    assert periods.claim_pose(10.0005)            # period 0
+    assert not periods.claim_tick(10.0029)        # end of period 0, 0.9 ms late: period 0 has its answer
+    assert periods.claim_tick(10.0041)            # end of period 1: no pose in it
+    assert periods.claim_pose(10.0043)            # period 2's first pose
+    assert not periods.claim_pose(10.0045)        # period 2's second pose: no second answer
