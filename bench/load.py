@@ -213,6 +213,7 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             "node_poses_received_total": _delta(node_counts, counts_before, "poses_received_total"),
             "node_answers_total": _delta(node_counts, counts_before, "distance_messages_total"),
             "node_control_ticks": _delta(node_counts, counts_before, "control_ticks_total"),
+            "node_missed_periods": _delta(node_counts, counts_before, "control_periods_missed_total"),
             "node_cpu_fraction": cpu_used / (end_wall - start_wall),
             "node_recompute_ms_last": float(node_counts.get("last_recompute_ms", "nan"))}
 

@@ -42,8 +42,9 @@ def _kv(key: str, value) -> KeyValue:
 
 
 def report(counters: Counters, tracker: WorkspaceTracker | None, now: float, period: float,
-           hardware: str) -> DiagnosticStatus:
-    """One status for the last `period` seconds; updates `counters.since`."""
+           hardware: str, periods_missed: int = 0) -> DiagnosticStatus:
+    """One status for the last `period` seconds; updates `counters.since`. `periods_missed`: control periods
+    (timer mode) that ended without an answer, so far."""
     prev = counters.since
     rejects = vars(tracker.rejects).copy() if tracker is not None else {}
     totals = {"answers": counters.answers, "stale": counters.stale, "behind": counters.behind, **rejects}
@@ -77,6 +78,7 @@ def report(counters: Counters, tracker: WorkspaceTracker | None, now: float, per
         _kv("distance_messages_total", counters.answers),
         _kv("poses_received_total", counters.poses),
         _kv("control_ticks_total", counters.ticks),
+        _kv("control_periods_missed_total", periods_missed),
         _kv("stale_answers", delta["stale"]),
         _kv("stale_answers_total", counters.stale),
         _kv("answers_from_previous_model", delta["behind"]),

@@ -108,6 +108,7 @@ class WorkspaceLogic:
         self.counters = diagnostics.Counters(last_recompute_s=self._now())
         self._latest = None          # newest validated pose and its stamp message
         self._periods = None  # timer mode: ControlPeriods of the control timer
+        self._missed_before = 0  # periods missed under earlier control timers
         self._hull_dirty = True
         self._hull_data = None       # serialised MarkerArray of the current model
         self._hull_topology = None
@@ -167,6 +168,8 @@ class WorkspaceLogic:
         for name in ("control", "hull"):
             if name in self._own_timers:
                 self.destroy_timer(self._own_timers.pop(name))
+        if self._periods is not None:
+            self._missed_before += self._periods.missed
         self._periods = None
         if self.p["publish_mode"] == "timer":  # on_pose: every answer is a pose's, no tick needed
             period = 1.0 / self.p["control_rate_hz"]
@@ -321,8 +324,9 @@ class WorkspaceLogic:
         self._publish_hull(force=True)
 
     def _on_diagnostics(self) -> None:
+        missed = self._missed_before + (self._periods.missed if self._periods is not None else 0)
         status = diagnostics.report(self.counters, self.tracker, self._now(), DIAGNOSTICS_PERIOD_S,
-                                    self.tracker.robot.name)
+                                    self.tracker.robot.name, missed)
         self.diagnostics_pub.publish(diagnostics.array(status, self.get_clock().now().to_msg()))
 
     def _on_volume(self, request, response):

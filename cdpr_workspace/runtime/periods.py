@@ -18,23 +18,24 @@ class ControlPeriods:
         self.period = float(period_s)
         self.start = float(start)
         self.answered = -1  # index of the last period that had its answer
+        self.missed = 0  # periods that ended without an answer (the process was held up for a whole period)
 
     def index(self, t: float) -> int:
         return math.floor((t - self.start) / self.period)
 
     def claim_pose(self, t: float) -> bool:
         """A pose arrived at `t`: True if it is the first of its period (answer it now)."""
-        k = self.index(t)
-        if k > self.answered:
-            self.answered = k
-            return True
-        return False
+        return self._claim(self.index(t))
 
     def claim_tick(self, t: float) -> bool:
         """The timer ticked at `t` (at or after the end of a period): True if the period that just ended had no
         answer (answer now with the newest pose)."""
-        k = self.index(t - 0.5 * self.period)
-        if k > self.answered:
-            self.answered = k
-            return True
-        return False
+        return self._claim(self.index(t - 0.5 * self.period))
+
+    def _claim(self, k: int) -> bool:
+        if k <= self.answered:
+            return False
+        if self.answered >= 0:
+            self.missed += k - self.answered - 1
+        self.answered = k
+        return True

@@ -45,3 +45,11 @@ def test_a_tick_late_by_less_than_half_a_period_still_ends_its_own_period():
     assert periods.claim_tick(10.0041)            # end of period 1: no pose in it
     assert periods.claim_pose(10.0043)            # period 2's first pose
     assert not periods.claim_pose(10.0045)        # period 2's second pose: no second answer
+
+
+def test_periods_without_any_answer_are_counted():
+    periods = ControlPeriods(0.002, 0.0)
+    assert periods.claim_pose(0.0005) and periods.missed == 0
+    assert periods.claim_pose(0.0075) and periods.missed == 2  # periods 1 and 2: the process was held up
+    assert not periods.claim_tick(0.0081)  # end of period 3, which had its pose
+    assert periods.claim_tick(0.0101) and periods.missed == 2  # period 4 ends with its tick answer
