@@ -172,8 +172,19 @@ def node_cases(seconds: float) -> dict:
     ex.shutdown()
     client.destroy_node()
     rclpy.shutdown()
-    for mode, key in (("timer", ""), ("on_pose", "_on_pose")):
-        fig = flood(seconds=seconds, rate_hz=1000.0, control_rate_hz=500.0, publish_mode=mode)
+    # poses at 1 kHz from a second process into the node at 500 Hz (timer) or answering each pose (on_pose);
+    # real conditions: one core kept busy by a CPU-bound process (a controller beside the node), the orientation
+    # changing every 100 ms (a recompute each time) with the recompute in the background and, to compare,
+    # inline; `_rt`: node and measuring client under SCHED_FIFO (realtime_priority 20), as a controller is run
+    cases = (("", dict()), ("_on_pose", dict(publish_mode="on_pose")),
+             ("_loaded", dict(busy_core=True)), ("_recompute", dict(orientation_step_s=0.1)),
+             ("_recompute_inline", dict(orientation_step_s=0.1, node_params=("recompute:=inline",))),
+             ("_on_pose_rt", dict(publish_mode="on_pose", realtime=20)),
+             ("_loaded_rt", dict(busy_core=True, realtime=20)), ("_recompute_rt", dict(orientation_step_s=0.1,
+                                                                                       realtime=20)))
+    for key, kwargs in cases:
+        kwargs = {"publish_mode": "timer", **kwargs}
+        fig = flood(seconds=seconds, rate_hz=1000.0, control_rate_hz=500.0, **kwargs)
         res[f"node_latency_ms_p50{key}"] = fig["answer_age_ms_p50"]
         res[f"node_latency_ms_p99{key}"] = fig["answer_age_ms_p99"]
         res[f"node_messages{key}"] = fig["distance_messages"]
@@ -182,24 +193,14 @@ def node_cases(seconds: float) -> dict:
         # more than the client got)
         res[f"node_poses_received{key}"] = fig["node_poses_received_total"]
         res[f"node_answers_sent{key}"] = fig["node_answers_total"]
-        if mode == "timer":
-            res["node_missed_cycles"] = fig["missed_cycles"]
-            res["node_cycles"] = fig["control_cycles"]
-            res["node_empty_cycle_slots"] = fig["empty_cycle_slots"]
-            res["node_gaps_over_two_cycles"] = fig["gaps_over_two_cycles"]
-    # real conditions, timer mode at 500 Hz: one core kept busy by a CPU-bound process (a controller beside the
-    # node); the orientation changing every 100 ms (a recompute each time), in the background and, to compare,
-    # inline
-    cases = (("_loaded", dict(busy_core=True)), ("_recompute", dict(orientation_step_s=0.1)),
-             ("_recompute_inline", dict(orientation_step_s=0.1, node_params=("recompute:=inline",))))
-    for key, kwargs in cases:
-        fig = flood(seconds=seconds, rate_hz=1000.0, control_rate_hz=500.0, publish_mode="timer", **kwargs)
-        res[f"node_latency_ms_p50{key}"] = fig["answer_age_ms_p50"]
-        res[f"node_latency_ms_p99{key}"] = fig["answer_age_ms_p99"]
-        res[f"node_missed_cycles{key}"] = fig["missed_cycles"]
-        res[f"node_cycles{key}"] = fig["control_cycles"]
-        res[f"node_gaps_over_two_cycles{key}"] = fig["gaps_over_two_cycles"]
+        res[f"node_cpu_fraction{key}"] = fig["node_cpu_fraction"]
         res[f"node_stale_answers{key}"] = fig["stale_answers"]
+        if kwargs["publish_mode"] == "timer":
+            res[f"node_missed_cycles{key}"] = fig["missed_cycles"]  # seen by the client
+            res[f"node_missed_periods{key}"] = fig["node_missed_periods"]  # counted by the node
+            res[f"node_cycles{key}"] = fig["control_cycles"]
+            res[f"node_empty_cycle_slots{key}"] = fig["empty_cycle_slots"]
+            res[f"node_gaps_over_two_cycles{key}"] = fig["gaps_over_two_cycles"]
         if fig["orientations"]:
             res[f"node_orientations{key}"] = fig["orientations"]
     return res
