@@ -203,7 +203,8 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
     empty_slots = int(slots[-1] + 1 - np.unique(slots).size)
     return {"seconds": seconds, "poses_sent": sent, "send_rate_hz": sent / seconds,
             "distance_messages": int(len(arr)), "distance_rate_hz": float((len(arr) - 1) / span),
-            "answer_age_ms_p50": float(np.percentile(age_ms, 50)), "answer_age_ms_p99": float(np.percentile(age_ms, 99)),
+            "answer_age_ms_p50": float(np.percentile(age_ms, 50)),
+            "answer_age_ms_p99": float(np.percentile(age_ms, 99)),
             "answer_age_ms_max": float(age_ms.max()),
             "answer_age_ms_p99_per_tenth": per_window_p99, "rss_start_kib": rss_start, "rss_end_kib": rss_end,
             "rss_growth_kib": rss_end - rss_start, "shutdown_s": shutdown_s,

@@ -24,9 +24,10 @@ cdpr_workspace_node:
     # 'timer': at control_rate_hz from the newest pose; 'on_pose': answer every pose as it arrives (no control
     # timer). One of: timer, on_pose.
     publish_mode: "timer"
-    # 'background': build a new model in a worker thread and answer with the old one (flagged stale) until the swap;
-    # 'inline': build it before answering. One of: background, inline.
-    recompute: "background"
+    # How a new orientation's model is built: 'thread' or 'process': by a worker thread or process while the old
+    # model answers (flagged stale) until the swap; 'inline': before answering. One of: thread, process, inline.
+    # Read at start-up only.
+    recompute: "thread"
     # Recompute the model when the orientation moved more than this. Range [0, 0.5].
     orientation_tolerance_rad: 0.001
     # The node clock, or the stamps of two poses in a row, going back by more than this (s) restart the out-of-order

@@ -104,7 +104,8 @@ class WorkspaceLogic:
         seconds = warm_up()
         self.get_logger().info(f"kernels warm ({seconds:.2f} s)")
         self.tracker = tracker
-        self.background = BackgroundRecompute(tracker)
+        mode = self.p["recompute"]
+        self.background = BackgroundRecompute(tracker, mode) if mode != "inline" else None
         self.counters = diagnostics.Counters(last_recompute_s=self._now())
         self._latest = None          # newest validated pose and its stamp message
         self._periods = None  # timer mode: ControlPeriods of the control timer
@@ -212,7 +213,8 @@ class WorkspaceLogic:
             robot, model, center, level = self._pending
             self._pending = None
             tracker.replace(robot, model, center, level)
-            self.background.invalidate()
+            if self.background is not None:
+                self.background.invalidate()
             self._on_new_model(float("nan"))
             self.get_logger().info(f"model rebuilt: robot {robot.name} ({robot.pattern.value}), centre "
                                    f"{'automatic' if center is None else center}, subdivisions {level}")
@@ -280,7 +282,7 @@ class WorkspaceLogic:
             return  # no pose yet: publish nothing rather than a made-up number
         pose, stamp_msg = self._latest
         tracker = self.tracker
-        background = self.p["recompute"] == "background"
+        background = self.background is not None
         if background:
             self._take_background_model()
         before = tracker.generation
@@ -402,8 +404,8 @@ def main(argv=None) -> int:
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(True))
-    # the recompute worker thread holds the GIL in slices of this length at most (default 5 ms, more than a
-    # control period): short slices let the answering thread in between
+    # a thread running Python (recompute: thread, or rclpy's own) holds the GIL in slices of this length at most
+    # (default 5 ms, more than a control period): short slices let the answering thread in between
     sys.setswitchinterval(2e-4)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:

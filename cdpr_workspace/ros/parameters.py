@@ -20,7 +20,7 @@ from ..runtime import defaults
 
 PUBLISH_MODES = ("timer", "on_pose")
 EXECUTORS = ("events", "single_threaded")
-RECOMPUTE_MODES = ("background", "inline")
+RECOMPUTE_MODES = ("thread", "process", "inline")
 
 
 class Effect(enum.Enum):
@@ -83,8 +83,9 @@ PARAMETERS: tuple[Spec, ...] = (
          "default; 0 = only on change", Effect.TIMERS, 0.0, 3600.0),
     Spec("publish_mode", "timer", "'timer': at control_rate_hz from the newest pose; 'on_pose': answer every pose "
          "as it arrives (no control timer)", Effect.TIMERS, choices=PUBLISH_MODES),
-    Spec("recompute", "background", "'background': build a new model in a worker thread and answer with the old "
-         "one (flagged stale) until the swap; 'inline': build it before answering", choices=RECOMPUTE_MODES),
+    Spec("recompute", "thread", "how a new orientation's model is built: 'thread' or 'process': by a worker "
+         "thread or process while the old model answers (flagged stale) until the swap; 'inline': before answering",
+         Effect.START_UP, choices=RECOMPUTE_MODES),
     Spec("orientation_tolerance_rad", defaults.ORIENTATION_TOLERANCE_RAD, "recompute the model when the "
          "orientation moved more than this", Effect.TRACKER, 0.0, 0.5),
     Spec("jump_back_s", defaults.JUMP_BACK_S, "the node clock, or the stamps of two poses in a row, going back by "

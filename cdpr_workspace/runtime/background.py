@@ -1,27 +1,56 @@
-"""Recompute off the answering path: the next model is built in a worker thread while the old one answers.
+"""Recompute off the answering path: the next model is built by a worker while the old one answers.
 
 The answering thread asks for a model (`request`) and, at each answer, takes a finished one (`take`) and swaps
 it in. A request made for other settings (another robot, centre or subdivision level) is tagged with an epoch;
 a result of an old epoch is dropped, so a swap never installs a model of settings no longer in force.
+
+The worker is a thread (default) or a process. The Numba kernels are compiled without `nogil`, so a worker
+thread holds the GIL for each kernel call (up to about a millisecond), and on a loaded machine the OS may
+deschedule it while it holds the GIL, stalling the answers for as long. A worker process shares no GIL: it gets
+the robot and rotation pickled (under 1 kB) and returns the model pickled (about 130 kB, 0.3 ms to load).
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import time
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 
 from ..core.model import WorkspaceModel, build_model
 from .tracking import WorkspaceTracker
+from .warmup import warm_up
+
+WORKERS = ("thread", "process")
+
+
+def build_timed(robot, rotation, center, level) -> tuple[WorkspaceModel, float]:
+    """build_model and the seconds it took (run in the worker)."""
+    start = time.perf_counter()
+    model = build_model(robot, rotation, center=center, subdivisions=level)
+    return model, time.perf_counter() - start
+
+
+def _warm_worker() -> None:
+    warm_up()  # the worker process loads the compiled kernels once, before its first build
 
 
 class BackgroundRecompute:
-    """One worker thread building models for a tracker; at most one build in flight."""
+    """One worker building models for a tracker; at most one build in flight."""
 
-    def __init__(self, tracker: WorkspaceTracker):
+    def __init__(self, tracker: WorkspaceTracker, worker: str = "thread"):
+        if worker not in WORKERS:
+            raise ValueError(f"worker must be one of {WORKERS}, got {worker!r}")
         self.tracker = tracker
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cdpr_recompute")
+        self.worker = worker
+        if worker == "process":
+            # spawn, not fork: the parent runs DDS threads, which a fork would copy in an unknown state
+            self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_warm_worker)
+            self._pool.submit(int).result()  # start and warm the process now, not at the first recompute
+        else:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cdpr_recompute")
         self._future: Future | None = None
         self._future_epoch = -1
         self.epoch = 0
@@ -42,16 +71,10 @@ class BackgroundRecompute:
         if self._future is not None:
             return False
         tracker = self.tracker
-        robot, center, level = tracker.robot, tracker.center, tracker.subdivisions
         self._future_epoch = self.epoch
-        self._future = self._pool.submit(self._build, robot, np.array(rotation, dtype=float), center, level)
+        self._future = self._pool.submit(build_timed, tracker.robot, np.array(rotation, dtype=float), tracker.center,
+                                         tracker.subdivisions)
         return True
-
-    def _build(self, robot, rotation, center, level) -> WorkspaceModel:
-        start = time.perf_counter()
-        model = build_model(robot, rotation, center=center, subdivisions=level)
-        self.last_build_s = time.perf_counter() - start
-        return model
 
     def take(self) -> WorkspaceModel | None:
         """A finished model of the current epoch, or None; a failed build is counted and dropped."""
@@ -64,7 +87,8 @@ class BackgroundRecompute:
             self.failures += 1
             self.last_error = str(exc)
             return None
-        return future.result() if self._future_epoch == self.epoch else None
+        model, self.last_build_s = future.result()
+        return model if self._future_epoch == self.epoch else None
 
     def close(self) -> None:
         """Stop the worker (a build in flight finishes first)."""

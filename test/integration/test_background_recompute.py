@@ -27,11 +27,12 @@ def _yaw(angle):
     return (0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2))
 
 
-def test_old_model_answers_until_the_swap_and_the_swapped_model_is_the_inline_one():
+@pytest.mark.parametrize("kind", ["process", "thread"])
+def test_old_model_answers_until_the_swap_and_the_swapped_model_is_the_inline_one(kind):
     robot = load_robot(CONFIG / "spatial8.yaml")
     tracker = WorkspaceTracker(robot, subdivisions=5)
     tracker.recompute(np.eye(3))
-    worker = BackgroundRecompute(tracker)
+    worker = BackgroundRecompute(tracker, kind)
     try:
         p = np.array([2.0, 1.5, 1.25])
         pose = tracker.validate(1.0, p, _yaw(0.1))
@@ -62,11 +63,13 @@ def test_old_model_answers_until_the_swap_and_the_swapped_model_is_the_inline_on
         worker.close()
 
 
-def test_every_pose_answered_while_the_orientation_changes_every_100_ms():
+@pytest.mark.parametrize("kind", ["process", "thread"])
+def test_every_pose_answered_while_the_orientation_changes_every_100_ms(kind):
     rclpy.init()
     try:
         node = WorkspaceNode(parameter_overrides=[Parameter("robot_file", value=str(CONFIG / "ipanema1.yaml")),
                                                   Parameter("publish_mode", value="on_pose"),
+                                                  Parameter("recompute", value=kind),
                                                   Parameter("pose_queue_depth", value=1000)])
         h = Harness(node)
         got = []
