@@ -3,7 +3,9 @@
 Declared from `PARAMETERS` (config/node_params.yaml lists the same names and defaults; a test keeps them equal).
 A set of changes is checked as a whole in the on-set callback (`check`, no side effect) and applied in the
 post-set callback by the node, according to the `Effect` of each changed name. A new parameter is one row here
-(and, if it changes what the node does, one Effect and its handling in the node).
+(and, if it changes what the node does, its handling in the node). A parameter that shapes the model, such as a
+workspace kind (closure or feasible), is a row with Effect.MODEL and `choices`: the node's on-set callback
+builds the candidate model with it (`WorkspaceLogic._check_parameters`) and the post-set callback swaps it in.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from ..core.errors import CdprError
 from ..runtime import defaults
 
 PUBLISH_MODES = ("timer", "on_pose")
-EXECUTORS = ("events", "single_threaded")
+EXECUTORS = ("single_threaded", "events")
 RECOMPUTE_MODES = ("thread", "process", "inline")
 
 
@@ -96,9 +98,10 @@ PARAMETERS: tuple[Spec, ...] = (
     Spec("pose_queue_depth", 0, "keep-last depth of the platform_pose subscription (best effort); 0 = by the "
          "start-up publish_mode: 100 for on_pose (every pose answered through scheduling stalls), 10 for timer "
          "(the newest pose, not a backlog)", Effect.START_UP, 0, 1000),
-    Spec("executor", "events", "which rclpy executor spins the node: 'events' (rclpy's EventsExecutor, C++ event "
-         "queue: measured to keep up with 1 kHz poses on a shared machine) or 'single_threaded' (rclpy's "
-         "SingleThreadedExecutor, about twice the CPU per message)", Effect.START_UP, choices=EXECUTORS),
+    Spec("executor", "single_threaded", "which rclpy executor spins the node: 'single_threaded' (rclpy's "
+         "SingleThreadedExecutor: under overload the pose queue drops the oldest poses, answers stay on the newest) "
+         "or 'events' (rclpy's experimental EventsExecutor: half the CPU per message, but under overload it "
+         "queues every pose and answers fall behind)", Effect.START_UP, choices=EXECUTORS),
     Spec("realtime_priority", 0, "0: normal scheduling; 1 to 99: every thread of the node SCHED_FIFO at this "
          "priority, so other work on the machine cannot delay the answers", Effect.START_UP, 0, 99),
 )

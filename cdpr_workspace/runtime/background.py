@@ -25,10 +25,10 @@ from .warmup import warm_up
 WORKERS = ("thread", "process")
 
 
-def build_timed(robot, rotation, center, level) -> tuple[WorkspaceModel, float]:
-    """build_model and the seconds it took (run in the worker)."""
+def build_timed(args: dict) -> tuple[WorkspaceModel, float]:
+    """build_model(**args) and the seconds it took (run in the worker)."""
     start = time.perf_counter()
-    model = build_model(robot, rotation, center=center, subdivisions=level)
+    model = build_model(**args)
     return model, time.perf_counter() - start
 
 
@@ -70,10 +70,8 @@ class BackgroundRecompute:
         """Start building the model at `rotation` unless a build is in flight; True if started."""
         if self._future is not None:
             return False
-        tracker = self.tracker
         self._future_epoch = self.epoch
-        self._future = self._pool.submit(build_timed, tracker.robot, np.array(rotation, dtype=float), tracker.center,
-                                         tracker.subdivisions)
+        self._future = self._pool.submit(build_timed, self.tracker.build_args(rotation))
         return True
 
     def take(self) -> WorkspaceModel | None:

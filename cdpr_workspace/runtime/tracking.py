@@ -132,9 +132,15 @@ class WorkspaceTracker:
             return True
         return rotation_angle_between(self.model.rotation, rotation) > self.orientation_tolerance
 
+    def build_args(self, rotation: np.ndarray) -> dict:
+        """The arguments of build_model for the current robot and settings at `rotation` (picklable: a worker
+        process builds from them too)."""
+        return {"robot": self.robot, "rotation": np.array(rotation, dtype=float), "center": self.center,
+                "subdivisions": self.subdivisions}
+
     def build(self, rotation: np.ndarray) -> WorkspaceModel:
         """A model of the current robot and settings at `rotation`, not yet swapped in."""
-        return build_model(self.robot, rotation, center=self.center, subdivisions=self.subdivisions)
+        return build_model(**self.build_args(rotation))
 
     def swap(self, model: WorkspaceModel) -> None:
         """Make `model` the current one (a new generation)."""

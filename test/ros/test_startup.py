@@ -18,7 +18,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 @pytest.mark.parametrize("arg,text", [("control_rate_hz:=1e6", "parameter control_rate_hz"),
                                       ("subdivisions:=abc", "parameter subdivisions"),
                                       ("realtime_priority:=100", "parameter realtime_priority"),
-                                      ("executor:=threads", "executor must be one of events, single_threaded")])
+                                      ("executor:=threads", "executor must be one of single_threaded, events")])
 def test_bad_start_up_parameter_is_one_clear_line(arg, text):
     proc = subprocess.run([str(EXE), "--ros-args", "-p", arg], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and text in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
@@ -53,9 +53,9 @@ def test_realtime_priority_schedules_every_thread_fifo():
     assert proc.returncode == 0
 
 
-def test_single_threaded_executor_serves_too():
+def test_events_executor_serves_on_pose_too():
     from load import flood
 
-    res = flood(seconds=1.0, rate_hz=1000.0, executor="single_threaded", publish_mode="on_pose")
+    res = flood(seconds=1.0, rate_hz=1000.0, executor="events", publish_mode="on_pose")
     assert res["poses_sent"] > 500 and res["distance_messages"] > 0
     assert res["node_answers_total"] > 0 and math.isfinite(res["answer_age_ms_p50"])
