@@ -59,3 +59,28 @@ def test_events_executor_serves_on_pose_too():
     res = flood(seconds=1.0, rate_hz=1000.0, executor="events", publish_mode="on_pose")
     assert res["poses_sent"] > 500 and res["distance_messages"] > 0
     assert res["node_answers_total"] > 0 and math.isfinite(res["answer_age_ms_p50"])
+
+
+def test_robot_file_default_is_resolved_only_when_used(monkeypatch):
+    """A missing bundled robot (a broken install) does not matter when robot_file is given, and is one clear error
+    when it is not."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from cdpr_workspace.core.errors import RobotFileError
+    from cdpr_workspace.ros import node as node_module
+
+    def missing(name):
+        raise FileNotFoundError(f"{name} not installed")
+
+    monkeypatch.setattr(node_module, "bundled_robot", missing)
+    rclpy.init()
+    try:
+        node = node_module.WorkspaceNode(parameter_overrides=[Parameter("robot_file",
+                                                                        value=str(CONFIG / "planar4.yaml"))])
+        assert node.tracker.robot.name == "planar4"
+        node.destroy_node()
+        with pytest.raises(RobotFileError, match="robot_file is empty and the bundled ipanema1.yaml is not installed"):
+            node_module.WorkspaceNode()
+    finally:
+        rclpy.shutdown()
