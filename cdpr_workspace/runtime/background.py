@@ -1,0 +1,94 @@
+"""Recompute off the answering path: the next model is built by a worker while the old one answers.
+
+The answering thread asks for a model (`request`) and, at each answer, takes a finished one (`take`) and swaps
+it in. A request made for other settings (another robot, centre or subdivision level) is tagged with an epoch;
+a result of an old epoch is dropped, so a swap never installs a model of settings no longer in force.
+
+The worker is a thread (default) or a process. The Numba kernels are compiled without `nogil`, so a worker
+thread holds the GIL for each kernel call (up to about a millisecond), and on a loaded machine the OS may
+deschedule it while it holds the GIL, stalling the answers for as long. A worker process shares no GIL: it gets
+the robot and rotation pickled (under 1 kB) and returns the model pickled (about 130 kB, 0.3 ms to load).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
+
+import numpy as np
+
+from ..core.model import WorkspaceModel, build_model
+from .tracking import WorkspaceTracker
+from .warmup import warm_up
+
+WORKERS = ("thread", "process")
+
+
+def build_timed(args: dict) -> tuple[WorkspaceModel, float]:
+    """build_model(**args) and the seconds it took (run in the worker)."""
+    start = time.perf_counter()
+    model = build_model(**args)
+    return model, time.perf_counter() - start
+
+
+def _warm_worker() -> None:
+    warm_up()  # the worker process loads the compiled kernels once, before its first build
+
+
+class BackgroundRecompute:
+    """One worker building models for a tracker; at most one build in flight."""
+
+    def __init__(self, tracker: WorkspaceTracker, worker: str = "thread"):
+        if worker not in WORKERS:
+            raise ValueError(f"worker must be one of {WORKERS}, got {worker!r}")
+        self.tracker = tracker
+        self.worker = worker
+        if worker == "process":
+            # spawn, not fork: the parent runs DDS threads, which a fork would copy in an unknown state
+            self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_warm_worker)
+            self._pool.submit(int).result()  # start and warm the process now, not at the first recompute
+        else:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cdpr_recompute")
+        self._future: Future | None = None
+        self._future_epoch = -1
+        self.epoch = 0
+        self.failures = 0
+        self.last_error = ""
+        self.last_build_s = float("nan")
+
+    def invalidate(self) -> None:
+        """The tracker's robot or settings changed: a build in flight is of no use any more."""
+        self.epoch += 1
+
+    @property
+    def busy(self) -> bool:
+        return self._future is not None
+
+    def request(self, rotation: np.ndarray) -> bool:
+        """Start building the model at `rotation` unless a build is in flight; True if started."""
+        if self._future is not None:
+            return False
+        self._future_epoch = self.epoch
+        self._future = self._pool.submit(build_timed, self.tracker.build_args(rotation))
+        return True
+
+    def take(self) -> WorkspaceModel | None:
+        """A finished model of the current epoch, or None; a failed build is counted and dropped."""
+        future = self._future
+        if future is None or not future.done():
+            return None
+        self._future = None
+        exc = future.exception()
+        if exc is not None:
+            self.failures += 1
+            self.last_error = str(exc)
+            return None
+        model, self.last_build_s = future.result()
+        return model if self._future_epoch == self.epoch else None
+
+    def close(self) -> None:
+        """Stop the worker (a build in flight finishes first)."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        self._future = None
