@@ -177,8 +177,12 @@ def measure_spatial(center, directions, radii, mesh, bounded: bool, message: str
 
 
 def known(volume: float, note: str = ""):
-    """A `Hull.measure` for a volume already known."""
-    return lambda: (volume, note)
+    """A `Hull.measure` for a volume already known (a partial, so that a hull pickles)."""
+    return functools.partial(_known, volume, note)
+
+
+def _known(volume: float, note: str) -> tuple[float, str]:
+    return volume, note
 
 
 @njit(cache=True)

@@ -186,15 +186,18 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
         message += f"; some rays never left the workspace and were capped at {UNBOUNDED_RADIUS * s:.3g} m"
     if mesh is None:
         return measure_planar(center_m, directions, radii, bounded, message)
-
-    def volume() -> tuple[float, str]:
-        if bounded:
-            vol = refined_volume(model.surfaces, polys.basis, u0, mesh, radii_scaled)
-        else:
-            vol = mesh_volume(mesh, radii / s)
-        return vol.volume * s ** 3, volume_note(vol, subdivisions, s ** 3)
-
+    volume = functools.partial(_hull_volume, model.surfaces, polys.basis, u0, mesh, radii_scaled, s, bounded,
+                               subdivisions)  # a partial, not a closure: a model must pickle (worker process)
     return measure_spatial(center_m, directions, radii, mesh, bounded, message, volume)
+
+
+def _hull_volume(surfaces, basis, u0, mesh, radii_scaled, scale, bounded, subdivisions) -> tuple[float, str]:
+    """Converged volume (m^3) of a spatial hull and a note on it; run on first use of `Hull.volume`."""
+    if bounded:
+        vol = refined_volume(surfaces, basis, u0, mesh, radii_scaled)
+    else:
+        vol = mesh_volume(mesh, np.where(np.isfinite(radii_scaled), radii_scaled, UNBOUNDED_RADIUS))
+    return vol.volume * scale ** 3, volume_note(vol, subdivisions, scale ** 3)
 
 
 def _with_hull(model: WorkspaceModel, hull: Hull) -> WorkspaceModel:

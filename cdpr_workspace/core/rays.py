@@ -192,14 +192,30 @@ def status_at(ray, t, surface_index, sign, values):
     return is_closure(values, surface_index, sign)
 
 
+#: Bernstein coefficients closer to zero than this many rounding units of the polynomial's
+#: size prove nothing (their sign may be rounding).
+BERNSTEIN_MARGIN = 8.0 * 2.0 ** -52
+
+
 @njit(cache=True)
 def root_free(c0, c1, c2, c3, limit):
-    """True when c0 + c1 t + c2 t^2 + c3 t^3 has no root in [0, limit]: the terms that can pull
-    the value towards zero, each at its largest, cannot outweigh c0."""
-    if c0 > 0.0:
-        return c0 + limit * (min(c1, 0.0) + limit * (min(c2, 0.0) + limit * min(c3, 0.0))) > 0.0
-    if c0 < 0.0:
-        return c0 + limit * (max(c1, 0.0) + limit * (max(c2, 0.0) + limit * max(c3, 0.0))) < 0.0
+    """True when c0 + c1 t + c2 t^2 + c3 t^3 provably has no root in [0, limit].
+
+    On [0, limit] the cubic is a convex combination of its four Bernstein coefficients, so it
+    keeps the sign of c0 when all of them share it.  Never weaker than bounding each term at
+    its worst, and ten flops instead of a root solve for most surfaces of a ray.
+    """
+    a1 = c1 * limit
+    a2 = c2 * limit * limit
+    a3 = c3 * limit * limit * limit
+    margin = BERNSTEIN_MARGIN * (abs(c0) + abs(a1) + abs(a2) + abs(a3))
+    b1 = c0 + a1 / 3.0
+    b2 = c0 + (2.0 * a1 + a2) / 3.0
+    b3 = c0 + a1 + a2 + a3
+    if c0 > margin:
+        return b1 > margin and b2 > margin and b3 > margin
+    if c0 < -margin:
+        return b1 < -margin and b2 < -margin and b3 < -margin
     return False
 
 
