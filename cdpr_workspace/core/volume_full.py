@@ -5,11 +5,11 @@ centre.  The whole wrench-closure set is measured here instead: along a line
 parallel to a coordinate axis every boundary surface is a cubic in the line
 parameter, so its roots come in closed form and the closure status between
 consecutive roots (sign test at one point) gives the exact closure intervals
-of that line.  Their lengths are integrated across a grid of lines (midpoint
-rule; the workspace lies strictly inside the convex hull of the points
+of that line.  Their lengths are integrated across a rank-1 Fibonacci lattice
+of lines (the workspace lies strictly inside the convex hull of the points
 c_i = a_i - R b_i, because the force rows c_i - r must span positively, so the
-bounding box of the c_i holds all of it).  The same rule on every second line
-of each grid axis gives an error estimate.  Works in the scaled frame.
+bounding box of the c_i holds all of it).  Half the gap between the even- and
+the odd-numbered lines is the error estimate.  Works in the scaled frame.
 """
 
 from __future__ import annotations
