@@ -34,8 +34,10 @@ from .rays import first_crossing, taylor_shift
 #: fraction of the volume (the Richardson-corrected value reported is then much closer).
 VOLUME_TOLERANCE = 2e-3
 
-#: Refinement may add at most this many times the mesh's own rays ...
+#: Refinement may add at most this many times the mesh's own rays, and never more than
+#: MAX_REFINE_RAYS ...
 REFINE_RAY_FACTOR = 16
+MAX_REFINE_RAYS = 32768
 
 #: ... and split a mesh triangle at most this many times.
 REFINE_DEPTH = 8
@@ -228,7 +230,7 @@ def refined_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray,
     """Volume (scaled) of the hull with finite scaled `radii` on `mesh` from scaled centre u0, refined."""
     tree = _Tree(mesh, radii)
     shifted = None
-    budget = REFINE_RAY_FACTOR * mesh.directions.shape[0]
+    budget = min(REFINE_RAY_FACTOR * mesh.directions.shape[0], MAX_REFINE_RAYS)
     extra = 0
     while True:
         fine, value, share = tree.estimates()
