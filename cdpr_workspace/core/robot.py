@@ -6,13 +6,19 @@ A robot file looks like::
     motion_pattern: 3R3T        # optional: 2T, 1R2T, 3T, 2R3T, 3R3T
     cables:
       - {a: [0.0, 0.0, 0.0], b: [-0.1, 0.0, 0.0]}   # frame anchor a, platform point b (m)
-      ...
+      ...                                          # optional per cable: f_min, f_max (N)
+    forces: {min: 10.0, max: 1000.0}              # optional: cable force limits (N), wrench-feasible workspace
+    platform: {mass: 10.0, center_of_mass: [0, 0, 0]}   # optional: kg; m, platform frame
+    gravity: [0.0, 0.0, -9.81]                    # optional, m/s^2 (spatial default; planar: give it with a mass)
+    wrench_set: {force: [[-10, 10], ...], moment: [[-1, 1], ...]}   # optional, N and N m, robot frame
+    bounds: {min: [x, y, z], max: [x, y, z]}       # optional: clip the workspace to this box (m)
 
 Every error names the field and what to change.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import os
@@ -41,6 +47,8 @@ class Robot:
     platform: np.ndarray
     pattern_inferred: bool = False
     notes: tuple[str, ...] = field(default=())
+    feasibility: "Feasibility | None" = None   # force limits and loads: the wrench-feasible workspace
+    bounds: np.ndarray | None = None           # (2, dim) box [min; max] the workspace is clipped to (m)
 
     @property
     def num_cables(self) -> int:
@@ -78,8 +86,28 @@ class Robot:
     def transformed(self, scale: float = 1.0, offset=None) -> "Robot":
         """The same robot scaled uniformly about the origin and then shifted (for studies and tests)."""
         shift = np.zeros(self.dim) if offset is None else np.asarray(offset, dtype=float)
+        feas = None if self.feasibility is None else dataclasses.replace(
+            self.feasibility, center_of_mass=self.feasibility.center_of_mass * scale)
+        bounds = None if self.bounds is None else self.bounds * scale + shift
         return Robot(self.name, self.pattern, self.anchors * scale + shift, self.platform * scale,
-                     self.pattern_inferred, self.notes)
+                     self.pattern_inferred, self.notes, feas, bounds)
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """Cable force limits and the wrenches the platform must withstand (wrench-feasible workspace).
+
+    The required wrench set is W = {gravity wrench} + the box `wrench_force` x `wrench_moment`
+    (robot frame, [min, max] per axis; planar robots have one moment interval, about z).
+    """
+
+    f_min: np.ndarray          # (m,) N
+    f_max: np.ndarray          # (m,) N
+    mass: float                # kg
+    center_of_mass: np.ndarray  # (dim,) m, platform frame
+    gravity: np.ndarray        # (dim,) m/s^2, robot frame
+    wrench_force: np.ndarray   # (dim, 2) N
+    wrench_moment: np.ndarray  # (3, 2) spatial or (1, 2) planar, N m
 
 
 def load_robot(path: str | os.PathLike) -> Robot:
@@ -119,9 +147,9 @@ def robot_from_dict(data: Any) -> Robot:
     """Validate a parsed robot description (see module docstring)."""
     if not isinstance(data, dict):
         raise RobotFileError("the file must be a mapping with `name` and `cables`")
-    unknown = set(data) - {"name", "motion_pattern", "cables", "description"}
+    unknown = set(data) - TOP_LEVEL_FIELDS
     if unknown:
-        raise RobotFileError(f"unknown field(s) {sorted(unknown)}; allowed: name, motion_pattern, cables, description")
+        raise RobotFileError(f"unknown field(s) {sorted(unknown)}; allowed: {', '.join(sorted(TOP_LEVEL_FIELDS))}")
     name = data.get("name")
     if not isinstance(name, str) or not name.strip():
         raise RobotFileError("`name` is missing or empty; give the robot a name")
@@ -133,9 +161,9 @@ def robot_from_dict(data: Any) -> Robot:
         where = f"cables[{i}]"
         if not isinstance(cable, dict) or "a" not in cable or "b" not in cable:
             raise RobotFileError(f"{where} must be a mapping with `a` (frame anchor) and `b` (platform point)")
-        extra = set(cable) - {"a", "b"}
+        extra = set(cable) - {"a", "b", "f_min", "f_max"}
         if extra:
-            raise RobotFileError(f"{where} has unknown field(s) {sorted(extra)}; only `a` and `b` are allowed")
+            raise RobotFileError(f"{where} has unknown field(s) {sorted(extra)}; allowed: a, b, f_min, f_max")
         anchors.append(_vector(cable["a"], f"{where}.a"))
         platform.append(_vector(cable["b"], f"{where}.b"))
     dims = {v.size for v in anchors + platform}
@@ -147,10 +175,126 @@ def robot_from_dict(data: Any) -> Robot:
             pattern = MotionPattern.parse(data["motion_pattern"])
         except ValueError as exc:
             raise RobotFileError(f"`motion_pattern`: {exc}") from None
-    return make_robot(name.strip(), np.array(anchors), np.array(platform), pattern)
+    dim = dims.pop()
+    feasibility = feasibility_from_dict(data, cables, dim)
+    bounds = bounds_from_dict(data.get("bounds"), dim)
+    return make_robot(name.strip(), np.array(anchors), np.array(platform), pattern, feasibility, bounds)
 
 
-def make_robot(name: str, anchors, platform, pattern: MotionPattern | None = None) -> Robot:
+TOP_LEVEL_FIELDS = {"name", "motion_pattern", "cables", "description", "forces", "platform", "gravity",
+                    "wrench_set", "bounds"}
+
+
+def _number(value: Any, where: str, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        raise RobotFileError(f"{where} must be a finite number ({unit}), got {value!r}")
+    return float(value)
+
+
+def _numbers(value: Any, count: int, where: str, unit: str) -> np.ndarray:
+    if not isinstance(value, (list, tuple)) or len(value) != count:
+        raise RobotFileError(f"{where} must be a list of {count} numbers ({unit}), got {value!r}")
+    return np.array([_number(v, f"{where}[{k}]", unit) for k, v in enumerate(value)])
+
+
+def _intervals(value: Any, count: int, where: str, unit: str) -> np.ndarray:
+    """`count` [min, max] pairs with min <= max."""
+    if not isinstance(value, (list, tuple)) or len(value) != count:
+        raise RobotFileError(f"{where} must be a list of {count} [min, max] pairs ({unit}), got {value!r}")
+    out = np.array([_numbers(v, 2, f"{where}[{k}]", unit) for k, v in enumerate(value)])
+    for k, (lo, hi) in enumerate(out):
+        if lo > hi:
+            raise RobotFileError(f"{where}[{k}] is [{lo:g}, {hi:g}]: min > max; swap them")
+    return out
+
+
+def feasibility_from_dict(data: dict, cables: list, dim: int) -> Feasibility | None:
+    """Force limits, platform load and wrench set of a robot file; None when it gives no `forces`."""
+    forces = data.get("forces")
+    per_cable = [c for c in cables if "f_min" in c or "f_max" in c]
+    if forces is None:
+        if per_cable:
+            raise RobotFileError("a cable gives `f_min`/`f_max` but the file has no `forces: {min, max}`; add it "
+                                 "(the limits of the other cables)")
+        if data.get("wrench_set") is not None:
+            raise RobotFileError("`wrench_set` needs cable force limits: add `forces: {min: ..., max: ...}` (N)")
+        return None
+    if not isinstance(forces, dict) or set(forces) != {"min", "max"}:
+        raise RobotFileError(f"`forces` must be a mapping {{min: N, max: N}}, got {forces!r}")
+    m = len(cables)
+    f_min = np.full(m, _number(forces["min"], "forces.min", "N"))
+    f_max = np.full(m, _number(forces["max"], "forces.max", "N"))
+    for i, cable in enumerate(cables):
+        if "f_min" in cable:
+            f_min[i] = _number(cable["f_min"], f"cables[{i}].f_min", "N")
+        if "f_max" in cable:
+            f_max[i] = _number(cable["f_max"], f"cables[{i}].f_max", "N")
+    for i in range(m):
+        where = "forces" if not ("f_min" in cables[i] or "f_max" in cables[i]) else f"cables[{i}]"
+        if f_min[i] < 0.0:
+            raise RobotFileError(f"{where}: minimum force {f_min[i]:g} N is negative; cables only pull, give >= 0")
+        if f_min[i] >= f_max[i]:
+            raise RobotFileError(f"{where}: minimum force {f_min[i]:g} N >= maximum {f_max[i]:g} N; "
+                                 "give min < max")
+    mass, com = _platform_load(data.get("platform"), dim)
+    gravity = data.get("gravity")
+    if gravity is None:
+        if dim == 2 and mass > 0.0:
+            raise RobotFileError("planar robot with `platform.mass` > 0: give `gravity: [gx, gy]` (m/s^2, in the "
+                                 "plane; [0, 0] for a horizontal robot)")
+        gravity_vec = np.zeros(2) if dim == 2 else np.array([0.0, 0.0, -9.81])
+    else:
+        gravity_vec = _numbers(gravity, dim, "gravity", "m/s^2")
+    force_box, moment_box = _wrench_set(data.get("wrench_set"), dim)
+    return Feasibility(f_min, f_max, mass, com, gravity_vec, force_box, moment_box)
+
+
+def _platform_load(value: Any, dim: int) -> tuple[float, np.ndarray]:
+    if value is None:
+        return 0.0, np.zeros(dim)
+    if not isinstance(value, dict) or not set(value) <= {"mass", "center_of_mass"}:
+        raise RobotFileError(f"`platform` must be a mapping {{mass: kg, center_of_mass: [m]}}, got {value!r}")
+    mass = _number(value.get("mass", 0.0), "platform.mass", "kg")
+    if mass < 0.0:
+        raise RobotFileError(f"platform.mass is {mass:g} kg; give a mass >= 0")
+    com = value.get("center_of_mass")
+    return mass, (np.zeros(dim) if com is None else _numbers(com, dim, "platform.center_of_mass", "m"))
+
+
+def _wrench_set(value: Any, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    moments = 1 if dim == 2 else 3
+    if value is None:
+        return np.zeros((dim, 2)), np.zeros((moments, 2))
+    if not isinstance(value, dict) or not set(value) <= {"force", "moment"}:
+        raise RobotFileError(f"`wrench_set` must be a mapping {{force: [[min, max], ...], moment: ...}}, "
+                             f"got {value!r}")
+    force = value.get("force")
+    moment = value.get("moment")
+    force_box = np.zeros((dim, 2)) if force is None else _intervals(force, dim, "wrench_set.force", "N")
+    if moment is not None and dim == 2 and len(moment) == 2 and not isinstance(moment[0], (list, tuple)):
+        moment = [moment]  # planar: one interval may be given bare
+    moment_box = np.zeros((moments, 2)) if moment is None else _intervals(moment, moments, "wrench_set.moment",
+                                                                          "N m")
+    return force_box, moment_box
+
+
+def bounds_from_dict(value: Any, dim: int) -> np.ndarray | None:
+    """The `bounds` box as (2, dim) [min; max], or None."""
+    if value is None:
+        return None
+    if not isinstance(value, dict) or set(value) != {"min", "max"}:
+        raise RobotFileError(f"`bounds` must be a mapping {{min: [...], max: [...]}} (m), got {value!r}")
+    lo = _numbers(value["min"], dim, "bounds.min", "m")
+    hi = _numbers(value["max"], dim, "bounds.max", "m")
+    for k in range(dim):
+        if lo[k] >= hi[k]:
+            raise RobotFileError(f"`bounds`: min[{k}] = {lo[k]:g} >= max[{k}] = {hi[k]:g} m; the box is inverted "
+                                 "or flat, give min < max on every axis")
+    return np.array([lo, hi])
+
+
+def make_robot(name: str, anchors, platform, pattern: MotionPattern | None = None,
+               feasibility: Feasibility | None = None, bounds=None) -> Robot:
     """Build a validated Robot from arrays; infers the pattern when `pattern` is None."""
     anchors = np.array(anchors, dtype=float)
     platform = np.array(platform, dtype=float)
@@ -182,9 +326,36 @@ def make_robot(name: str, anchors, platform, pattern: MotionPattern | None = Non
         raise RobotFileError(
             f"`cables`: {pattern.value} needs at least {pattern.min_cables} cables for wrench closure "
             f"(n + 1 with n = {pattern.dof}), the file has {m}; add cables")
-    robot = Robot(name, pattern, anchors, platform, was_inferred, tuple(notes))
+    if feasibility is not None and feasibility.f_min.shape != (m,):
+        raise RobotFileError(f"force limits are given for {feasibility.f_min.shape[0]} cables but the robot has {m}")
+    bounds = None if bounds is None else np.asarray(bounds, dtype=float).reshape(2, dim)
+    robot = Robot(name, pattern, anchors, platform, was_inferred, tuple(notes), feasibility, bounds)
     _check_rank(robot, inferred)
+    if pattern is MotionPattern.R2T3 and feasibility is not None:
+        _check_line_load(robot)
     return robot
+
+
+def _check_line_load(robot: Robot) -> None:
+    """2R3T: the cables exert no moment about the platform line, so neither may the required wrenches."""
+    feas = robot.feasibility
+    point, direction = robot.platform_line
+    tol = GEOMETRY_TOL * robot.frame_scale * 1e3
+    def off_line(x):
+        rel = x - point
+        return float(np.linalg.norm(rel - direction * (rel @ direction))) > tol
+    if feas.mass > 0.0 and np.any(feas.gravity != 0.0) and off_line(feas.center_of_mass):
+        raise RobotFileError(
+            "2R3T robot: the centre of mass `platform.center_of_mass` is off the line of the platform points, so "
+            "gravity turns the platform about that line, which no cable can resist; put it on the line "
+            "(or model the robot as 3R3T with platform points off the line)")
+    if np.any(feas.wrench_moment != 0.0):
+        raise RobotFileError("2R3T robot: `wrench_set.moment` must be zero: the cables exert no moment about the "
+                             "platform line; remove it (or model the robot as 3R3T)")
+    if np.any(feas.wrench_force != 0.0) and off_line(np.zeros(3)):
+        raise RobotFileError("2R3T robot: `wrench_set.force` acts at the platform origin, which is off the line of "
+                             "the platform points, so it turns the platform about that line; remove it or put the "
+                             "origin on the line")
 
 
 def _platform_shape(platform: np.ndarray, tol: float) -> str:
