@@ -15,3 +15,8 @@ cables:
   - {a: [4.0, 0.0, 2.5], b: [-0.15, -0.1, -0.075]}
   - {a: [4.0, 3.0, 2.5], b: [-0.15, 0.1, -0.075]}
   - {a: [0.0, 3.0, 2.5], b: [0.15, 0.1, -0.075]}
+# Wrench-feasible workspace: cable forces 10 N to 1000 N, a 10 kg platform (centre of mass at
+# the platform origin), standard gravity (the default), clipped to the frame (the floor at z = 0).
+forces: {min: 10.0, max: 1000.0}
+platform: {mass: 10.0, center_of_mass: [0.0, 0.0, 0.0]}
+bounds: {min: [0.0, 0.0, 0.0], max: [4.0, 3.0, 2.5]}

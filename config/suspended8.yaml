@@ -16,3 +16,8 @@ cables:
   - {a: [-7.65, -5.5, 5.875], b: [-0.5, -0.5, 0.5]}
   - {a: [7.5, -5.5, 5.125], b: [0.5, -0.5, -0.5]}
   - {a: [7.65, -5.5, 5.875], b: [0.5, -0.5, 0.5]}
+# Wrench-feasible workspace: a 100 kg platform (centre of mass at its centre) hanging in cables
+# that hold 100 N to 10000 N each, standard gravity (the default).
+forces: {min: 100.0, max: 10000.0}
+platform: {mass: 100.0, center_of_mass: [0.0, 0.0, 0.0]}
+bounds: {min: [-7.65, -5.5, 0.0], max: [7.65, 5.5, 5.875]}   # the floor and the pulleys' box

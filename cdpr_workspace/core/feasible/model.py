@@ -8,6 +8,7 @@ valid, contains, signed distance), so the tracker, CLI and node switch kinds by 
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,8 +109,8 @@ def build_feasible_model(robot: Robot, rotation=None, center=None, subdivisions:
             return FeasibleModel(robot, rot, tables, hull)
     cap = UNBOUNDED_RADIUS * robot.frame_scale
     radii = np.empty(directions.shape[0])
-    hull_radii(tables, np.ascontiguousarray(center_m, dtype=float), directions, neighbours, cap, radii,
-               np.zeros(1, dtype=np.int64))
+    hull_radii(tables, np.ascontiguousarray(center_m, dtype=float), directions, neighbours, cap,
+               ray_resolution(directions), radii, np.zeros(1, dtype=np.int64))
     bounded = bool(np.all(radii < cap))
     message = f"{how}; wrench-feasible hull, the part of the workspace star-shaped from the centre"
     if not bounded:
@@ -119,6 +120,13 @@ def build_feasible_model(robot: Robot, rotation=None, center=None, subdivisions:
     else:
         hull = measure_spatial(center_m, directions, radii, mesh, bounded, message)
     return FeasibleModel(robot, rot, tables, hull)
+
+
+def ray_resolution(directions: np.ndarray) -> float:
+    """A tenth of the angular spacing of the hull's rays (rad): the relative step floor of `rays.first_exit`."""
+    spacing = math.sqrt(4.0 * math.pi / directions.shape[0]) if directions.shape[1] == 3 else \
+        2.0 * math.pi / directions.shape[0]
+    return 0.1 * spacing
 
 
 def search_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:

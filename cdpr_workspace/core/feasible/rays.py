@@ -5,9 +5,14 @@ never steps blindly: every interval it passes is certified by `margin.segment_st
 margin cannot change sign there).  Probes ahead of the certified front (the predicted root,
 or a neighbouring ray's radius) are only used when their own certified interval backwards
 joins the front; a probe with a negative margin gives a bracket, solved by the Illinois
-method to `ROOT_TOL`, and the front is then carried up to the root.  Where the certified
-steps shrink below ROOT_TOL the front moves by ROOT_TOL: only a region thinner than that
-can be passed unseen.
+method to `ROOT_TOL`, and the front is then carried up to the root.
+
+The certificate is a worst case over all cables, often 5 to 20 times the margin's actual
+slope, so near the boundary it would crawl (and with force ratios of 1e6 almost stop).  So
+no step is shorter than `resolution` times the distance from the origin (and THIN): a
+region thinner than that along a ray can be passed unseen.  The hull passes a tenth of its
+rays' angular spacing, so such a region would also fit between neighbouring rays; a step
+that lands beyond the root brackets it, and Illinois solves it.
 """
 
 from __future__ import annotations
@@ -21,9 +26,8 @@ from .margin import capacity_margin, new_scratch, segment_step, unit_columns
 
 #: Roots are solved, and thin regions resolved, to this length (m).
 ROOT_TOL = 1e-6
-#: Certified steps are never shorter than this (m): a region thinner than it along a ray can be
-#: passed unseen (see the module docstring for why the certificate alone would crawl).
-THIN = 1e-4
+#: Steps are never shorter than this (m), nor than `resolution` times the distance travelled.
+THIN = 1e-5
 #: Predicted roots are probed this much beyond the prediction (relative), so they bracket.
 OVERSHOOT = 1.1
 #: A probe ahead of the front goes this many certified steps on.
@@ -61,11 +65,12 @@ def _step_from(t, origin, e, s, margin, sign, point, direction, lengths):
 
 
 @njit(cache=True)
-def first_exit(t, origin, e, m0, limit, hint, scratch, point, direction, counts):
+def first_exit(t, origin, e, m0, limit, hint, resolution, scratch, point, direction, counts):
     """Distance along unit e from origin (margin m0 > 0) to the first point that is not strictly feasible.
 
     Returns `limit` (box exit or cap) when the ray gets there first.  `hint` (> 0, or inf) is
-    a guess of the root (a neighbouring ray's radius).  counts[0] += margin evaluations.
+    a guess of the root (a neighbouring ray's radius).  No step is shorter than `resolution`
+    times the distance travelled (see the module docstring).  counts[0] += margin evaluations.
     """
     front = 0.0           # [0, front] certified feasible (up to steps of THIN)
     m_front = m0
@@ -79,13 +84,13 @@ def first_exit(t, origin, e, m0, limit, hint, scratch, point, direction, counts)
             m_front = _margin_along(t, origin, e, front, point, scratch)
             evaluations += 1
             if m_front <= 0.0:  # a THIN step passed the root: it lies in [last, front]
-                return _solved(t, origin, e, last, m_last, front, m_front, point, direction, scratch, counts,
+                return _solved(t, origin, e, last, m_last, front, m_front, resolution, point, direction, scratch, counts,
                                evaluations)
         known = False
         last = front
         m_last = m_front
         r = _step_from(t, origin, e, front, m_front, 1.0, point, direction, scratch[1])
-        reach = front + max(r, THIN)  # a region thinner than THIN may be stepped over
+        reach = front + max(r, THIN, resolution * front)  # a thinner region may be stepped over
         if reach >= limit:
             counts[0] += evaluations
             return limit
@@ -102,7 +107,7 @@ def first_exit(t, origin, e, m0, limit, hint, scratch, point, direction, counts)
             m_probe = _margin_along(t, origin, e, target, point, scratch)
             evaluations += 1
             if m_probe <= 0.0:
-                return _solved(t, origin, e, front, m_front, target, m_probe, point, direction, scratch, counts,
+                return _solved(t, origin, e, front, m_front, target, m_probe, resolution, point, direction, scratch, counts,
                                evaluations)
             back = _step_from(t, origin, e, target, m_probe, -1.0, point, direction, scratch[1])
             if target - back <= reach:
@@ -117,7 +122,7 @@ def first_exit(t, origin, e, m0, limit, hint, scratch, point, direction, counts)
 
 
 @njit(cache=True)
-def _solved(t, origin, e, a, m_a, b, m_b, point, direction, scratch, counts, evaluations):
+def _solved(t, origin, e, a, m_a, b, m_b, resolution, point, direction, scratch, counts, evaluations):
     """The first root in [a, b] (margin > 0 at the certified front a, <= 0 at b), to ROOT_TOL.
 
     Illinois brackets a root; the certified front is then carried up to it, and when the front
@@ -152,7 +157,7 @@ def _solved(t, origin, e, a, m_a, b, m_b, point, direction, scratch, counts, eva
                 break
             r = _step_from(t, origin, e, front, m_front, 1.0, point, direction, scratch[1])
             last, m_last = front, m_front
-            front += max(r, THIN)
+            front += max(r, THIN, resolution * front)
         if not earlier:
             counts[0] += evaluations
             return 0.5 * (lo + hi)
@@ -161,11 +166,11 @@ def _solved(t, origin, e, a, m_a, b, m_b, point, direction, scratch, counts, eva
 
 
 @njit(cache=True)
-def hull_radii(t, center, directions, neighbours, cap, radii, counts):
+def hull_radii(t, center, directions, neighbours, cap, resolution, radii, counts):
     """Radius (m) of the first exit from the wrench-feasible set along every direction from `center`.
 
     neighbours[k]: two earlier rays next to ray k (-1: none); their radii are the first probe.
-    Rays that reach `cap` get cap (unbounded in that direction).
+    Rays that reach `cap` get cap (unbounded in that direction).  `resolution`: see `first_exit`.
     """
     d = center.shape[0]
     scratch = new_scratch(t.w_mid.shape[0], t.exits.shape[0], t.w_gen.shape[1])
@@ -184,4 +189,4 @@ def hull_radii(t, center, directions, neighbours, cap, radii, counts):
             hint = 0.5 * (radii[a] + radii[b])
         elif a >= 0:
             hint = radii[a]
-        radii[k] = first_exit(t, center, e, m0, limit, hint, scratch, point, direction, counts)
+        radii[k] = first_exit(t, center, e, m0, limit, hint, resolution, scratch, point, direction, counts)

@@ -1,0 +1,38 @@
+"""The kinds of workspace, by name: one dispatch for the tracker, the CLI and the node."""
+
+from __future__ import annotations
+
+from .errors import CdprError
+from .model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, build_model
+from .robot import Robot
+
+#: Names of the workspace kinds, and their WorkspaceDistance / GetWorkspaceVolume codes.
+KINDS = {"closure": 0, "feasible": 1}
+
+
+def check_kind(kind: str) -> str:
+    """The kind's name, or a CdprError naming the choices."""
+    if kind not in KINDS:
+        raise CdprError(f"unknown workspace kind {kind!r}; use one of {', '.join(KINDS)}")
+    return kind
+
+
+def build_workspace_model(kind: str, robot: Robot, rotation=None, center=None,
+                          subdivisions: int = DEFAULT_SUBDIVISIONS, planar_rays: int = DEFAULT_PLANAR_RAYS):
+    """A WorkspaceModel ("closure") or FeasibleModel ("feasible") at `rotation`."""
+    if check_kind(kind) == "closure":
+        return build_model(robot, rotation, center=center, subdivisions=subdivisions, planar_rays=planar_rays)
+    from .feasible.model import build_feasible_model
+
+    return build_feasible_model(robot, rotation, center=center, subdivisions=subdivisions, planar_rays=planar_rays)
+
+
+def signed_distance_of(model, position, stats=None):
+    """Signed distance of either kind of model (see `core.distance` and `core.feasible.distance`)."""
+    if getattr(model, "kind", "closure") == "feasible":
+        from .feasible.distance import feasible_distance
+
+        return feasible_distance(model, position)
+    from .distance import signed_distance
+
+    return signed_distance(model, position, stats)

@@ -1,0 +1,107 @@
+"""Independent references for the wrench-feasible workspace: scipy's LP (HiGHS), no package kernels.
+
+For each position, one LP finds cable forces f with A^T f = -w for every vertex w of the
+required wrench box, f inside the force box shrunk by t, and maximises t: the position is
+feasible iff t > 0.  Many positions go into one block-diagonal LP (they decouple, so each t
+is its own maximum).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import linprog
+
+
+def unit_structure(robot, rotation, position) -> np.ndarray:
+    """A^T with unit cable directions, written from the robot's anchors: n x m, moments in N m.
+
+    Rows: 2T (fx, fy), 1R2T (fx, fy, mz), 3T (f), 3R3T and 2R3T (f, m): 2R3T keeps all six rows
+    (rank 5), the LP does not need the projection.
+    """
+    d = robot.dim
+    rot = np.asarray(rotation)[:d, :d]
+    cols = []
+    for a, b in zip(robot.anchors, robot.platform):
+        rb = rot @ b
+        l = a - position - rb
+        u = l / np.linalg.norm(l)
+        p = robot.pattern.value
+        if p in ("2T", "3T"):
+            cols.append(u)
+        elif p == "1R2T":
+            cols.append(np.array([u[0], u[1], rb[0] * u[1] - rb[1] * u[0]]))
+        else:
+            cols.append(np.concatenate([u, np.cross(rb, u)]))
+    return np.array(cols).T
+
+
+def wrench_vertices(robot, rotation) -> np.ndarray:
+    """Vertices of the required wrench set (gravity wrench + wrench_set box), rows like `unit_structure`."""
+    feas = robot.feasibility
+    d = robot.dim
+    rot = np.asarray(rotation)[:d, :d]
+    weight = feas.mass * feas.gravity
+    com = rot @ feas.center_of_mass
+    p = robot.pattern.value
+    if d == 2:
+        base = np.array([weight[0], weight[1], com[0] * weight[1] - com[1] * weight[0]])
+        boxes = [feas.wrench_force[0], feas.wrench_force[1], feas.wrench_moment[0]]
+    else:
+        base = np.concatenate([weight, np.cross(com, weight)])
+        boxes = list(feas.wrench_force) + list(feas.wrench_moment)
+    verts = [base + np.array(choice) for choice in itertools.product(*[sorted(set(b)) for b in boxes])]
+    out = np.array(verts)
+    if p in ("2T", "3T"):
+        out = out[:, :d]
+    return out
+
+
+def lp_force_margin(robot, rotation, positions) -> np.ndarray:
+    """Largest t (N) such that every required wrench is met by forces in [f_min + t, f_max - t]; > 0 feasible."""
+    feas = robot.feasibility
+    m = robot.num_cables
+    verts = wrench_vertices(robot, rotation)
+    nv = len(verts)
+    npts = len(positions)
+    per = nv * m + 1  # forces of every vertex, then t
+    eq_blocks, b_eq = [], []
+    for pos in positions:
+        a = sp.csr_matrix(unit_structure(robot, rotation, pos))
+        eq_blocks.append(sp.hstack([sp.block_diag([a] * nv), sp.csr_matrix((a.shape[0] * nv, 1))]))
+        b_eq.append(-verts.reshape(-1))
+    eye = sp.identity(nv * m, format="csr")
+    tcol = sp.csr_matrix(np.ones((nv * m, 1)))
+    upper = sp.hstack([eye, tcol])        # f + t <= f_max
+    lower = sp.hstack([-eye, tcol])       # -f + t <= -f_min
+    one = sp.vstack([upper, lower])
+    a_ub = sp.block_diag([one] * npts, format="csr")
+    b_one = np.concatenate([np.tile(feas.f_max, nv), -np.tile(feas.f_min, nv)])
+    b_ub = np.tile(b_one, npts)
+    c = np.zeros(npts * per)
+    c[per - 1::per] = -1.0
+    span = float(np.max(feas.f_max - feas.f_min))
+    bounds = [(None, None)] * (npts * per)
+    for k in range(npts):
+        bounds[k * per + per - 1] = (None, span)
+    res = linprog(c, A_ub=a_ub, b_ub=b_ub, A_eq=sp.block_diag(eq_blocks, format="csr"), b_eq=np.concatenate(b_eq),
+                  bounds=bounds, method="highs")
+    if res.status == 2 and npts > 1:  # some position balances no required wrench with any forces: one by one
+        return np.concatenate([lp_force_margin(robot, rotation, positions[k:k + 1]) for k in range(npts)])
+    if res.status == 2:
+        return np.array([-np.inf])
+    assert res.status == 0, res.message
+    return res.x[per - 1::per]
+
+
+def lp_feasible(robot, rotation, positions, chunk: int = 500) -> np.ndarray:
+    """Feasibility of each position by the LP (chunks keep each LP small), inside `bounds` too."""
+    positions = np.atleast_2d(positions)
+    t = np.concatenate([lp_force_margin(robot, rotation, positions[i:i + chunk])
+                        for i in range(0, len(positions), chunk)])
+    inside = t > 0.0
+    if robot.bounds is not None:
+        inside &= np.all((positions > robot.bounds[0]) & (positions < robot.bounds[1]), axis=1)
+    return inside
