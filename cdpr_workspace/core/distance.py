@@ -63,6 +63,7 @@ class DistanceResult(NamedTuple):
     nearest: np.ndarray
     direction: np.ndarray
     found: bool  # False when no boundary was reached in any direction (empty or unbounded workspace)
+    distance_upper: float = math.nan  # the other bound: distance <= true signed distance <= distance_upper
 
 
 @njit(cache=True, inline="always")

@@ -1,0 +1,240 @@
+"""Signed distance to the wrench-feasible boundary, with the certification rule of the closure distance.
+
+`distance` is never larger than the true signed distance and `distance_upper` never smaller:
+
+- inside, `distance` is the radius of the ball the capacity margin certifies (`margin.ball_radius`,
+  and the `bounds` faces), `distance_upper` the distance to a verified boundary point (a sign
+  change of the margin bracketed and solved to `rays.ROOT_TOL`);
+- outside, `distance` is minus the distance to a verified boundary point, `distance_upper` minus
+  the radius of the ball the (negative) margin certifies infeasible (or the distance to `bounds`).
+
+The boundary point is the nearest hull vertex (each one is verified), improved along the
+margin's descent (ascent outside) direction and towards that vertex, then along the boundary
+normal at the best point found, a few times: at the nearest point the normal points back at
+the query.  `nearest` and `direction` refer to that point.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..distance import DistanceResult
+from ..model import check_position
+from .margin import ball_radius, box_margin, capacity_margin, new_scratch
+from .rays import ROOT_TOL
+
+#: Normal refinements of the boundary point.
+REFINEMENTS = 4
+#: Finite-difference step of the margin's gradient (m).
+GRADIENT_STEP = 1e-6
+#: Hull vertices nearest the query whose directions are searched.
+NEAREST_SEEDS = 4
+#: Growth of the bracket search along a direction.
+GROWTH = 1.6
+
+
+@njit(cache=True)
+def _level(t, p, scale, scratch):
+    """min(capacity margin / scale, signed distance to the `bounds` faces): > 0 exactly where feasible (m)."""
+    return min(capacity_margin(t, p, scratch) / scale, box_margin(t, p))
+
+
+@njit(cache=True)
+def _gradient(t, p, value, scale, scratch, probe, grad):
+    """Forward-difference gradient of `_level` at p (value given); returns its norm."""
+    d = p.shape[0]
+    norm = 0.0
+    for j in range(d):
+        probe[:] = p
+        probe[j] += GRADIENT_STEP
+        grad[j] = (_level(t, probe, scale, scratch) - value) / GRADIENT_STEP
+        norm += grad[j] * grad[j]
+    return math.sqrt(norm)
+
+
+@njit(cache=True)
+def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
+    """Distance along unit e from p (level `value`) to a sign change of the level, solved to ROOT_TOL.
+
+    Looks from `guess` on, growing by GROWTH up to `reach`; inf when the sign never changes
+    there.  Returns the end of the final bracket on the far side of the change.
+    """
+    inside = value > 0.0
+    lo, v_lo = 0.0, value
+    s = max(guess, 1e-6)
+    hi = np.inf
+    v_hi = 0.0
+    while s <= reach:
+        for j in range(p.shape[0]):
+            probe[j] = p[j] + s * e[j]
+        v = _level(t, probe, scale, scratch)
+        if (v > 0.0) != inside:
+            hi, v_hi = s, v
+            break
+        lo, v_lo = s, v
+        s = min(s * GROWTH, reach) if s < reach else reach * 2.0
+    if hi == np.inf:
+        return np.inf
+    side = 0
+    while hi - lo > ROOT_TOL:
+        x = hi - v_hi * (hi - lo) / (v_hi - v_lo)
+        if not (lo < x < hi) or hi - lo < 4.0 * ROOT_TOL:
+            x = 0.5 * (lo + hi)
+        for j in range(p.shape[0]):
+            probe[j] = p[j] + x * e[j]
+        v = _level(t, probe, scale, scratch)
+        if (v > 0.0) == inside:
+            lo, v_lo = x, v
+            if side == 1:
+                v_hi *= 0.5
+            side = 1
+        else:
+            hi, v_hi = x, v
+            if side == -1:
+                v_lo *= 0.5
+            side = -1
+    return hi
+
+
+@njit(cache=True)
+def _nearest_seeds(seeds, position, count, dirs, out):
+    """Distance to the nearest seed (verified boundary points, rows), its point into out[0], and the unit
+    directions to the `count` nearest into dirs (rows); returns (distance, number of directions)."""
+    d = position.shape[0]
+    keys = np.full(count, np.inf)
+    ids = np.full(count, -1, dtype=np.int64)
+    for k in range(seeds.shape[0]):
+        acc = 0.0
+        for j in range(d):
+            acc += (seeds[k, j] - position[j]) ** 2
+        if acc < keys[count - 1]:
+            m = count - 1
+            while m > 0 and keys[m - 1] > acc:
+                keys[m] = keys[m - 1]
+                ids[m] = ids[m - 1]
+                m -= 1
+            keys[m] = acc
+            ids[m] = k
+    rows = 0
+    for c in range(count):
+        if ids[c] < 0 or keys[c] == 0.0:
+            continue
+        dist = math.sqrt(keys[c])
+        for j in range(d):
+            dirs[rows, j] = (seeds[ids[c], j] - position[j]) / dist
+        rows += 1
+    if ids[0] < 0:
+        return np.inf, 0
+    out[0] = seeds[ids[0]]
+    for j in range(d):
+        out[1, j] = dirs[0, j]
+    return math.sqrt(keys[0]), rows
+
+
+@njit(cache=True)
+def distance_kernel(t, position, seeds, reach, out):
+    """(lower, upper, inside, found) signed distances (m) at `position`; out[0] nearest point, out[1] direction.
+
+    `seeds` are verified boundary points (the hull's vertices): the nearest bounds the search
+    and gives its second direction; `reach` bounds the searches when there are none (m).
+    found is False when no boundary point was verified.
+    """
+    d = position.shape[0]
+    scratch = new_scratch(t.w_mid.shape[0], t.exits.shape[0], t.w_gen.shape[1])
+    probe = np.empty(d)
+    grad = np.empty(d)
+    e = np.empty(d)
+    margin = capacity_margin(t, position, scratch)
+    lengths = scratch[1].copy()
+    rate = 0.0
+    for i in range(t.exits.shape[0]):
+        rate += t.f_max[i] * t.stretch[i] / max(lengths[i], 1e-9)
+    box = box_margin(t, position)
+    value = min(margin / rate, box)
+    inside = value > 0.0
+    certified = ball_radius(t, position, margin, lengths) if (margin != 0.0 and (margin > 0.0) == inside) else 0.0
+    if inside:
+        certified = min(certified, box)
+    elif box < 0.0:
+        certified = max(certified, -box)
+    out[1, :] = 0.0
+    seed_dirs = np.empty((NEAREST_SEEDS + 2 * d, d))
+    best, nseeds = _nearest_seeds(seeds, position, NEAREST_SEEDS, seed_dirs, out)
+    for j in range(2 * d):  # and the axes, both ways: a boundary the hull cannot see from its centre
+        seed_dirs[nseeds] = 0.0
+        seed_dirs[nseeds, j // 2] = 1.0 if j % 2 == 0 else -1.0
+        nseeds += 1
+    if inside and box < best:  # the nearest face of `bounds` is nearer still: exact
+        best = box
+        for j in range(d):
+            out[0, j] = position[j]
+            out[1, j] = 0.0
+            if position[j] - t.lower[j] == box:
+                out[0, j] = t.lower[j]
+                out[1, j] = -1.0
+                break
+            if t.upper[j] - position[j] == box:
+                out[0, j] = t.upper[j]
+                out[1, j] = 1.0
+                break
+        for j in range(d):
+            out[0, j] = position[j] + box * out[1, j]
+    norm = _gradient(t, position, value, rate, scratch, probe, grad)
+    sign = -1.0 if inside else 1.0
+    for attempt in range(nseeds + 1 + REFINEMENTS):
+        if attempt <= nseeds:  # down (up) the gradient, then towards the nearest seeds
+            if attempt > 0:
+                for j in range(d):
+                    e[j] = seed_dirs[attempt - 1, j]
+            elif norm > 0.0:
+                for j in range(d):
+                    e[j] = sign * grad[j] / norm
+            else:
+                continue
+        else:
+            if norm == 0.0:
+                break
+            for j in range(d):
+                e[j] = sign * grad[j] / norm
+        limit = min(best, reach)
+        s = _crossing(t, position, value, e, min(abs(value), limit), limit, rate, scratch, probe)
+        if s < best:
+            best = s
+            for j in range(d):
+                out[0, j] = position[j] + s * e[j]
+                out[1, j] = e[j]
+        elif attempt > nseeds:
+            break  # the normal no longer leads closer
+        if attempt < nseeds or best == np.inf:
+            continue
+        # the boundary normal at the best point: at the nearest point it points back at the query
+        q = out[0].copy()
+        norm = _gradient(t, q, _level(t, q, rate, scratch), rate, scratch, probe, grad)
+    if best == np.inf:
+        out[0, :] = position
+        return (certified if inside else -np.inf), (np.inf if inside else -certified), inside, False
+    if inside:
+        return min(certified, best), best, True, True
+    return -best, -min(certified, best), False, True
+
+
+def feasible_distance(model, position) -> DistanceResult:
+    """Signed distance (m) from `position` to the wrench-feasible boundary, with its upper bound.
+
+    Positive inside.  On an empty workspace (no feasible centre) nothing can be verified from
+    outside: distance -inf, found False.
+    """
+    dim = model.robot.dim
+    pos = np.asarray(position, dtype=np.float64)
+    if pos.shape != (dim,):
+        pos = check_position(model.robot, position)
+    if not np.all(np.isfinite(pos)):
+        check_position(model.robot, pos)
+    out = np.zeros((2, dim))
+    reach = 2.0 * float(np.max(model.robot.anchors.max(axis=0) - model.robot.anchors.min(axis=0))) + \
+        float(np.linalg.norm(pos - model.robot.frame_center))
+    lower, upper, inside, found = distance_kernel(model.tables, pos, model.seed_points, reach, out)
+    return DistanceResult(lower, bool(inside), out[0], out[1], bool(found), upper)
