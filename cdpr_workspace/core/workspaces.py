@@ -27,6 +27,17 @@ def build_workspace_model(kind: str, robot: Robot, rotation=None, center=None,
     return build_feasible_model(robot, rotation, center=center, subdivisions=subdivisions, planar_rays=planar_rays)
 
 
+def hull_from_center(model, center, subdivisions: int = DEFAULT_SUBDIVISIONS):
+    """The hull of `model`'s workspace cast from a centre known to be inside."""
+    if getattr(model, "kind", "closure") == "feasible":
+        from .feasible.model import build_feasible_model
+
+        return build_feasible_model(model.robot, model.rotation, center=center, subdivisions=subdivisions).hull
+    from .model import hull_at
+
+    return hull_at(model, center, subdivisions=subdivisions)
+
+
 def signed_distance_of(model, position, stats=None):
     """Signed distance of either kind of model (see `core.distance` and `core.feasible.distance`)."""
     if getattr(model, "kind", "closure") == "feasible":

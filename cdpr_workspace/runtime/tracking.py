@@ -11,11 +11,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.distance import DistanceResult, signed_distance
+from ..core.distance import DistanceResult
 from ..core.errors import PoseError
-from ..core.model import WorkspaceModel, build_model
+from ..core.model import WorkspaceModel
 from ..core.robot import Robot
 from ..core.rotation import quaternion_to_matrix, rotation_angle_between
+from ..core.workspaces import build_workspace_model, check_kind, signed_distance_of
 from . import defaults
 
 
@@ -65,6 +66,7 @@ class WorkspaceTracker:
     last_stamp: float = -math.inf
     rejects: RejectCounts = field(default_factory=RejectCounts)
     recomputations: int = 0
+    workspace: str = "closure"  # kind of workspace: "closure" or "feasible" (see core.workspaces)
 
     def validate(self, stamp: float, position, quaternion) -> Pose:
         """Check a raw pose (stamp s, xyz, quaternion xyzw); raises PoseError and counts why."""
@@ -100,7 +102,8 @@ class WorkspaceTracker:
 
     def recompute(self, rotation: np.ndarray) -> WorkspaceModel:
         """Build and swap in the model for `rotation`."""
-        self.model = build_model(self.robot, rotation, center=self.center, subdivisions=self.subdivisions)
+        self.model = build_workspace_model(self.workspace, self.robot, rotation, center=self.center,
+                                           subdivisions=self.subdivisions)
         self.generation += 1
         self.recomputations += 1
         return self.model
@@ -110,14 +113,23 @@ class WorkspaceTracker:
         if self.needs_recompute(pose.rotation):
             self.recompute(pose.rotation)
         assert self.model is not None
-        result = signed_distance(self.model, pose.position)
+        result = signed_distance_of(self.model, pose.position)
         return Answer(pose.stamp, result, self.model.valid and result.found, self.generation)
 
     def replace_robot(self, robot: Robot) -> None:
         """Swap in a new robot atomically: the model is rebuilt before anything changes."""
         rotation = self.model.rotation if self.model is not None else np.eye(3)
-        model = build_model(robot, rotation, center=None, subdivisions=self.subdivisions)
+        model = build_workspace_model(self.workspace, robot, rotation, center=None, subdivisions=self.subdivisions)
         self.robot, self.model, self.center = robot, model, None
+        self.generation += 1
+        self.recomputations += 1
+
+    def replace_workspace(self, kind: str) -> None:
+        """Swap the kind of workspace atomically: the new model is built (or the error raised) first."""
+        check_kind(kind)
+        rotation = self.model.rotation if self.model is not None else np.eye(3)
+        model = build_workspace_model(kind, self.robot, rotation, center=self.center, subdivisions=self.subdivisions)
+        self.workspace, self.model = kind, model
         self.generation += 1
         self.recomputations += 1
 

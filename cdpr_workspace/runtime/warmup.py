@@ -7,8 +7,10 @@ import time
 import numpy as np
 
 from ..core.distance import signed_distance
+from ..core.feasible.distance import feasible_distance
+from ..core.feasible.model import build_feasible_model
 from ..core.model import build_model
-from ..core.robot import make_robot
+from ..core.robot import Feasibility, make_robot
 
 
 def warm_up() -> float:
@@ -29,6 +31,19 @@ def warm_up() -> float:
         signed_distance(model, center)
         signed_distance(model, center + 5.0)
         model.contains(np.atleast_2d(center))
+    for robot in (planar, spatial):  # the wrench-feasible kernels, with a wrench box (its code paths too)
+        dim, m = robot.dim, robot.num_cables
+        loads = Feasibility(np.full(m, 1.0), np.full(m, 100.0), 1.0, np.zeros(dim), -9.81 * np.eye(dim)[dim - 1],
+                            np.full((dim, 2), [-0.1, 0.1]), np.zeros((1 if dim == 2 else 3, 2)))
+        loaded = make_robot(robot.name, robot.anchors, robot.platform, robot.pattern, loads)
+        for kind_robot in (loaded, make_robot(robot.name, robot.anchors, robot.platform, robot.pattern, loads,
+                                              np.array([robot.anchors.min(axis=0), robot.anchors.max(axis=0)]))):
+            model = build_feasible_model(kind_robot, subdivisions=1, planar_rays=16)
+            if not model.valid:
+                raise RuntimeError(f"warm-up robot {robot.name} has an empty wrench-feasible workspace")
+            feasible_distance(model, model.hull.center)
+            feasible_distance(model, model.hull.center + 5.0)
+            model.contains(np.atleast_2d(model.hull.center))
     return time.perf_counter() - start
 
 

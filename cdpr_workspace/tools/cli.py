@@ -9,16 +9,22 @@ import sys
 
 import numpy as np
 
-from ..core.distance import signed_distance
 from ..core.errors import CdprError
-from ..core.model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, build_model, check_position
+from ..core.model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, check_position
 from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix, rpy_to_matrix
+from ..core.workspaces import KINDS, build_workspace_model, signed_distance_of
 from . import bags
+
+
+def _add_workspace(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workspace", choices=sorted(KINDS), default="closure",
+                        help="wrench closure (default) or wrench feasibility (needs `forces` in the robot file)")
 
 
 def _add_robot(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", required=True, help="robot YAML file (see config/)")
+    _add_workspace(parser)
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--rpy", nargs=3, type=float, metavar=("R", "P", "Y"),
                        help="orientation: roll, pitch, yaw in radians about fixed x, y, z (default identity)")
@@ -29,7 +35,7 @@ def _add_robot(parser: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cdpr-workspace",
-                                     description="Wrench-closure translational workspace of cable robots.")
+                                     description="Wrench-closure and wrench-feasible translational workspace of cable robots.")
     sub = parser.add_subparsers(dest="command", required=True)
     vol = sub.add_parser("volume", help="hull, volume and surface at one orientation")
     _add_robot(vol)
@@ -45,6 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--position", nargs="+", type=float, required=True, help="platform position (m)")
     ren = sub.add_parser("render", help="PNG picture of the workspace (several --rpy: side by side)")
     ren.add_argument("--robot", required=True, help="robot YAML file")
+    _add_workspace(ren)
     ren.add_argument("--rpy", nargs=3, type=float, action="append", metavar=("R", "P", "Y"),
                      help="orientation in radians; repeat for panels side by side (default identity)")
     ren.add_argument("--subdivisions", type=int, default=DEFAULT_SUBDIVISIONS, help="hull subdivisions")
@@ -57,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--out", required=True, help="output file")
     swp = sub.add_parser("sweep", help="volume over a grid of orientations and their intersection")
     swp.add_argument("--robot", required=True, help="robot YAML file")
+    _add_workspace(swp)
     for axis in ("roll", "pitch", "yaw"):
         swp.add_argument(f"--{axis}-deg", nargs=2, type=float, default=[0.0, 0.0], metavar=("FROM", "TO"),
                          help=f"{axis} range in degrees (default 0 0)")
@@ -87,20 +95,22 @@ def run(args) -> dict:
     if args.command in ("replay", "play", "demo"):
         return bags.run(args)
     robot = load_robot(args.robot)
+    kind = args.workspace
     if args.command == "render":
         from .render import render
 
         rpys = args.rpy or [[0.0, 0.0, 0.0]]
-        panels = [(build_model(robot, rpy_to_matrix(*r), subdivisions=args.subdivisions),
-                   f"rpy ({r[0]:.3g}, {r[1]:.3g}, {r[2]:.3g}) rad") for r in rpys]
+        panels = [(build_workspace_model(kind, robot, rpy_to_matrix(*r), subdivisions=args.subdivisions),
+                   f"{kind} rpy ({r[0]:.3g}, {r[1]:.3g}, {r[2]:.3g}) rad") for r in rpys]
         out = render(panels, args.out)
         out["volumes"] = [m.hull.volume for m, _ in panels]
+        out["workspace"] = kind
         return out
     if args.command == "sweep":
         from .sweep import orientation_grid, plot_sweep, sweep
 
         grid = orientation_grid(args.roll_deg, args.pitch_deg, args.yaw_deg, args.steps)
-        result = sweep(robot, grid, subdivisions=args.subdivisions)
+        result = sweep(robot, grid, subdivisions=args.subdivisions, workspace=kind)
         if args.plot:
             plot_sweep(result, args.plot)
         if args.csv:
@@ -122,13 +132,16 @@ def run(args) -> dict:
     if args.command == "export":
         from .export import write_mesh
 
-        return write_mesh(build_model(robot, rotation, subdivisions=args.subdivisions), args.out, args.format)
+        out = write_mesh(build_workspace_model(kind, robot, rotation, subdivisions=args.subdivisions), args.out,
+                         args.format)
+        out["workspace"] = kind
+        return out
     if args.command == "volume":
-        model = build_model(robot, rotation, center=args.center, subdivisions=args.subdivisions,
-                            planar_rays=args.rays)
+        model = build_workspace_model(kind, robot, rotation, center=args.center, subdivisions=args.subdivisions,
+                                      planar_rays=args.rays)
         hull = model.hull
         return {
-            "robot": robot.name, "motion_pattern": robot.pattern.value,
+            "robot": robot.name, "workspace": kind, "motion_pattern": robot.pattern.value,
             "motion_pattern_inferred": robot.pattern_inferred,
             "volume": hull.volume, "volume_polyhedron": hull.volume_polyhedron, "surface": hull.surface,
             "center": hull.center.tolist(), "center_inside": hull.center_inside, "bounded": hull.bounded,
@@ -137,11 +150,20 @@ def run(args) -> dict:
             "message": hull.message, "notes": list(robot.notes),
         }
     position = check_position(robot, args.position)  # before any work: a bad position fails fast
-    model = build_model(robot, rotation)
+    model = build_workspace_model(kind, robot, rotation)
     if args.command == "contains":
-        return {"robot": robot.name, "position": position.tolist(), "inside": bool(model.contains(position)[0])}
-    result = signed_distance(model, position)
-    return {"robot": robot.name, "position": position.tolist(), "distance": _finite(result.distance),
+        out = {"robot": robot.name, "workspace": kind, "position": position.tolist()}
+        if kind == "feasible":
+            margin, inside = model.margins(position)
+            out.update(inside=bool(inside[0]), capacity_margin=float(margin[0]), capacity_margin_unit="N",
+                       capacity_margin_scaling=f"moments divided by rho = {model.moment_scale:.6g} m "
+                                               "(the largest platform-point radius)")
+        else:
+            out["inside"] = bool(model.contains(position)[0])
+        return out
+    result = signed_distance_of(model, position)
+    return {"robot": robot.name, "workspace": kind, "position": position.tolist(),
+            "distance": _finite(result.distance), "distance_upper": _finite(result.distance_upper),
             "inside": result.inside, "nearest": result.nearest.tolist(), "direction": result.direction.tolist(),
             "boundary_found": result.found, "model_valid": model.valid}
 

@@ -15,7 +15,8 @@ import numpy as np
 
 from ..core.errors import CdprError
 from ..core.hull import measure_planar, measure_spatial
-from ..core.model import DEFAULT_SUBDIVISIONS, build_model, hull_at
+from ..core.model import DEFAULT_SUBDIVISIONS
+from ..core.workspaces import build_workspace_model, hull_from_center
 from ..core.rotation import rpy_to_matrix
 from ..core.sphere import octahedron_sphere
 
@@ -29,14 +30,15 @@ def orientation_grid(roll_deg, pitch_deg, yaw_deg, steps: int) -> list[tuple[flo
     return [tuple(map(float, c)) for c in itertools.product(*axes)]
 
 
-def sweep(robot, orientations, subdivisions: int = DEFAULT_SUBDIVISIONS, progress: bool = True) -> dict:
+def sweep(robot, orientations, subdivisions: int = DEFAULT_SUBDIVISIONS, progress: bool = True,
+          workspace: str = "closure") -> dict:
     """Volume at each orientation and the volume of the intersection over all of them."""
     if robot.pattern.planar and any(abs(r) + abs(p) > 0 for r, p, _ in orientations):
         raise CdprError("a planar robot only turns about z: sweep the yaw only")
     rows = []
     models = []
     for i, rpy in enumerate(orientations):
-        model = build_model(robot, rpy_to_matrix(*rpy), subdivisions=subdivisions)
+        model = build_workspace_model(workspace, robot, rpy_to_matrix(*rpy), subdivisions=subdivisions)
         models.append(model)
         rows.append({"roll": rpy[0], "pitch": rpy[1], "yaw": rpy[2], "volume": model.hull.volume,
                      "volume_polyhedron": model.hull.volume_polyhedron, "center_inside": model.hull.center_inside})
@@ -47,7 +49,7 @@ def sweep(robot, orientations, subdivisions: int = DEFAULT_SUBDIVISIONS, progres
     if progress:
         print(file=sys.stderr)
     inter = intersection(models, subdivisions)
-    return {"robot": robot.name, "rows": rows, "intersection_volume": inter["volume"],
+    return {"robot": robot.name, "workspace": workspace, "rows": rows, "intersection_volume": inter["volume"],
             "intersection_center": inter["center"], "intersection_message": inter["message"]}
 
 
@@ -62,7 +64,7 @@ def intersection(models, subdivisions: int = DEFAULT_SUBDIVISIONS) -> dict:
         return {"volume": 0.0, "center": None,
                 "message": "no common centre inside every orientation's workspace: the intersection is empty "
                            "or too small to find"}
-    hulls = [hull_at(m, centre, subdivisions=subdivisions) for m in models]
+    hulls = [hull_from_center(m, centre, subdivisions) for m in models]
     radii = np.min(np.vstack([h.radii for h in hulls]), axis=0)
     first = hulls[0]
     if first.planar:
