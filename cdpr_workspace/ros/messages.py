@@ -22,4 +22,6 @@ def distance_message(answer: Answer, stamp_msg, frame_id: str, now: float, pose_
     out.pose_age = f.pose_age
     out.stale = f.stale
     out.model_generation = f.model_generation
+    out.workspace = f.workspace
+    out.distance_upper = f.distance_upper
     return out

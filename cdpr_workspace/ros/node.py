@@ -29,7 +29,7 @@ from visualization_msgs.msg import MarkerArray
 from ..core.errors import CdprError, PoseError
 from ..wire.markers import build_marker_array
 from .messages import distance_message
-from ..core.model import build_model
+from ..core.workspaces import KINDS, build_workspace_model, check_kind
 from ..runtime.resources import bundled_robot
 from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix
@@ -68,6 +68,10 @@ class WorkspaceNode(Node):
                                            P.PARAMETER_DOUBLE, 0.0, 0.5))
         self.declare_parameter("subdivisions", defaults.DEFAULT_SUBDIVISIONS,
                                _descriptor("octahedron subdivisions of the hull", P.PARAMETER_INTEGER, 0, 6, 1))
+        self.declare_parameter("workspace", "closure",
+                               _descriptor("'closure' (wrench closure) or 'feasible' (wrench feasibility: needs "
+                                           "`forces` in the robot file); changing it at run time swaps the model",
+                                           P.PARAMETER_STRING))
         self.declare_parameter("frame_id", defaults.FRAME_ID, _descriptor("frame of the anchors", P.PARAMETER_STRING))
         self.declare_parameter("center", [0.0],
                                _descriptor("hull centre [x, y(, z)] in metres; [0.0] (one value) = automatic",
@@ -93,7 +97,7 @@ class WorkspaceNode(Node):
         for note in robot.notes:
             self.get_logger().info(f"robot {robot.name}: {note}")
         self.tracker = WorkspaceTracker(robot, self._param("orientation_tolerance_rad"), self._param("subdivisions"),
-                                        self._center_param())
+                                        self._center_param(), workspace=check_kind(self._param("workspace")))
         self.tracker.recompute(np.eye(3))
         seconds = warm_up()
         self.get_logger().info(f"kernels warm ({seconds:.2f} s)")
@@ -139,6 +143,14 @@ class WorkspaceNode(Node):
                     self.get_logger().error(f"robot_file rejected, keeping {self.tracker.robot.name}: {exc}")
                     return SetParametersResult(successful=False, reason=str(exc))
                 self.get_logger().info(f"robot_file: now {robot.name} ({robot.pattern.value})")
+                self._hull_dirty = True
+            elif p.name == "workspace":
+                try:
+                    self.tracker.replace_workspace(p.value)
+                except CdprError as exc:
+                    self.get_logger().error(f"workspace rejected, keeping {self.tracker.workspace}: {exc}")
+                    return SetParametersResult(successful=False, reason=str(exc))
+                self.get_logger().info(f"workspace: now {p.value}")
                 self._hull_dirty = True
             elif p.name == "publish_mode" and p.value not in PUBLISH_MODES:
                 return SetParametersResult(successful=False, reason=f"publish_mode must be one of {PUBLISH_MODES}")
@@ -212,7 +224,8 @@ class WorkspaceNode(Node):
         if not force and now - self._last_hull_pub < 1.0 / self._param("hull_max_rate_hz"):
             return
         model = self.tracker.model
-        topology = (model.robot.name, model.robot.num_cables, model.hull.triangles.shape, model.hull.center_inside)
+        topology = (model.robot.name, model.robot.num_cables, model.hull.triangles.shape, model.hull.center_inside,
+                    self.tracker.workspace)
         data = build_marker_array(model, self._param("frame_id"), self._param("mesh_rgb"), self._param("mesh_alpha"),
                                   delete_all=topology != self._hull_topology)
         self.hull_pub.publish(data)  # pre-serialised CDR: 0.6 ms instead of about 100 ms with Point objects
@@ -230,7 +243,17 @@ class WorkspaceNode(Node):
             level = int(request.subdivisions) or int(self._param("subdivisions"))
             if level > 6:
                 raise CdprError(f"subdivisions {level} is above the maximum 6")
-            model = build_model(self.tracker.robot, rotation, center=self.tracker.center, subdivisions=level)
+            if request.workspace == request.WORKSPACE_NODE:
+                kind = self.tracker.workspace
+            else:
+                names = {code: name for name, code in KINDS.items()}
+                if request.workspace not in names:
+                    raise CdprError(f"workspace {request.workspace} is unknown; use WORKSPACE_NODE (255), "
+                                    "WORKSPACE_CLOSURE (0) or WORKSPACE_FEASIBLE (1)")
+                kind = names[request.workspace]
+            model = build_workspace_model(kind, self.tracker.robot, rotation, center=self.tracker.center,
+                                          subdivisions=level)
+            response.workspace = KINDS[kind]
         except CdprError as exc:
             response.success = False
             response.message = str(exc)

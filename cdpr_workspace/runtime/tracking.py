@@ -51,6 +51,7 @@ class Answer:
     result: DistanceResult
     model_valid: bool
     generation: int
+    workspace: str = "closure"  # the kind of workspace that answered
 
 
 @dataclass
@@ -114,7 +115,7 @@ class WorkspaceTracker:
             self.recompute(pose.rotation)
         assert self.model is not None
         result = signed_distance_of(self.model, pose.position)
-        return Answer(pose.stamp, result, self.model.valid and result.found, self.generation)
+        return Answer(pose.stamp, result, self.model.valid and result.found, self.generation, self.workspace)
 
     def replace_robot(self, robot: Robot) -> None:
         """Swap in a new robot atomically: the model is rebuilt before anything changes."""

@@ -6,10 +6,12 @@ one, so both publish the same values.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
+from ..core.workspaces import KINDS
 from ..runtime.tracking import Answer
 
 
@@ -24,6 +26,8 @@ class DistanceFields(NamedTuple):
     stale: bool
     pose_age: float
     model_generation: int
+    workspace: int = 0                # WORKSPACE_CLOSURE = 0, WORKSPACE_FEASIBLE = 1
+    distance_upper: float = math.nan  # distance <= true signed distance <= distance_upper
 
 
 def _xyz(vector: np.ndarray) -> tuple[float, float, float]:
@@ -38,4 +42,5 @@ def distance_fields(answer: Answer, now: float, pose_timeout: float) -> Distance
     age = float(now - answer.stamp)
     return DistanceFields(float(r.distance), bool(r.inside), _xyz(r.nearest), _xyz(r.direction),
                           bool(answer.model_valid), bool(age > pose_timeout), age,
-                          int(answer.generation) & 0xFFFFFFFF)
+                          int(answer.generation) & 0xFFFFFFFF, KINDS[answer.workspace],
+                          float(r.distance_upper))

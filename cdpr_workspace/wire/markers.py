@@ -56,13 +56,15 @@ def marker_specs(model, rgb, alpha: float, delete_all: bool) -> list[MarkerSpec]
     if delete_all:
         out.append(MarkerSpec("", 0, CUBE, DELETEALL, (1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), none, no_colors))
     hull, robot = model.hull, model.robot
+    kind = getattr(model, "kind", "closure")
+    hull_ns = "workspace_hull" if kind == "closure" else f"workspace_hull_{kind}"  # says which kind
     if hull.center_inside:
         pts = _xyz(triangle_corners(hull).reshape(-1, 3))
         colors = np.tile(np.array([rgb[0], rgb[1], rgb[2], alpha], dtype=np.float32), (len(pts), 1))
-        out.append(MarkerSpec("workspace_hull", 0, TRIANGLE_LIST, ADD, (1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), pts,
+        out.append(MarkerSpec(hull_ns, 0, TRIANGLE_LIST, ADD, (1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), pts,
                               colors))
     else:
-        out.append(MarkerSpec("workspace_hull", 0, TRIANGLE_LIST, DELETE, (1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), none,
+        out.append(MarkerSpec(hull_ns, 0, TRIANGLE_LIST, DELETE, (1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), none,
                               no_colors))
     size = 0.02 * robot.frame_scale
     out.append(MarkerSpec("anchors", 0, SPHERE_LIST, ADD, (size, size, size), (0.9, 0.3, 0.1, 1.0),

@@ -44,7 +44,8 @@ def _distance_message(store, fields, stamp, frame_id: str):
                             nearest=t["geometry_msgs/msg/Point"](*fields.nearest),
                             direction=t["geometry_msgs/msg/Vector3"](*fields.direction),
                             model_valid=fields.model_valid, stale=fields.stale, pose_age=fields.pose_age,
-                            model_generation=fields.model_generation)
+                            model_generation=fields.model_generation, workspace=fields.workspace,
+                            distance_upper=fields.distance_upper)
 
 
 def replay(bag, robot_file, out, topic=defaults.POSE_TOPIC, frame_id=defaults.FRAME_ID,

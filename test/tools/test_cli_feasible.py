@@ -1,0 +1,44 @@
+"""`cdpr-workspace --workspace feasible`: volume, contains (capacity margin), distance, errors."""
+
+import json
+
+import numpy as np
+
+from cdpr_workspace.tools.cli import main
+
+from feasible_references import lp_feasible
+from references import CONFIG
+from cdpr_workspace.core.robot import load_robot
+
+
+def _json(capsys, *argv):
+    assert main(list(argv) + ["--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_contains_gives_the_margin_with_its_unit(capsys):
+    robot = load_robot(CONFIG / "suspended8.yaml")
+    for p in ([0.0, 0.0, 3.0], [6.0, 4.5, 5.5], [0.0, 0.0, 5.9]):
+        out = _json(capsys, "contains", "--robot", str(CONFIG / "suspended8.yaml"), "--workspace", "feasible",
+                    "--position", *map(str, p))
+        assert out["workspace"] == "feasible" and out["capacity_margin_unit"] == "N"
+        assert "rho" in out["capacity_margin_scaling"]
+        assert out["inside"] == lp_feasible(robot, np.eye(3), np.array([p]))[0]
+        assert (out["capacity_margin"] > 0) == out["inside"] or not 0 < p[2] < 5.875
+
+
+def test_volume_and_distance_name_the_kind(capsys):
+    out = _json(capsys, "volume", "--robot", str(CONFIG / "ipanema1_wirex8.yaml"), "--workspace", "feasible",
+                "--center", "0", "0", "1", "--subdivisions", "2")
+    assert out["workspace"] == "feasible" and out["center_inside"] and out["volume"] > 5.7314
+    closure = _json(capsys, "volume", "--robot", str(CONFIG / "ipanema1_wirex8.yaml"), "--subdivisions", "2")
+    assert closure["workspace"] == "closure"
+    out = _json(capsys, "distance", "--robot", str(CONFIG / "spatial8.yaml"), "--workspace", "feasible",
+                "--position", "2", "1.5", "1.25")
+    assert out["workspace"] == "feasible" and out["inside"] and 0 < out["distance"] <= out["distance_upper"]
+
+
+def test_feasible_without_forces_is_a_clear_error(capsys):
+    assert main(["volume", "--robot", str(CONFIG / "ipanema1.yaml"), "--workspace", "feasible"]) == 2
+    err = capsys.readouterr().err
+    assert "no `forces`" in err and "add `forces" in err
