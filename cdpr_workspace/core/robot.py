@@ -333,7 +333,25 @@ def make_robot(name: str, anchors, platform, pattern: MotionPattern | None = Non
     _check_rank(robot, inferred)
     if pattern is MotionPattern.R2T3 and feasibility is not None:
         _check_line_load(robot)
+    if pattern in (MotionPattern.T2, MotionPattern.T3) and feasibility is not None:
+        _check_point_load(robot)
     return robot
+
+
+def _check_point_load(robot: Robot) -> None:
+    """2T/3T: all cables meet at one platform point, so the required wrenches must exert no moment about it."""
+    feas = robot.feasibility
+    point = robot.platform[0]
+    tol = GEOMETRY_TOL * robot.frame_scale * 1e3
+    if np.any(feas.wrench_moment != 0.0):
+        raise RobotFileError(f"{robot.pattern.value} robot: `wrench_set.moment` must be zero: cables meeting at one "
+                             "point exert no moment; remove it (or use a pattern with rotations)")
+    if feas.mass > 0.0 and np.any(feas.gravity != 0.0) and np.linalg.norm(feas.center_of_mass - point) > tol:
+        raise RobotFileError(f"{robot.pattern.value} robot: `platform.center_of_mass` must be the cables' common "
+                             f"platform point {point.tolist()}, else gravity turns the platform; move it there")
+    if np.any(feas.wrench_force != 0.0) and np.linalg.norm(point) > tol:
+        raise RobotFileError(f"{robot.pattern.value} robot: `wrench_set.force` acts at the platform origin, which is "
+                             "not the cables' common point; put the platform points at the origin")
 
 
 def _check_line_load(robot: Robot) -> None:

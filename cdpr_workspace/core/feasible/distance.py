@@ -27,11 +27,15 @@ from .margin import ball_radius, box_margin, capacity_margin, new_scratch
 from .rays import ROOT_TOL
 
 #: Normal refinements of the boundary point.
-REFINEMENTS = 4
+REFINEMENTS = 8
 #: Finite-difference step of the margin's gradient (m).
 GRADIENT_STEP = 1e-6
 #: Hull vertices nearest the query whose directions are searched.
 NEAREST_SEEDS = 4
+#: Ring search around the best direction at edges and corners: start and end angle (rad), polls per ring.
+PATTERN_START = 0.05
+PATTERN_END = 2e-4
+PATTERN_POLLS = 8
 #: Growth of the bracket search along a direction.
 GROWTH = 1.6
 
@@ -135,6 +139,53 @@ def _nearest_seeds(seeds, position, count, dirs, out):
 
 
 @njit(cache=True)
+def _pattern_search(t, position, value, normal, best, rate, scratch, probe, trial, out):
+    """Directions around the best one, on a shrinking ring, while they lead to nearer boundary points.
+
+    Only when the boundary normal at the best point does not point back at the query (an edge
+    or corner, where the normal iteration stalls).  Returns the best distance; updates out.
+    """
+    dot = 0.0
+    for j in range(3):
+        dot += normal[j] * out[1, j]
+    if dot > 1.0 - 1e-8:
+        return best
+    e1 = np.zeros(3)
+    e1[0 if abs(out[1, 0]) < 0.9 else 1] = 1.0
+    step = PATTERN_START
+    while step > PATTERN_END:
+        improved = False
+        proj = e1[0] * out[1, 0] + e1[1] * out[1, 1] + e1[2] * out[1, 2]
+        for j in range(3):
+            e1[j] -= proj * out[1, j]
+        n1 = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+        for j in range(3):
+            e1[j] /= n1
+        e2 = np.array([out[1, 1] * e1[2] - out[1, 2] * e1[1], out[1, 2] * e1[0] - out[1, 0] * e1[2],
+                       out[1, 0] * e1[1] - out[1, 1] * e1[0]])
+        for m in range(PATTERN_POLLS):
+            ang = 2.0 * math.pi * m / PATTERN_POLLS
+            norm = 0.0
+            for j in range(3):
+                trial[j] = out[1, j] + step * (math.cos(ang) * e1[j] + math.sin(ang) * e2[j])
+                norm += trial[j] * trial[j]
+            norm = math.sqrt(norm)
+            for j in range(3):
+                trial[j] /= norm
+            s = _crossing(t, position, value, trial, best * 0.999, best, rate, scratch, probe)
+            if s < best:
+                best = s
+                for j in range(3):
+                    out[0, j] = position[j] + s * trial[j]
+                    out[1, j] = trial[j]
+                improved = True
+                break
+        if not improved:
+            step *= 0.5
+    return best
+
+
+@njit(cache=True)
 def distance_kernel(t, position, seeds, reach, out):
     """(lower, upper, inside, found) signed distances (m) at `position`; out[0] nearest point, out[1] direction.
 
@@ -213,6 +264,8 @@ def distance_kernel(t, position, seeds, reach, out):
         # the boundary normal at the best point: at the nearest point it points back at the query
         q = out[0].copy()
         norm = _gradient(t, q, _level(t, q, rate, scratch), rate, scratch, probe, grad)
+    if best < np.inf and d == 3 and norm > 0.0:
+        best = _pattern_search(t, position, value, sign * grad / norm, best, rate, scratch, probe, e, out)
     if best == np.inf:
         out[0, :] = position
         return (certified if inside else -np.inf), (np.inf if inside else -certified), inside, False

@@ -198,7 +198,7 @@ def margin_of_columns(t, cols, scratch):
     """Capacity margin (N) of the unit wrenches `cols` (n x m) against the required set.
 
     The facet normal of subset J is c = B^-T e with e orthogonal to the columns of C over J:
-    e vanishes on the basis coordinates of J's basis cables, so it lives on the 1 + |J \ B|
+    e vanishes on the basis coordinates of J's basis cables, so it lives on the 1 + |J - B|
     others and is a null vector of a tiny system; then c.a_i = e.C_i and |c|^2 = e.G e.
     0 when A^T has rank < n (a flat available set has no interior).
     """

@@ -1,0 +1,92 @@
+"""Feasible signed distance against ray marching with the (LP-checked) membership, from the query point."""
+
+import numpy as np
+import pytest
+
+from cdpr_workspace.core.feasible.distance import feasible_distance
+from cdpr_workspace.core.feasible.model import build_feasible_model, search_box
+from cdpr_workspace.core.robot import load_robot
+
+from feasible_references import lp_feasible
+from references import CONFIG
+
+
+def _sphere(count, dim, seed):
+    d = np.random.default_rng(seed).normal(size=(count, dim))
+    return d / np.linalg.norm(d, axis=1)[:, None]
+
+
+def _crossings(model, p, dirs, reach, steps=160):
+    """First change of membership along each direction (inf where none), marched then bisected to 1e-7 m."""
+    s = np.linspace(0.0, reach, steps + 1)[1:]
+    start = model.contains(p[None])[0]
+    pts = p[None, None, :] + s[None, :, None] * dirs[:, None, :]
+    inside = model.contains(pts.reshape(-1, p.size)).reshape(len(dirs), steps)
+    changed = inside != start
+    first = np.where(changed.any(axis=1), changed.argmax(axis=1), -1)
+    out = np.full(len(dirs), np.inf)
+    for k in np.flatnonzero(first >= 0):
+        lo, hi = (s[first[k] - 1] if first[k] > 0 else 0.0), s[first[k]]
+        while hi - lo > 1e-7:
+            mid = 0.5 * (lo + hi)
+            if model.contains((p + mid * dirs[k])[None])[0] == start:
+                lo = mid
+            else:
+                hi = mid
+        out[k] = hi
+    return out
+
+
+def _reference(model, p, reach):
+    """Distance from p to the membership boundary: dense directions, then a local refinement of the best."""
+    dirs = _sphere(1500, p.size, 1) if p.size == 3 else np.column_stack(
+        [np.cos(np.linspace(0, 2 * np.pi, 720, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, 720, endpoint=False))])
+    hits = _crossings(model, p, dirs, reach)
+    best = np.argsort(hits)[:3]
+    ref = hits[best[0]]
+    for k in best:
+        if not np.isfinite(hits[k]):
+            continue
+        local = dirs[k] + 0.06 * _sphere(300, p.size, 2 + int(k))
+        local /= np.linalg.norm(local, axis=1)[:, None]
+        ref = min(ref, np.min(_crossings(model, p, local, min(reach, 1.5 * hits[k]), steps=60)))
+    return ref
+
+
+@pytest.mark.parametrize("name, count", [("spatial8.yaml", 10), ("planar4.yaml", 10)])
+def test_distance_bounds_the_truth_and_its_upper_bound_is_within_a_millimetre(name, count):
+    robot = load_robot(CONFIG / name)
+    model = build_feasible_model(robot, subdivisions=3)
+    lo, hi = search_box(robot)
+    pts = np.random.default_rng(4).uniform(lo, hi, size=(count, robot.dim))
+    inside_lp = lp_feasible(robot, np.eye(3), pts)
+    reach = float(np.max(hi - lo))
+    for p, lp in zip(pts, inside_lp):
+        res = feasible_distance(model, p)
+        assert res.inside == lp and res.found
+        ref = _reference(model, p, reach)  # an upper bound of the unsigned distance, from sampled directions
+        assert res.distance <= res.distance_upper
+        if res.inside:
+            assert res.distance <= ref + 1e-6, (p, res, ref)       # never larger than the truth
+            assert abs(res.distance_upper - ref) <= 1e-3, (p, res, ref)
+        else:
+            assert abs(-res.distance - ref) <= 1e-3, (p, res, ref)
+        # `nearest` is a boundary point (the LP changes its answer across it), so |distance| outside and
+        # distance_upper inside are at least the true distance: the signed distance is never overstated
+        q = res.nearest
+        step = 1e-5 * res.direction
+        assert lp_feasible(robot, np.eye(3), np.array([q - step, q + step])).tolist() == [res.inside, not res.inside]
+
+
+def test_empty_workspace_is_reported_not_zero():
+    """A platform far too heavy for the cables: no feasible position, said so, never a made-up number."""
+    import yaml
+
+    from cdpr_workspace.core.robot import robot_from_dict
+
+    data = yaml.safe_load((CONFIG / "spatial8.yaml").read_text())
+    data["platform"] = {"mass": 1e5}
+    model = build_feasible_model(robot_from_dict(data), subdivisions=1)
+    assert not model.valid and "empty" in model.hull.message and model.hull.volume == 0.0
+    res = feasible_distance(model, np.array([2.0, 1.5, 1.25]))
+    assert not res.inside and not res.found and res.distance == -np.inf
