@@ -201,6 +201,46 @@ def machine() -> dict:
             "numba": numba.__version__, "platform": platform.platform()}
 
 
+def feasible_cases(quick: bool) -> dict:
+    """The wrench-feasible workspace (issue 13): membership, hull, distance, recompute; spatial8 (8 cables)."""
+    from cdpr_workspace.core.feasible.distance import feasible_distance
+    from cdpr_workspace.core.feasible.margin import margins_at
+    from cdpr_workspace.core.feasible.model import build_feasible_model
+    from cdpr_workspace.core.rotation import rpy_to_matrix
+
+    rep = 5 if quick else 20
+    res: dict = {}
+    robot = load_robot(CONFIG / "spatial8.yaml")  # gravity only: 10 kg, forces 10 N to 1000 N
+    model = build_feasible_model(robot)
+    rng = np.random.default_rng(0)
+    pts = np.ascontiguousarray(rng.uniform(robot.anchors.min(axis=0), robot.anchors.max(axis=0), size=(20000, 3)))
+    margins, inside = np.empty(len(pts)), np.empty(len(pts), dtype=np.bool_)
+    res["wfw_point_us_m8"] = med(timed(lambda: margins_at(model.tables, pts, margins, inside), rep)) / len(pts) * 1e6
+    one = pts[:1]
+    res["wfw_point_call_us_m8"] = med(timed(lambda: model.contains(one), rep * 100)) * 1e6
+    center = model.hull.center
+    res["wfw_hull_ms_m8_k4"] = med(timed(lambda: build_feasible_model(robot, center=center, subdivisions=4),
+                                         rep)) * 1e3
+    hull = model.hull
+    qs = [hull.center + rng.uniform(0.1, 1.3) * (v - hull.center)
+          for v in hull.vertices[rng.integers(len(hull.vertices), size=200 if quick else 1000)]]
+    times = []
+    for q in qs:
+        t = time.perf_counter()
+        feasible_distance(model, q)
+        times.append(time.perf_counter() - t)
+    res["wfw_distance_us_p50"] = float(np.percentile(times, 50) * 1e6)
+    res["wfw_distance_us_p99"] = float(np.percentile(times, 99) * 1e6)
+    rots = [rpy_to_matrix(0.0, 0.0, 0.001 * k) for k in range(20)]
+    it = iter(range(10 ** 9))
+    res["wfw_recompute_ms"] = med(timed(lambda: build_feasible_model(robot, rots[next(it) % 20]), rep)) * 1e3
+    wirex = load_robot(CONFIG / "ipanema1_wirex8.yaml")
+    res["wfw_volume_ipanema1_wirex8_k3"] = build_feasible_model(wirex, center=(0.0, 0.0, 1.0),
+                                                                subdivisions=3).hull.volume
+    res["wfw_volume_wirex_sufficient_k3"] = 5.7314  # WireX's figure for the same design (issue 13)
+    return res
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", help="write the results as one JSON object to this file")
@@ -210,6 +250,7 @@ def main() -> int:
     warm_up()
     res = {"machine": machine()}
     res.update(core_cases(args.quick))
+    res.update(feasible_cases(args.quick))
     if not args.no_node:
         res.update(node_cases(3.0 if args.quick else 12.0))
     from load import report
