@@ -36,6 +36,9 @@ NEAREST_SEEDS = 4
 PATTERN_START = 0.05
 PATTERN_END = 2e-4
 PATTERN_POLLS = 8
+#: A direction is first probed at this fraction of the best distance so far (its bracket then needs
+#: one or two growth steps, or none when the boundary is nearer).
+GUESS = 0.6
 #: Growth of the bracket search along a direction.
 GROWTH = 1.6
 
@@ -251,7 +254,8 @@ def distance_kernel(t, position, seeds, reach, out):
             for j in range(d):
                 e[j] = sign * grad[j] / norm
         limit = min(best, reach)
-        s = _crossing(t, position, value, e, min(abs(value), limit), limit, rate, scratch, probe)
+        s = _crossing(t, position, value, e, GUESS * limit if limit < np.inf else abs(value), limit, rate, scratch,
+                      probe)
         if s < best:
             best = s
             for j in range(d):
