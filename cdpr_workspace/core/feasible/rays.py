@@ -149,15 +149,35 @@ def _solved(t, origin, e, a, m_a, b, m_b, resolution, point, direction, scratch,
                     m_lo *= 0.5
                 side = -1
         earlier = False
+        known = False
+        m_front = 0.0
         while front < lo and evaluations < MAX_EVALUATIONS:
-            m_front = _margin_along(t, origin, e, front, point, scratch)
-            evaluations += 1
+            if not known:
+                m_front = _margin_along(t, origin, e, front, point, scratch)
+                evaluations += 1
+            known = False
             if m_front <= 0.0:
                 earlier = True
                 break
-            r = _step_from(t, origin, e, front, m_front, 1.0, point, direction, scratch[1])
             last, m_last = front, m_front
-            front += max(r, THIN, resolution * front)
+            r = _step_from(t, origin, e, front, m_front, 1.0, point, direction, scratch[1])
+            reach = front + max(r, THIN, resolution * front)
+            if reach >= lo:
+                break
+            target = min(front + LEAP * r, lo)  # a leap, kept when certified back to the front
+            if target > reach:
+                m_t = _margin_along(t, origin, e, target, point, scratch)
+                evaluations += 1
+                if m_t <= 0.0:
+                    front, m_front = target, m_t
+                    earlier = True
+                    break
+                back = _step_from(t, origin, e, target, m_t, -1.0, point, direction, scratch[1])
+                if target - back <= reach:
+                    front, m_front = target, m_t
+                    known = True
+                    continue
+            front = reach
         if not earlier:
             counts[0] += evaluations
             return 0.5 * (lo + hi)
