@@ -92,6 +92,13 @@ def first_exit(t, origin, e, m0, limit, hint, resolution, scratch, point, direct
         r = _step_from(t, origin, e, front, m_front, 1.0, point, direction, scratch[1])
         reach = front + max(r, THIN, resolution * front)  # a thinner region may be stepped over
         if reach >= limit:
+            if front + r < limit:  # the floor, not the certificate, reached the limit: look there
+                end = limit - ROOT_TOL
+                m_end = _margin_along(t, origin, e, end, point, scratch)
+                evaluations += 1
+                if m_end <= 0.0:
+                    return _solved(t, origin, e, front, m_front, end, m_end, resolution, point, direction, scratch,
+                                   counts, evaluations)
             counts[0] += evaluations
             return limit
         if evaluations >= MAX_EVALUATIONS:
