@@ -37,7 +37,7 @@ def test_distance_and_contains_planar_and_spatial():
     assert out["inside"] and out["distance"] > 0 and len(out["nearest"]) == 2
     out = json.loads(run("contains", "--robot", str(CONFIG / "spatial8.yaml"), "--position", "9", "9", "9",
                          "--quaternion", "0", "0", "0", "2", "--json").stdout)
-    assert out == {"robot": "spatial8", "position": [9.0, 9.0, 9.0], "inside": False}
+    assert out == {"robot": "spatial8", "workspace": "closure", "position": [9.0, 9.0, 9.0], "inside": False}
 
 
 @pytest.mark.parametrize("args, text", [

@@ -33,7 +33,7 @@ GRADIENT_STEP = 1e-6
 #: Hull vertices nearest the query whose directions are searched.
 NEAREST_SEEDS = 4
 #: Ring search around the best direction at edges and corners: start and end angle (rad), polls per ring.
-PATTERN_START = 0.05
+PATTERN_START = 0.1
 PATTERN_END = 2e-4
 PATTERN_POLLS = 8
 #: A direction is first probed at this fraction of the best distance so far (its bracket then needs
