@@ -42,3 +42,16 @@ def test_feasible_without_forces_is_a_clear_error(capsys):
     assert main(["volume", "--robot", str(CONFIG / "ipanema1.yaml"), "--workspace", "feasible"]) == 2
     err = capsys.readouterr().err
     assert "no `forces`" in err and "add `forces" in err
+
+
+def test_export_sweep_and_render_take_the_kind(capsys, tmp_path):
+    out = _json(capsys, "export", "--robot", str(CONFIG / "spatial8.yaml"), "--workspace", "feasible", "--format",
+                "stl", "--subdivisions", "1", "--out", str(tmp_path / "hull.stl"))
+    assert out["workspace"] == "feasible" and (tmp_path / "hull.stl").stat().st_size > 0
+    out = _json(capsys, "sweep", "--robot", str(CONFIG / "spatial8.yaml"), "--workspace", "feasible", "--yaw-deg",
+                "0", "10", "--steps", "2", "--subdivisions", "1")
+    assert out["workspace"] == "feasible" and len(out["rows"]) == 2
+    assert 0 < out["intersection_volume"] <= min(r["volume"] for r in out["rows"]) + 1e-9
+    out = _json(capsys, "render", "--robot", str(CONFIG / "planar4.yaml"), "--workspace", "feasible", "--out",
+                str(tmp_path / "f.png"))
+    assert out["workspace"] == "feasible" and 0 < out["volumes"][0] <= 6.0  # clipped to the 3 m x 2 m frame
