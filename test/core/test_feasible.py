@@ -67,8 +67,8 @@ def test_membership_agrees_with_the_lp(case):
     assert len(wrong) <= 2
 
 
-def test_margin_sign_and_size_follow_the_lp_force_margin():
-    """The capacity margin (wrench space) and the LP's force margin vanish together."""
+def test_margin_sign_follows_the_lp_force_margin():
+    """The capacity margin (wrench space) and the LP's force margin have the same sign along a ray."""
     robot, rotation = CASES["spatial8_turned_loaded"]()
     model = build_feasible_model(robot, rotation, subdivisions=1)
     c = model.hull.center

@@ -37,11 +37,6 @@ class WrenchTables(NamedTuple):
     upper: np.ndarray       # (d,) (+inf without one)
 
 
-def wrench_rows(pattern: MotionPattern) -> int:
-    """n: rows of the wrench (force and moment components the cables balance)."""
-    return pattern.dof
-
-
 def required_wrench(robot: Robot, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(centre (6,), generators (6, q)) of the required wrench set W, full spatial form, in N and N m.
 
