@@ -10,6 +10,8 @@ cdpr_workspace_node:
     center: [0.0]
     # Octahedron subdivisions of the hull. Range [0, 6].
     subdivisions: 4
+    # Kind of workspace: 'closure' (wrench closure) or 'feasible' (wrench feasibility: cable force limits, weight and wrench set; needs `forces` in the robot file). One of closure, feasible.
+    workspace: "closure"
     # Frame of the anchors and of every output; poses in another frame are dropped.
     frame_id: "world"
     # Hull mesh colour, three values in [0, 1].

@@ -37,7 +37,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from visualization_msgs.msg import MarkerArray
 
 from ..core.errors import CdprError, PoseError, RobotFileError
-from ..core.model import build_model
+from ..core.workspaces import KINDS, build_workspace_model, check_kind
 from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix
 from ..core.volume_full import full_volume, star_fraction
@@ -85,7 +85,7 @@ class WorkspaceLogic:
         self.counters = diagnostics.Counters()
         self.distance_pub = self.hull_pub = self.diagnostics_pub = self.pose_sub = self.volume_srv = None
         self._own_timers: dict[str, object] = {}
-        self._pending = None  # (robot, model, center, subdivisions) checked by the on-set callback
+        self._pending = None  # (robot, model, center, subdivisions, kind) checked by the on-set callback
         self._warn_times: dict[str, float] = {}
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -100,7 +100,7 @@ class WorkspaceLogic:
             self.get_logger().info(f"robot {robot.name}: {note}")
         tracker = WorkspaceTracker(robot, self.p["orientation_tolerance_rad"], self.p["subdivisions"],
                                    parameters.center_value(self.p["center"]), frame_id=self.p["frame_id"],
-                                   jump_back_s=self.p["jump_back_s"])
+                                   jump_back_s=self.p["jump_back_s"], workspace=check_kind(self.p["workspace"]))
         tracker.recompute(np.eye(3))
         seconds = warm_up()
         self.get_logger().info(f"kernels warm ({seconds:.2f} s)")
@@ -191,10 +191,12 @@ class WorkspaceLogic:
                 robot = load_robot(robot_path(changes["robot_file"])) if "robot_file" in changes else self.tracker.robot
                 center = parameters.center_value(changes.get("center", self.p["center"]))
                 level = int(changes.get("subdivisions", self.p["subdivisions"]))
-                model = build_model(robot, self.tracker.model.rotation, center=center, subdivisions=level)
+                kind = check_kind(changes.get("workspace", self.p["workspace"]))
+                model = build_workspace_model(kind, robot, self.tracker.model.rotation, center=center,
+                                              subdivisions=level)
                 if "center" in changes and center is not None and not model.hull.center_inside:
                     raise CdprError(f"center {list(center)} refused: {model.hull.message}")
-                self._pending = (robot, model, center, level)
+                self._pending = (robot, model, center, level, kind)
             except CdprError as exc:
                 reason = str(exc)
         if reason is not None:
@@ -211,9 +213,9 @@ class WorkspaceLogic:
             return  # not configured: configure reads the values
         effects = parameters.effects(names)
         if self._pending is not None:
-            robot, model, center, level = self._pending
+            robot, model, center, level, kind = self._pending
             self._pending = None
-            tracker.replace(robot, model, center, level)
+            tracker.replace(robot, model, center, level, kind)
             if self.background is not None:
                 self.background.invalidate()
             self._on_new_model(float("nan"))
@@ -313,7 +315,8 @@ class WorkspaceLogic:
             return
         if self._hull_dirty or self._hull_data is None:
             model = self.tracker.model
-            topology = (model.robot.name, model.robot.num_cables, model.hull.triangles.shape,
+            topology = (model.robot.name, model.robot.num_cables, getattr(model, "kind", "closure"),
+                        model.hull.triangles.shape,
                         model.hull.center_inside)
             self._hull_data = build_marker_array(model, self.p["frame_id"], self.p["mesh_rgb"], self.p["mesh_alpha"],
                                                  delete_all=topology != self._hull_topology)
@@ -334,13 +337,16 @@ class WorkspaceLogic:
 
     def _on_volume(self, request, response):
         kinds = GetWorkspaceVolume.Request
-        if request.workspace not in (kinds.WORKSPACE_NODE, kinds.WORKSPACE_CLOSURE):
-            response.success = False
-            response.workspace = request.workspace
-            response.message = (f"workspace {request.workspace}: only the wrench-closure volume "
-                                f"(WORKSPACE_CLOSURE = {kinds.WORKSPACE_CLOSURE}) is measured by this node")
-            return response
+        names = {code: name for name, code in KINDS.items()}
         try:
+            if request.workspace == kinds.WORKSPACE_NODE:
+                kind = self.tracker.workspace
+            elif request.workspace in names:
+                kind = names[request.workspace]
+            else:
+                raise CdprError(f"workspace {request.workspace} is unknown; use WORKSPACE_NODE "
+                                f"({kinds.WORKSPACE_NODE}), WORKSPACE_CLOSURE ({kinds.WORKSPACE_CLOSURE}) or "
+                                f"WORKSPACE_FEASIBLE ({kinds.WORKSPACE_FEASIBLE})")
             if request.use_current_orientation:
                 rotation = self.tracker.model.rotation
             else:
@@ -349,19 +355,25 @@ class WorkspaceLogic:
             level = int(request.subdivisions) or int(self.p["subdivisions"])
             if level > 6:
                 raise CdprError(f"subdivisions {level} is above the maximum 6")
-            model = build_model(self.tracker.robot, rotation, center=self.tracker.center, subdivisions=level)
+            model = build_workspace_model(kind, self.tracker.robot, rotation, center=self.tracker.center,
+                                          subdivisions=level)
         except CdprError as exc:
             response.success = False
+            response.workspace = request.workspace
             response.message = str(exc)
             return response
         hull = model.hull
-        full = full_volume(model)
         response.success = True
-        response.workspace = kinds.WORKSPACE_CLOSURE
-        response.message = hull.message if full.converged else f"{hull.message}; {full.message}"
+        response.workspace = KINDS[kind]
+        if kind == "closure":
+            full = full_volume(model)
+            response.message = hull.message if full.converged else f"{hull.message}; {full.message}"
+            response.volume_full = float(full.volume)
+            response.star_fraction = star_fraction(hull.volume, full)
+        else:  # not measured for this kind: NaN, and the message says so
+            response.message = f"{hull.message}; volume_full is measured for the closure kind only"
+            response.volume_full = response.star_fraction = math.nan
         response.volume = float(hull.volume)
-        response.volume_full = float(full.volume)
-        response.star_fraction = star_fraction(hull.volume, full)
         response.volume_polyhedron = float(hull.volume_polyhedron)
         response.surface = float(hull.surface)
         c = np.zeros(3)

@@ -18,18 +18,20 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import ParameterException
 
 from ..core.errors import CdprError
+from ..core.workspaces import KINDS
 from ..runtime import defaults
 
 PUBLISH_MODES = ("timer", "on_pose")
 EXECUTORS = ("single_threaded", "events")
 RECOMPUTE_MODES = ("thread", "process", "inline")
+WORKSPACE_KINDS = tuple(KINDS)
 
 
 class Effect(enum.Enum):
     """What the node does when a parameter changes."""
 
     NONE = "read when used"
-    MODEL = "rebuild the model (robot, centre or subdivisions), republish the hull"
+    MODEL = "rebuild the model (robot, centre, subdivisions or workspace kind), republish the hull"
     HULL = "republish the hull (colours, frame)"
     TIMERS = "recreate the timers"
     TRACKER = "update the tracker's settings"
@@ -76,6 +78,9 @@ PARAMETERS: tuple[Spec, ...] = (
          "time swaps the robot", Effect.MODEL),
     Spec("center", [0.0], "hull centre [x, y(, z)] in metres; [0.0] (one value) = automatic", Effect.MODEL),
     Spec("subdivisions", defaults.DEFAULT_SUBDIVISIONS, "octahedron subdivisions of the hull", Effect.MODEL, 0, 6),
+    Spec("workspace", "closure", "kind of workspace: 'closure' (wrench closure) or 'feasible' (wrench feasibility: "
+         "cable force limits, weight and wrench set; needs `forces` in the robot file)", Effect.MODEL,
+         choices=WORKSPACE_KINDS),
     Spec("frame_id", defaults.FRAME_ID, "frame of the anchors and of every output; poses in another frame are "
          "dropped", Effect.HULL),
     Spec("mesh_rgb", list(defaults.MESH_RGB), "hull mesh colour, three values in [0, 1]", Effect.HULL),

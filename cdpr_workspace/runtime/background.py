@@ -18,7 +18,8 @@ from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 
-from ..core.model import WorkspaceModel, build_model
+from ..core.model import WorkspaceModel
+from ..core.workspaces import build_workspace_model
 from .tracking import WorkspaceTracker
 from .warmup import warm_up
 
@@ -26,9 +27,9 @@ WORKERS = ("thread", "process")
 
 
 def build_timed(args: dict) -> tuple[WorkspaceModel, float]:
-    """build_model(**args) and the seconds it took (run in the worker)."""
+    """build_workspace_model(**args) and the seconds it took (run in the worker)."""
     start = time.perf_counter()
-    model = build_model(**args)
+    model = build_workspace_model(**args)
     return model, time.perf_counter() - start
 
 

@@ -11,12 +11,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.distance import DistanceResult, signed_distance
+from ..core.distance import DistanceResult
 from ..core.errors import PoseError
 from ..core.frozen import freeze_fields
-from ..core.model import WorkspaceModel, build_model
+from ..core.model import WorkspaceModel
 from ..core.robot import Robot
 from ..core.rotation import quaternion_to_matrix, rotation_angle_between
+from ..core.workspaces import build_workspace_model, check_kind, signed_distance_of
 from . import defaults
 
 
@@ -57,6 +58,7 @@ class Answer:
     generation: int
     #: the model was built for another orientation (a newer one is being built): not the truth for this pose
     model_behind: bool = False
+    workspace: str = "closure"  # the kind of workspace that answered
 
 
 @dataclass
@@ -77,6 +79,7 @@ class WorkspaceTracker:
     last_now: float = -math.inf
     rejects: RejectCounts = field(default_factory=RejectCounts)
     recomputations: int = 0
+    workspace: str = "closure"  # kind of workspace: "closure" or "feasible" (see core.workspaces)
     guard_resets: int = 0
     #: the RejectCounts field of the last rejected pose
     last_reject: str = ""
@@ -139,12 +142,12 @@ class WorkspaceTracker:
     def build_args(self, rotation: np.ndarray) -> dict:
         """The arguments of build_model for the current robot and settings at `rotation` (picklable: a worker
         process builds from them too)."""
-        return {"robot": self.robot, "rotation": np.array(rotation, dtype=float), "center": self.center,
-                "subdivisions": self.subdivisions}
+        return {"kind": self.workspace, "robot": self.robot, "rotation": np.array(rotation, dtype=float),
+                "center": self.center, "subdivisions": self.subdivisions}
 
     def build(self, rotation: np.ndarray) -> WorkspaceModel:
         """A model of the current robot and settings at `rotation`, not yet swapped in."""
-        return build_model(**self.build_args(rotation))
+        return build_workspace_model(**self.build_args(rotation))
 
     def swap(self, model: WorkspaceModel) -> None:
         """Make `model` the current one (a new generation)."""
@@ -164,11 +167,22 @@ class WorkspaceTracker:
         if self.model is None or (recompute and self.needs_recompute(pose.rotation)):
             self.recompute(pose.rotation)
         assert self.model is not None
-        result = signed_distance(self.model, pose.position)
+        result = signed_distance_of(self.model, pose.position)
         behind = not recompute and self.needs_recompute(pose.rotation)
-        return Answer(pose.stamp, result, self.model.valid and result.found, self.generation, behind)
+        return Answer(pose.stamp, result, self.model.valid and result.found, self.generation, behind, self.workspace)
 
-    def replace(self, robot: Robot, model: WorkspaceModel, center: tuple | None, subdivisions: int) -> None:
-        """Swap in a robot and its settings with a model already built for them (atomic: no half state)."""
+    def replace(self, robot: Robot, model: WorkspaceModel, center: tuple | None, subdivisions: int,
+                workspace: str | None = None) -> None:
+        """Swap in a robot and its settings (and kind) with a model already built for them (atomic: no half state)."""
         self.robot, self.center, self.subdivisions = robot, center, subdivisions
+        if workspace is not None:
+            self.workspace = check_kind(workspace)
+        self.swap(model)
+
+    def replace_workspace(self, kind: str) -> None:
+        """Swap the kind of workspace atomically: the new model is built (or the error raised) first."""
+        check_kind(kind)
+        rotation = self.model.rotation if self.model is not None else np.eye(3)
+        model = build_workspace_model(**{**self.build_args(rotation), "kind": kind})
+        self.workspace = kind
         self.swap(model)

@@ -44,9 +44,9 @@ def test_volume_full_and_star_fraction(harness):
     assert "volume converged" in res.message
 
 
-def test_feasible_workspace_is_refused_with_a_reason(harness):
+def test_feasible_workspace_of_a_robot_without_forces_is_refused_with_a_reason(harness):
     req = GetWorkspaceVolume.Request()
     req.orientation.w = 1.0
     req.workspace = GetWorkspaceVolume.Request.WORKSPACE_FEASIBLE
     res = _call(harness, req)
-    assert not res.success and "only the wrench-closure volume" in res.message
+    assert not res.success and "forces" in res.message, res.message
