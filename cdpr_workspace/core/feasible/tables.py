@@ -86,7 +86,6 @@ def _reduce(robot: Robot, wrench: np.ndarray, projection: np.ndarray) -> np.ndar
 def build_tables(robot: Robot, rotation: np.ndarray) -> WrenchTables:
     """The kernels' arrays at `rotation`; the robot must give `forces`."""
     feas = robot.feasibility
-    assert feas is not None  # only robots with force limits get here
     if feas is None:
         raise RobotFileError(f"robot {robot.name!r} has no `forces`: the wrench-feasible workspace needs cable force "
                              "limits; add `forces: {min: N, max: N}` to the robot file (or use the closure workspace)")
