@@ -37,10 +37,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from visualization_msgs.msg import MarkerArray
 
 from ..core.errors import CdprError, PoseError, RobotFileError
-from ..core.workspaces import KINDS, build_workspace_model, check_kind
 from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix
 from ..core.volume_full import full_volume, star_fraction
+from ..core.workspaces import KINDS, build_workspace_model, check_kind
 from ..runtime import defaults
 from ..runtime.background import BackgroundRecompute
 from ..runtime.periods import ControlPeriods
