@@ -44,7 +44,7 @@ def side_tables(num_cables: int, dof: int) -> tuple[np.ndarray, np.ndarray]:
     return minor_index, sign
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def is_closure(values, minor_index, sign):
     """Wrench closure from the minor values at one pose (exact zeros count as 'on the plane')."""
     nonzero = False
@@ -68,7 +68,7 @@ def is_closure(values, minor_index, sign):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def closure_of_values(values, minor_index, sign, out):
     """Closure for many poses: values (npts x nminors) -> out (npts,) bool."""
     for p in range(values.shape[0]):
@@ -80,7 +80,7 @@ def closure_of_values(values, minor_index, sign, out):
 PINCH_TOL = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def min_cable_length(cs, u):
     """Shortest cable (scaled units) at scaled position u: min |cs_i - u|."""
     best = np.inf
@@ -92,7 +92,7 @@ def min_cable_length(cs, u):
     return math.sqrt(best)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def clear_slack(cs, points, out):
     """out[p] = False where a cable has (near) zero length at scaled point p."""
     for p in range(points.shape[0]):

@@ -22,15 +22,15 @@ import numpy as np
 from numba import njit
 
 from .frozen import freeze_fields
-from .rays import first_crossing, ray_coefficients, taylor_shift
+from .rays import first_crossing, ray_coefficients, ray_scratch, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
 #: A ray first looks for its exit within this multiple of its neighbours' radii (see `hull_radii`).
 NEIGHBOUR_SLACK = 1.5
 
 
-@njit(cache=True)
-def hull_radii(shifted, tree, degree_start, directions, neighbours, minor_index, sign, radii):
+@njit(cache=True, nogil=True)
+def hull_radii(shifted, tree, degree_start, directions, neighbours, surface_index, sign, radii):
     """Radius (scaled units) of the first closure exit along every direction from the origin of `shifted`.
 
     neighbours[k] are two earlier rays next to ray k (-1: none).  Their radii bound where this
@@ -38,12 +38,7 @@ def hull_radii(shifted, tree, degree_start, directions, neighbours, minor_index,
     most polynomials are shown root-free without being solved (see `rays.first_crossing`);
     only when nothing is found there is it solved to any range.  Same radii either way.
     """
-    nminors = shifted.shape[0]
-    ray = np.empty((nminors, 4))
-    mono = np.empty(tree.shape[0])
-    roots = np.empty(3 * nminors + 3)
-    owner = np.empty(3 * nminors + 3, dtype=np.int64)
-    values = np.empty(nminors)
+    ray, mono, roots, owner, values = ray_scratch(shifted.shape[0], tree.shape[0])
     for k in range(directions.shape[0]):
         ray_coefficients(shifted, tree, degree_start, directions[k], mono, ray)
         limit = np.inf
@@ -51,9 +46,9 @@ def hull_radii(shifted, tree, degree_start, directions, neighbours, minor_index,
         b = neighbours[k, 1]
         if a >= 0 and b >= 0:
             limit = NEIGHBOUR_SLACK * max(radii[a], radii[b])
-        t = first_crossing(ray, minor_index, sign, True, roots, owner, values, limit)[0]
+        t = first_crossing(ray, surface_index, sign, True, roots, owner, values, limit)[0]
         if t == np.inf and limit < np.inf:
-            t = first_crossing(ray, minor_index, sign, True, roots, owner, values, np.inf)[0]
+            t = first_crossing(ray, surface_index, sign, True, roots, owner, values, np.inf)[0]
         radii[k] = t
 
 
@@ -104,11 +99,11 @@ class Hull:
         return self.center.shape[0] == 2
 
 
-@njit(cache=True)
-def _cast_from(coeffs, shift, tree, degree_start, directions, neighbours, minor_index, sign, u0, radii):
+@njit(cache=True, nogil=True)
+def _cast_from(coeffs, shift, tree, degree_start, directions, neighbours, surface_index, sign, u0, radii):
     shifted = np.empty_like(coeffs)
     taylor_shift(coeffs, shift, u0, shifted)
-    hull_radii(shifted, tree, degree_start, directions, neighbours, minor_index, sign, radii)
+    hull_radii(shifted, tree, degree_start, directions, neighbours, surface_index, sign, radii)
 
 
 def cast_hull(surfaces, basis, u0: np.ndarray, directions: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
@@ -143,7 +138,7 @@ def _circle_neighbours(count: int) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _spatial_measures(center, directions, radii, tri, triple, vertices):
     """(polyhedron volume, surface) of a star-shaped hull; fills `vertices`.
 
@@ -185,7 +180,7 @@ def _known(volume: float, note: str) -> tuple[float, str]:
     return volume, note
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _planar_measures(center, directions, radii, vertices):
     """(converged area, polygon area, perimeter) of a star-shaped boundary; fills `vertices`."""
     count = directions.shape[0]

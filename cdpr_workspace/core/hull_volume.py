@@ -27,8 +27,7 @@ import numpy as np
 from numba import njit
 
 from .hull import NEIGHBOUR_SLACK
-from .monomials import monomial_values
-from .rays import first_crossing, taylor_shift
+from .rays import first_crossing, ray_coefficients, ray_scratch, taylor_shift
 
 #: Refinement stops when the estimated error of the plain sum of the finest cones is below this
 #: fraction of the volume (the Richardson-corrected value reported is then much closer).
@@ -59,34 +58,23 @@ class HullVolume:
     extra_rays: int     # rays cast by the refinement
 
 
-@njit(cache=True)
-def cast_rays(shifted, tree, degree_start, directions, limits, minor_index, sign, radii):
+@njit(cache=True, nogil=True)
+def cast_rays(shifted, tree, degree_start, directions, limits, surface_index, sign, radii):
     """First closure exit along each direction from the origin of `shifted`, looking within limits[k] first.
 
     A ray with no exit before its limit is solved to any range (same radius either way;
     see `rays.first_crossing`).
     """
-    nminors = shifted.shape[0]
-    ray = np.empty((nminors, 4))
-    mono = np.empty(tree.shape[0])
-    roots = np.empty(3 * nminors + 3)
-    owner = np.empty(3 * nminors + 3, dtype=np.int64)
-    values = np.empty(nminors)
+    ray, mono, roots, owner, values = ray_scratch(shifted.shape[0], tree.shape[0])
     for k in range(directions.shape[0]):
-        monomial_values(tree, directions[k], mono)
-        for s in range(nminors):
-            for j in range(4):
-                acc = 0.0
-                for i in range(degree_start[j], degree_start[j + 1]):
-                    acc += shifted[s, i] * mono[i]
-                ray[s, j] = acc
-        t = first_crossing(ray, minor_index, sign, True, roots, owner, values, limits[k])[0]
+        ray_coefficients(shifted, tree, degree_start, directions[k], mono, ray)
+        t = first_crossing(ray, surface_index, sign, True, roots, owner, values, limits[k])[0]
         if t == np.inf and limits[k] < np.inf:
-            t = first_crossing(ray, minor_index, sign, True, roots, owner, values, np.inf)[0]
+            t = first_crossing(ray, surface_index, sign, True, roots, owner, values, np.inf)[0]
         radii[k] = t
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cone_estimates(directions, radii, tri, tetra, spread):
     """Per triangle: the tetrahedron (centre, three boundary points), and its spread.
 
@@ -114,7 +102,7 @@ def _cones(directions, radii, tri) -> tuple[np.ndarray, np.ndarray]:
     return tetra, spread
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _family_estimates(est, spread, child, share):
     """(fine sum, Richardson value) over the leaves; fills each leaf's error share.
 
@@ -256,6 +244,21 @@ def refined_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray,
         tree.add_rays(new_dirs, new_radii)
         extra += new_dirs.shape[0]
     return _result(fine, value, error, extra, tolerance)
+
+
+def quadrature_volume(mesh, radii: np.ndarray) -> float:
+    """Volume of a hull with `radii` on `mesh` from the lambda^3 / 3 quadrature over the sphere (exact solid
+    angles), Richardson-extrapolated against the coarser level whose rays are a subset of the same rays.
+
+    For hulls whose rays cannot be refined (the wrench-feasible kind casts each ray by a certified march, not
+    from polynomials): accurate for smooth radii, with no error estimate of its own.
+    """
+    r3 = np.asarray(radii, dtype=float) ** 3
+    fine = float(np.dot(mesh.solid_angle, r3[mesh.triangles].sum(axis=1))) / 9.0
+    if mesh.coarse_triangles.shape[0] == 0:
+        return fine
+    coarse = float(np.dot(mesh.coarse_solid_angle, r3[mesh.coarse_triangles].sum(axis=1))) / 9.0
+    return (4.0 * fine - coarse) / 3.0
 
 
 def volume_note(vol: HullVolume, level: int, unit: float) -> str:

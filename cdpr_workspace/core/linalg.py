@@ -9,7 +9,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def eliminate(a, n, rhs, nrhs):
     """Reduce a[:n, :n] to upper triangular form in place (partial pivoting), applying the same
     row operations to rhs[:n, :nrhs]; returns det(a[:n, :n]), or 0.0 at a zero pivot (then
@@ -46,7 +46,7 @@ def eliminate(a, n, rhs, nrhs):
     return det
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def back_substitute(a, n, rhs, nrhs):
     """rhs[:n, :nrhs] <- a^-1 rhs for the upper triangular a[:n, :n] left by `eliminate`."""
     for j in range(nrhs):

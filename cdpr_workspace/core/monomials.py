@@ -62,7 +62,7 @@ def derivative_tables(exps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return index, factor
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def derivative_rows(coeffs, s, index, factor, out):
     """out[j] = coefficients of d(polynomial s)/du_j, for j < out.shape[0]."""
     out[:, :] = 0.0
@@ -113,7 +113,7 @@ def degree_starts(exps: np.ndarray) -> np.ndarray:
     return np.searchsorted(degrees, np.arange(5), side="left").astype(np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def monomial_values(tree, u, out):
     """Values of all monomials at u (2 or 3 coordinates), one product each (see `monomial_tree`)."""
     out[0] = 1.0
@@ -121,7 +121,7 @@ def monomial_values(tree, u, out):
         out[k] = out[tree[k, 0]] * u[tree[k, 1]]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def monomial_jet(tree, w, mono, dmono):
     """Every monomial and its partial derivatives at w: mono[k] = w^alpha_k, dmono[k, j] =
     d mono[k] / d w_j, by the product rule along the same tree as `monomial_values`."""

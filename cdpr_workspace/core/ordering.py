@@ -9,7 +9,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def insert_sorted(keys, ids, count, key, ident):
     """Insert (key, ident) into keys[:count] (ascending, ids alongside), growing it to count + 1.
 

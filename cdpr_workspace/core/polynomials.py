@@ -93,7 +93,7 @@ def basis_for(pattern: MotionPattern) -> PolynomialBasis:
                            derivative_tables(exps))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, vinv, out, zero):
     """Coefficients out (nminors x nmono) = (V^-1 H)^T with H the minors at the stencil.
 
@@ -123,7 +123,7 @@ def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, vin
                 out[s, a] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def evaluate_polynomials(coeffs, tree, points, out):
     """out[p, s] = value of polynomial s at scaled point p."""
     nmono = tree.shape[0]

@@ -29,7 +29,7 @@ DEGREE_DROP_TOL = 1e-13
 ROOT_MERGE_TOL = 1e-7
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def taylor_shift(coeffs, shift, u0, out):
     """Coefficients of p(u0 + w) in w, for every polynomial (row) of `coeffs`.
 
@@ -52,7 +52,7 @@ def taylor_shift(coeffs, shift, u0, out):
             out[s, b] += w * coeffs[s, a]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def ray_coefficients(shifted, tree, degree_start, direction, mono, out):
     """out[s, j]: coefficient of t^j of polynomial s along the ray with this direction.
 
@@ -69,7 +69,7 @@ def ray_coefficients(shifted, tree, degree_start, direction, mono, out):
             out[s, j] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _polish(c0, c1, c2, c3, t):
     for _ in range(2):
         f = ((c3 * t + c2) * t + c1) * t + c0
@@ -83,7 +83,7 @@ def _polish(c0, c1, c2, c3, t):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _quadratic_roots(c0, c1, c2, out, at):
     """Real roots of c0 + c1 t + c2 t^2 (c2 != 0) into out[at:], without cancellation; returns their count."""
     disc = c1 * c1 - 4.0 * c2 * c0
@@ -99,13 +99,13 @@ def _quadratic_roots(c0, c1, c2, out, at):
     return 2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ahead(t, scale):
     """A root that may lie ahead on a ray (t > 0 up to rounding): only such roots are worth polishing."""
     return t > -1e-9 * (1.0 + scale)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _with_deflated(c0, c1, c2, c3, r, out):
     """One real root r of the cubic (polished), then the real roots of the quadratic left after
     dividing it out, polished too: returns the count in out[:3].
@@ -136,7 +136,7 @@ def _with_deflated(c0, c1, c2, c3, r, out):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def real_roots(c0, c1, c2, c3, out):
     """Real roots of c0 + c1 t + c2 t^2 + c3 t^3 into out[:3]; returns their count.
 
@@ -184,7 +184,7 @@ def real_roots(c0, c1, c2, c3, out):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def status_at(ray, t, surface_index, sign, values):
     """Closure status at parameter t along a ray with univariate coefficients `ray`."""
     for s in range(ray.shape[0]):
@@ -197,7 +197,7 @@ def status_at(ray, t, surface_index, sign, values):
 BERNSTEIN_MARGIN = 8.0 * 2.0 ** -52
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def root_free(c0, c1, c2, c3, limit):
     """True when c0 + c1 t + c2 t^2 + c3 t^3 provably has no root in [0, limit].
 
@@ -219,7 +219,14 @@ def root_free(c0, c1, c2, c3, limit):
     return False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
+def ray_scratch(nsurfaces, nmono):
+    """Work arrays of `ray_coefficients` and `first_crossing` for one caster: (ray, mono, roots, owner, values)."""
+    return (np.empty((nsurfaces, 4)), np.empty(nmono), np.empty(3 * nsurfaces + 3),
+            np.empty(3 * nsurfaces + 3, dtype=np.int64), np.empty(nsurfaces))
+
+
+@njit(cache=True, nogil=True, inline="always")
 def first_crossing(ray, surface_index, sign, status0, roots, owner, values, limit):
     """First t in (0, limit) where the closure status leaves `status0`, and the surface whose root it is.
 

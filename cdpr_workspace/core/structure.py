@@ -44,7 +44,7 @@ def minor_subsets_for(num_cables: int, dof: int) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fill_structure(cs, bs, projection, code, u, out):
     """Fill `out` (n x m) with the scaled structure matrix at scaled position u."""
     m = cs.shape[0]
@@ -84,13 +84,13 @@ def fill_structure(cs, bs, projection, code, u, out):
                                      + projection[k, 4] * my + projection[k, 5] * mz)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def det_inplace(a):
     """Determinant by Gaussian elimination with partial pivoting; destroys `a`."""
     return eliminate(a, a.shape[0], a[:, :0], 0)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def minors_of(mat, subsets, work, out):
     """All maximal minors of `mat` (n x m) for the column subsets, into `out`."""
     n = mat.shape[0]
@@ -102,7 +102,7 @@ def minors_of(mat, subsets, work, out):
         out[s] = det_inplace(work)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, out):
     """Minors at many scaled positions: out[p, s] for point p and subset s.
 
@@ -131,7 +131,7 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, out
     return math.sqrt(largest)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _orient(anchors, platform, rot, center, scale, rho, cs, bs):
     """cs_i = (a_i - R b_i - c0) / s and bs_i = R b_i / rho."""
     m, d = anchors.shape
@@ -221,7 +221,7 @@ def basis_tables_for(num_cables: int, dof: int):
     return basis_minor_tables(num_cables, dof)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def minors_via_basis(mat, ks, rows, cols, signs, subsets, lu, rhs, work, out):
     """All maximal minors of `mat` (n x m, m - n <= 2) from one LU of its first n columns.
 

@@ -70,7 +70,7 @@ def _axis_pairs(basis, axis: int) -> ShiftPairs:
     return _AXIS_PAIRS[key][1]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def line_intervals(tables, origin, length, ray, roots, values, out):
     """Closure intervals of the segment origin + t e_axis, t in (0, length).
 
@@ -120,7 +120,7 @@ def line_intervals(tables, origin, length, ray, roots, values, out):
     out[3] = best_hi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def scan_lines_kernel(tables, origins, length, out):
     """line_intervals of the segments origins[i] + t e_axis, t in (0, length), into out[i]."""
     nsurf = tables.coeffs.shape[0]

@@ -10,7 +10,7 @@ from __future__ import annotations
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 from ..core.errors import CdprError
-from .node import NODE_NAME, WorkspaceLogic
+from .logic import NODE_NAME, WorkspaceLogic
 
 
 class WorkspaceLifecycleNode(WorkspaceLogic, LifecycleNode):

@@ -4,10 +4,9 @@ The answering thread asks for a model (`request`) and, at each answer, takes a f
 it in. A request made for other settings (another robot, centre or subdivision level) is tagged with an epoch;
 a result of an old epoch is dropped, so a swap never installs a model of settings no longer in force.
 
-The worker is a thread (default) or a process. The Numba kernels are compiled without `nogil`, so a worker
-thread holds the GIL for each kernel call (up to about a millisecond), and on a loaded machine the OS may
-deschedule it while it holds the GIL, stalling the answers for as long. A worker process shares no GIL: it gets
-the robot and rotation pickled (under 1 kB) and returns the model pickled (about 130 kB, 0.3 ms to load).
+The worker is a thread (default) or a process. The core's Numba kernels release the GIL (`nogil=True`), so a
+worker thread holds it only for the Python parts of a build. A worker process shares no GIL at all: it gets the
+robot and rotation pickled (under 1 kB) and returns the model pickled (about 130 kB, 0.3 ms to load).
 """
 
 from __future__ import annotations

@@ -113,13 +113,14 @@ def test_volume_matches_monte_carlo(case):
 
 
 def test_huge_force_ratio_without_load_is_the_closure_workspace():
-    """f in [1, 1e6] N, no load: the wrench-feasible workspace tends to wrench closure (within 0.5 %)."""
+    """f in [1, 1e6] N, no load: the wrench-feasible workspace tends to wrench closure (within 0.5 %, at the
+    default level 4: the feasible hull's volume is the unrefined lambda^3 quadrature, 1.7 % off at level 3)."""
     data = _file("spatial8.yaml")
     data.pop("bounds")
     data.update(forces={"min": 1.0, "max": 1e6}, platform={"mass": 0.0})
     robot = robot_from_dict(data)
-    closure = build_model(robot, subdivisions=3)
-    feasible = build_feasible_model(robot, center=closure.hull.center, subdivisions=3)
+    closure = build_model(robot, subdivisions=4)
+    feasible = build_feasible_model(robot, center=closure.hull.center, subdivisions=4)
     assert feasible.valid
     assert abs(feasible.hull.volume - closure.hull.volume) <= 0.005 * closure.hull.volume
 

@@ -68,12 +68,13 @@ def test_robot_file_default_is_resolved_only_when_used(monkeypatch):
     from rclpy.parameter import Parameter
 
     from cdpr_workspace.core.errors import RobotFileError
+    from cdpr_workspace.ros import logic as logic_module
     from cdpr_workspace.ros import node as node_module
 
     def missing(name):
         raise FileNotFoundError(f"{name} not installed")
 
-    monkeypatch.setattr(node_module, "bundled_robot", missing)
+    monkeypatch.setattr(logic_module, "bundled_robot", missing)
     rclpy.init()
     try:
         node = node_module.WorkspaceNode(parameter_overrides=[Parameter("robot_file",

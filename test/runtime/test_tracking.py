@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from cdpr_workspace.core.errors import PoseError
 from cdpr_workspace.core.robot import load_robot
+from cdpr_workspace.core.workspaces import build_workspace_model
 from cdpr_workspace.runtime import defaults
 from cdpr_workspace.runtime.tracking import WorkspaceTracker
 
@@ -102,17 +103,18 @@ def test_answers_recompute_only_when_the_orientation_moved(spatial):
 
 
 def test_replace_robot_is_atomic(spatial, planar):
+    """The node builds the new robot's model first (in its on-set callback) and only then swaps it in."""
     tracker = WorkspaceTracker(spatial)
     tilted = Rotation.from_euler("x", 0.05).as_matrix()
     tracker.recompute(tilted)
     model, generation = tracker.model, tracker.generation
-    # the planar robot cannot take the current (tilted) orientation: the swap fails and changes nothing
+    # the planar robot cannot take the current (tilted) orientation: the build fails, nothing is swapped
     with pytest.raises(PoseError, match="only turns about z"):
-        tracker.replace_robot(planar)
+        tracker.replace(planar, build_workspace_model(tracker.workspace, planar, tilted), None, tracker.subdivisions)
     assert tracker.robot is spatial and tracker.model is model and tracker.generation == generation
     # a swap that succeeds keeps the orientation and moves on by one generation
     spatial8 = load_robot(CONFIG / "spatial8.yaml")
-    tracker.replace_robot(spatial8)
+    tracker.replace(spatial8, build_workspace_model(tracker.workspace, spatial8, tilted), None, tracker.subdivisions)
     assert tracker.robot is spatial8 and tracker.model.robot is spatial8
     assert np.array_equal(tracker.model.rotation, tilted) and tracker.generation == generation + 1
     assert not tracker.needs_recompute(tilted)

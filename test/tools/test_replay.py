@@ -42,7 +42,8 @@ def test_replay_summaries(offline):
     s = offline["orientation_steps"][0]
     assert s["recomputations"] == 4  # first pose, then the steps at 1, 2 and 3 s
     s = offline["bad_messages"][0]
-    assert s["rejected_by_reason"] == {"non_finite": 10, "zero_quaternion": 10, "out_of_order": 10, "not_planar": 0}
+    assert s["rejected_by_reason"] == {"non_finite": 10, "zero_quaternion": 10, "out_of_order": 10, "not_planar": 0,
+                                       "wrong_frame": 0}
     assert s["answered"] == 170
 
 

@@ -76,7 +76,7 @@ class DistanceResult(NamedTuple):
     distance_upper: float
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def distance_kernel(flat_tables, scan_dirs, position, out, stats):
     """Core of `signed_distance`, from a position in metres to everything in metres.
 
@@ -107,7 +107,7 @@ def distance_kernel(flat_tables, scan_dirs, position, out, stats):
     return -dist, -lower * scale, inside, 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def scaled_distance(tables, scan_dirs, u, out_dir, stats):
     """(certified lower bound, verified distance t, inside) in scaled units at scaled u; the
     direction to the verified boundary point into out_dir."""

@@ -60,7 +60,7 @@ BISECTIONS = 60
 STACK_SIZE = 8 + 3 * (MAX_DEPTH + 1) + 4
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _first_root(a0, a1, a2, a3, limit, tmp):
     """First root in (0, limit) of a0 + a1 s + a2 s^2 + a3 s^3 with a0 > 0; `limit` if none."""
     if root_free(a0, a1, a2, a3, limit):
@@ -72,7 +72,7 @@ def _first_root(a0, a1, a2, a3, limit, tmp):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cone_radius(shifted, s, degree_start, norms, e, tau, limit, mono, de1, de2, tmp):
     """No point of the cone (axis e, tan of half-angle tau) nearer than this is a zero of surface
     s; at most `limit`.  mono: the monomials at e, de1, de2 their derivatives along the tangents."""
@@ -113,7 +113,7 @@ def cone_radius(shifted, s, degree_start, norms, e, tau, limit, mono, de1, de2, 
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _axis_jet(tree, e, e1, e2, mono, dmono, de1, de2):
     """Monomials at e and their derivatives along the tangents e1, e2."""
     monomial_jet(tree, e, mono, dmono)
@@ -127,7 +127,7 @@ def _axis_jet(tree, e, e1, e2, mono, dmono, de1, de2):
         de2[a] = y
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def surface_norms(shifted, degree_start, weights, norms):
     """norms[s] = (|grad|, F_2, F_3): F_k = sqrt(sum over |alpha| = k of c_alpha^2 / multinomial(alpha)),
     the Frobenius norm of the symmetric tensor of degree k, which bounds |h_k(w)| by F_k |w|^k."""
@@ -139,7 +139,7 @@ def surface_norms(shifted, degree_start, weights, norms):
             norms[s, k - 1] = math.sqrt(acc)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def ball_radius(c0, norms, limit, tmp):
     """No zero of a surface nearer than this (at most `limit`): |p(w) - p(0)| <= |grad| |w| +
     F_2 |w|^2 + F_3 |w|^3."""
@@ -148,7 +148,7 @@ def ball_radius(c0, norms, limit, tmp):
     return _first_root(abs(c0), -norms[0], -norms[1], -norms[2], limit, tmp)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def status_radius(values, radii, surface_index, side_sign, inside, limit, row_bounds, limiting):
     """Radius (at most `limit`) up to which the closure status at the point cannot change, given
     the surfaces' sign-keeping radii (see the module docstring) and, inside, bounds of whole
@@ -213,7 +213,7 @@ def status_radius(values, radii, surface_index, side_sign, inside, limit, row_bo
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _tangents(e, e1, e2):
     """Orthonormal e1, e2 perpendicular to unit e (e2 zero in the plane)."""
     if e.shape[0] == 2:
@@ -234,7 +234,7 @@ def _tangents(e, e1, e2):
     e2[2] = e[0] * e1[1] - e[1] * e1[0]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _first_cover(dim, stack):
     """The first cones onto the stack: the 8 octahedron faces, or 4 quadrant arcs (as angles)."""
     if dim == 2:
@@ -256,7 +256,7 @@ def _first_cover(dim, stack):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cone(cone, dim, e):
     """Axis (into e) and tan of the half-angle of a stacked cone (triangle rows 0-2, or arc)."""
     if dim == 2:
@@ -278,7 +278,7 @@ def _cone(cone, dim, e):
     return math.sqrt(max(1.0 - cmin * cmin, 0.0)) / cmin
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _push_children(stack, n, cone, dim):
     """Replace a cone by its 4 sub-triangles (midpoints on the sphere) or 2 half-arcs."""
     depth = cone[3, 0] + 1.0
@@ -317,7 +317,7 @@ def _push_children(stack, n, cone, dim):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _quadratic_form(shifted, s, quadratic_vars, degree_start, hess):
     """hess: the symmetric matrix of the quadratic part of surface s (w^T hess w = h_2(w))."""
     hess[:, :] = 0.0
@@ -331,7 +331,7 @@ def _quadratic_form(shifted, s, quadratic_vars, degree_start, hess):
             hess[j, i] = 0.5 * shifted[s, a]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _trust_region(lam, gam, mu, a, cubic):
     """(radius, margin): the minimiser of gam . y + sum lam_i y_i^2 on the sphere of the radius
     that the multiplier mu gives, and a + that minimum - cubic radius^3 (a lower bound of
@@ -346,7 +346,7 @@ def _trust_region(lam, gam, mu, a, cubic):
     return rho, a + val - cubic * rho2 * rho
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hess, toward):
     """No zero of surface s nearer than this (at most `limit`), from the exact minimum of its
     linear and quadratic parts over a ball (the trust-region subproblem, by its multiplier)
@@ -407,7 +407,7 @@ def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hes
     return rho
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, limit, hess, toward):
     """A bound for a row side of two terms sa p_a, sb p_b (both positive at the point): the side
     changes sign only where both are <= 0, so where every combination lam sa p_a + (1 - lam)
@@ -441,7 +441,7 @@ def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, li
     return max(best, f1, f2)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _combined_radius(shifted, a, b, sa, sb, lam, combo, norms, quadratic_vars, degree_start, weights, limit, hess,
                      toward):
     for k in range(shifted.shape[1]):
@@ -450,7 +450,7 @@ def _combined_radius(shifted, a, b, sa, sb, lam, combo, norms, quadratic_vars, d
     return quadratic_radius(combo, 0, quadratic_vars, degree_start, norms[0], limit, hess, toward)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _surface_tree(caster, proj, s, norms, best, best_dir, inside, tol, stats, budget):
     """Smallest cone radius of surface s over an adaptive cover of the sphere, at most the best
     hit t; returns (radius, t, surface, budget left).  Cones more than `tol` short of t are
@@ -491,7 +491,7 @@ def _surface_tree(caster, proj, s, norms, best, best_dir, inside, tol, stats, bu
     return min(radius, best_t), best_t, best_s, budget
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pair_of(values, radii, index, side_sign, row, side, out):
     """The two terms of largest radius on one side of a row into out[0], out[1]; False if fewer."""
     first = -1
@@ -512,7 +512,7 @@ def _pair_of(values, radii, index, side_sign, row, side, out):
     return second >= 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _term_sign(side_sign, index, row, s, side):
     """Factor making the term of surface s on that side of the row positive at the point."""
     for c in range(index.shape[1]):
@@ -521,7 +521,7 @@ def _term_sign(side_sign, index, row, s, side):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def certify(caster, proj, weights, quadratic_vars, values, best, best_dir, inside, tol, stats):
     """Certified radius around the query point (origin of caster.shifted) within which the
     closure status cannot change, at most the best hit t; returns (radius, t, surface).

@@ -53,7 +53,7 @@ COMBINATIONS = np.array([(len(c),) + c + (-1,) * (3 - len(c))
                         dtype=np.int64)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def value_gradient(coeffs, s, mono, dmono, grad):
     """Value and gradient of polynomial s of `coeffs` from a monomial jet (see `monomials.monomial_jet`)."""
     value = 0.0
@@ -69,7 +69,7 @@ def value_gradient(coeffs, s, mono, dmono, grad):
     return value
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def project_direction(coeffs, tree, surfaces, count, start, cap, proj):
     """Direction (into proj.trial) from the query point (origin) to the nearest point on the
     intersection of `count` (1 to dim) polynomial surfaces of `coeffs` near `start`: face,
@@ -128,7 +128,7 @@ def project_direction(coeffs, tree, surfaces, count, start, cap, proj):
     return norm
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def confirm(caster, trial, reach, inside, best, verified, best_dir):
     """Cast towards a projected foot point at distance `reach` (direction `trial`); returns
     the updated (best_t, best_s, verified).
@@ -148,7 +148,7 @@ def confirm(caster, trial, reach, inside, best, verified, best_dir):
     return best_t, best_s, verified
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def project_nodal(shifted, tree, derivative, s, start, cap, proj):
     """Like `project_direction` onto the nodal curve of surface s nearest `start`: where its
     gradient vanishes.  Of the partial derivatives, the two whose gradients (Hessian rows)
@@ -180,7 +180,7 @@ def project_nodal(shifted, tree, derivative, s, start, cap, proj):
     return project_direction(derived, tree, pair, 2, start, cap, proj)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def first_order_distance(shifted, s, dim):
     """|f(0)| / |grad f(0)| of shifted polynomial s: first-order distance from the query point.
 
@@ -192,7 +192,7 @@ def first_order_distance(shifted, s, dim):
     return abs(shifted[s, 0]) / math.sqrt(g) if g > 0.0 else np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def candidate_surfaces(shifted, tree, start, best_s, proj):
     """(faces, distinct): up to CANDIDATE_SURFACES surfaces passing nearest `start`
     (first-order distance), the hit's own first; and the same with surfaces of the same zero
@@ -248,7 +248,7 @@ def candidate_surfaces(shifted, tree, start, best_s, proj):
     return faces[:nfaces], chosen[:count]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def faces_edges_corners(caster, proj, inside, start, best, best_dir, own_t, own_dir, stats):
     """Foot points on the faces near the best hit (each from its own best scan hit), then, if
     none is verified, on edges, then corners (COMBINATIONS).  Returns (best_t, best_s, verified)."""
@@ -284,7 +284,7 @@ def faces_edges_corners(caster, proj, inside, start, best, best_dir, own_t, own_
     return best_t, best_s, verified, faces
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def nodal_curves(caster, proj, derivative, inside, start, faces, best, best_dir, stats):
     """Foot points on nodal curves: two sheets of one factored minor's surface crossing (as when
     four cables lie in one plane); there the surface is singular and the edge projection cannot

@@ -22,7 +22,7 @@ SEED_SLACK = 1.25
 NEAREST_SEEDS = 4
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def cast(caster, direction, inside, limit):
     """First boundary crossing (t, surface) before `limit` along one direction from the query point."""
     ray_coefficients(caster.shifted, caster.tree, caster.degree_start, direction, caster.mono, caster.ray)
@@ -30,7 +30,7 @@ def cast(caster, direction, inside, limit):
                           caster.values, limit)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def directions_to_nearest(points, u, count):
     """Unit directions from u to points[:, 0] (the centre) and to the `count` nearest of the
     other columns of points (dim x n), and the distance to the nearest of those (inf if none):
@@ -70,7 +70,7 @@ def directions_to_nearest(points, u, count):
     return out[:rows], (math.sqrt(best_d[0]) if k > 0 else np.inf)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _scan_set(caster, dirs, inside, bound, best, best_dir, own_t, own_dir, stats):
     """Cast `dirs`, each within SEED_SLACK x the best hit so far (or `bound`); updates the best
     (t, surface), returned, its direction and each surface's own best hit."""
@@ -88,7 +88,7 @@ def _scan_set(caster, dirs, inside, bound, best, best_dir, own_t, own_dir, stats
     return best_t, best_s
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def scan(caster, seeds, scan_dirs, u, inside, best_dir, own_t, own_dir, stats):
     """Best hit (t, surface) of the casts towards the centre and the nearest `seeds`, then
     of `scan_dirs`; its direction into best_dir, each surface's own best hit (up to SEED_SLACK

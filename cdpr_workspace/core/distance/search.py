@@ -29,7 +29,7 @@ POLL_OFFSET = 0.5
 ALONG_AXIS = 0.9
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def tangent_basis(d, e1, e2):
     """Orthonormal tangent vectors of unit d: e1 from its old value by Gram-Schmidt, e2 = d x e1.
 
@@ -50,7 +50,7 @@ def tangent_basis(d, e1, e2):
     e2[2] = d[0] * e1[1] - d[1] * e1[0]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pattern_search(caster, trial, inside, best, best_dir, stats):
     """Shrinking polls around best_dir (each into `trial`), each cast only looking for a closer
     hit; returns the best (t, surface) and leaves its direction in best_dir."""

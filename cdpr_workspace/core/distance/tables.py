@@ -53,7 +53,7 @@ def distance_tables(model) -> tuple:
     return tuple(tuple(field) if isinstance(field, ShiftPairs) else field for field in tables)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def named_tables(flat):
     """The `DistanceTables` of a tuple made by `distance_tables`."""
     return DistanceTables(flat[0], ShiftPairs(*flat[1]), *flat[2:])
@@ -88,7 +88,7 @@ class Projector(NamedTuple):
     trial: np.ndarray    # (dim,) direction to the foot point, or a direction to try
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def make_scratch(tables, dim):
     """(Caster, Projector) of one query: allocated once, reused by every phase."""
     nsurf, nmono = tables.coeffs.shape

@@ -23,8 +23,9 @@ from numba import njit
 
 from ..distance import DistanceResult
 from ..model import check_position
+from ..ordering import insert_sorted
 from .margin import ball_radius, box_margin, capacity_margin, new_scratch
-from .rays import ROOT_TOL
+from .rays import ROOT_TOL, illinois_point, illinois_update
 
 #: Normal refinements of the boundary point.
 REFINEMENTS = 8
@@ -43,13 +44,13 @@ GUESS = 0.6
 GROWTH = 1.6
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _level(t, p, scale, scratch):
     """min(capacity margin / scale, signed distance to the `bounds` faces): > 0 exactly where feasible (m)."""
     return min(capacity_margin(t, p, scratch) / scale, box_margin(t, p))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _gradient(t, p, value, scale, scratch, probe, grad):
     """Forward-difference gradient of `_level` at p (value given); returns its norm."""
     d = p.shape[0]
@@ -62,7 +63,7 @@ def _gradient(t, p, value, scale, scratch, probe, grad):
     return math.sqrt(norm)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
     """Distance along unit e from p (level `value`) to a sign change of the level, solved to ROOT_TOL.
 
@@ -87,26 +88,15 @@ def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
         return np.inf
     side = 0
     while hi - lo > ROOT_TOL:
-        x = hi - v_hi * (hi - lo) / (v_hi - v_lo)
-        if not (lo < x < hi) or hi - lo < 4.0 * ROOT_TOL:
-            x = 0.5 * (lo + hi)
+        x = illinois_point(lo, v_lo, hi, v_hi)
         for j in range(p.shape[0]):
             probe[j] = p[j] + x * e[j]
         v = _level(t, probe, scale, scratch)
-        if (v > 0.0) == inside:
-            lo, v_lo = x, v
-            if side == 1:
-                v_hi *= 0.5
-            side = 1
-        else:
-            hi, v_hi = x, v
-            if side == -1:
-                v_lo *= 0.5
-            side = -1
+        lo, v_lo, hi, v_hi, side = illinois_update(x, v, (v > 0.0) == inside, lo, v_lo, hi, v_hi, side)
     return hi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _nearest_seeds(seeds, position, count, dirs, out):
     """Distance to the nearest seed (verified boundary points, rows), its point into out[0], and the unit
     directions to the `count` nearest into dirs (rows); returns (distance, number of directions)."""
@@ -118,13 +108,7 @@ def _nearest_seeds(seeds, position, count, dirs, out):
         for j in range(d):
             acc += (seeds[k, j] - position[j]) ** 2
         if acc < keys[count - 1]:
-            m = count - 1
-            while m > 0 and keys[m - 1] > acc:
-                keys[m] = keys[m - 1]
-                ids[m] = ids[m - 1]
-                m -= 1
-            keys[m] = acc
-            ids[m] = k
+            insert_sorted(keys, ids, count - 1, acc, k)  # keeps the `count` smallest
     rows = 0
     for c in range(count):
         if ids[c] < 0 or keys[c] == 0.0:
@@ -141,7 +125,7 @@ def _nearest_seeds(seeds, position, count, dirs, out):
     return math.sqrt(keys[0]), rows
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pattern_search(t, position, value, normal, best, rate, scratch, probe, trial, out):
     """Directions around the best one, on a shrinking ring, while they lead to nearer boundary points.
 
@@ -188,7 +172,7 @@ def _pattern_search(t, position, value, normal, best, rate, scratch, probe, tria
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def distance_kernel(t, position, seeds, reach, out):
     """(lower, upper, inside, found) signed distances (m) at `position`; out[0] nearest point, out[1] direction.
 

@@ -31,7 +31,7 @@ BASIS_TOL = 1e-9
 MIN_CABLE = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def unit_columns(t, p, cols, lengths):
     """Fill cols (n x m) with the scaled unit wrenches of the cables at position p; lengths (m).
 
@@ -83,7 +83,7 @@ def unit_columns(t, p, cols, lengths):
     return shortest
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def null_vector(work, k, n, perm, out):
     """Null vector of the k x n matrix work[:k, :n] (k = n - 1) into out[:n]; False when rank < k.
 
@@ -130,7 +130,7 @@ def null_vector(work, k, n, perm, out):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def reduce_to_basis(cols, t, jordan, coord, gram):
     """Gauss-Jordan with complete pivoting on [A^T | I] (n x (m + n)): picks n basis cables B.
 
@@ -193,7 +193,7 @@ def reduce_to_basis(cols, t, jordan, coord, gram):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def margin_of_columns(t, cols, scratch):
     """Capacity margin (N) of the unit wrenches `cols` (n x m) against the required set.
 
@@ -280,7 +280,7 @@ def margin_of_columns(t, cols, scratch):
     return best if best < np.inf else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def new_scratch(n, m, q):
     """(cols, lengths, inner) for `capacity_margin`; inner is the scratch of `margin_of_columns`:
     (jordan, coord, gram, work, perm, e, support, used, basis)."""
@@ -290,7 +290,7 @@ def new_scratch(n, m, q):
     return np.empty((n, m)), np.empty(m), inner
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def capacity_margin(t, p, scratch):
     """Capacity margin (N) at position p (m), ignoring `bounds`; 0 when a cable has zero length."""
     cols, lengths, inner = scratch
@@ -299,7 +299,7 @@ def capacity_margin(t, p, scratch):
     return margin_of_columns(t, cols, inner)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def box_margin(t, p):
     """Signed distance (m) from p to the faces of the `bounds` box: > 0 inside (inf without a box)."""
     best = np.inf
@@ -308,7 +308,7 @@ def box_margin(t, p):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def margins_at(t, points, margins, inside):
     """Capacity margin of each position (rows of points, m) and feasibility including `bounds`."""
     scratch = new_scratch(t.w_mid.shape[0], t.exits.shape[0], t.w_gen.shape[1])
@@ -317,7 +317,7 @@ def margins_at(t, points, margins, inside):
         inside[k] = margins[k] > 0.0 and box_margin(t, points[k]) > 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _chord(p, q, e, r):
     """|u(p + r e) - u(p)| for the unit vector u(x) from x towards q."""
     d = p.shape[0]
@@ -336,7 +336,7 @@ def _chord(p, q, e, r):
     return math.sqrt(acc)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment_drift(t, p, e, r):
     """Bound (N) on how far the margin can move between p and p + r e (e unit): sum f_max stretch |du|."""
     acc = 0.0
@@ -345,7 +345,7 @@ def segment_drift(t, p, e, r):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment_step(t, p, e, margin, lengths):
     """A length r > 0 such that the margin keeps the sign of `margin` on [p, p + r e].
 
@@ -374,7 +374,7 @@ def segment_step(t, p, e, margin, lengths):
     return r if segment_drift(t, p, e, r) < target else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def ball_drift(t, p, r, lengths):
     """Bound (N) on how far the margin can move within the ball of radius r around p."""
     acc = 0.0
@@ -385,7 +385,7 @@ def ball_drift(t, p, r, lengths):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def ball_radius(t, p, margin, lengths):
     """Largest r (to 1e-3 relative, from below) with the margin keeping its sign in the ball B(p, r)."""
     target = abs(margin)

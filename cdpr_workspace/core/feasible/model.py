@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import PoseError
 from ..hull import Hull, empty_hull, hull_directions, measure_planar, measure_spatial
-from ..hull_volume import mesh_volume, volume_note
+from ..hull_volume import quadrature_volume
 from ..model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, UNBOUNDED_RADIUS, check_position
 from ..robot import Robot
 from ..rotation import planar_yaw
@@ -119,15 +119,15 @@ def build_feasible_model(robot: Robot, rotation=None, center=None, subdivisions:
     if mesh is None:
         hull = measure_planar(center_m, directions, radii, bounded, message)
     else:
-        volume = functools.partial(_mesh_volume_m3, mesh, radii, subdivisions)  # a partial: the model pickles
+        volume = functools.partial(_quadrature_volume_m3, mesh, radii)  # a partial: the model pickles
         hull = measure_spatial(center_m, directions, radii, mesh, bounded, message, volume)
     return FeasibleModel(robot, rot, tables, hull)
 
 
-def _mesh_volume_m3(mesh, radii: np.ndarray, level: int) -> tuple[float, str]:
-    """Converged volume (m^3) of a feasible hull from its radii (m) and a note on it (no extra rays)."""
-    vol = mesh_volume(mesh, radii)
-    return vol.volume, volume_note(vol, level, 1.0)
+def _quadrature_volume_m3(mesh, radii: np.ndarray) -> tuple[float, str]:
+    """Volume (m^3) of a feasible hull from its radii (m), and what it is worth."""
+    return quadrature_volume(mesh, radii), ("volume from the lambda^3 quadrature of the hull rays with Richardson "
+                                            "extrapolation (not refined: no error estimate)")
 
 
 def ray_resolution(directions: np.ndarray) -> float:

@@ -34,7 +34,7 @@ LEAP = 1.8
 MAX_EVALUATIONS = 400
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def box_exit(t, origin, e):
     """Distance along unit e from origin to the `bounds` box's faces (inf without a box)."""
     best = np.inf
@@ -46,14 +46,14 @@ def box_exit(t, origin, e):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _margin_along(t, origin, e, s, point, scratch):
     for j in range(origin.shape[0]):
         point[j] = origin[j] + s * e[j]
     return capacity_margin(t, point, scratch)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _step_from(t, origin, e, s, margin, sign, point, direction, lengths):
     """Certified length from origin + s e in direction sign * e; `lengths` are the cable lengths there."""
     for j in range(origin.shape[0]):
@@ -62,7 +62,7 @@ def _step_from(t, origin, e, s, margin, sign, point, direction, lengths):
     return segment_step(t, point, direction, margin, lengths)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def first_exit(t, origin, e, m0, limit, hint, resolution, scratch, point, direction, counts):
     """Distance along unit e from origin (margin m0 > 0) to the first point that is not strictly feasible.
 
@@ -126,7 +126,30 @@ def first_exit(t, origin, e, m0, limit, hint, resolution, scratch, point, direct
         front = reach
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
+def illinois_point(lo, v_lo, hi, v_hi):
+    """Next point of the Illinois (modified regula falsi) method in the bracket (lo, hi); the midpoint when the
+    secant leaves the bracket or the bracket is down to a few ROOT_TOL."""
+    x = hi - v_hi * (hi - lo) / (v_hi - v_lo)
+    if not (lo < x < hi) or hi - lo < 4.0 * ROOT_TOL:
+        x = 0.5 * (lo + hi)
+    return x
+
+
+@njit(cache=True, nogil=True)
+def illinois_update(x, v, keeps_low, lo, v_lo, hi, v_hi, side):
+    """The bracket after evaluating v at x (`keeps_low`: x is on the low end's side); an end kept twice in a row
+    has the other end's value halved (Illinois), so the secant cannot stall. Returns (lo, v_lo, hi, v_hi, side)."""
+    if keeps_low:
+        if side == 1:
+            v_hi *= 0.5
+        return x, v, hi, v_hi, 1
+    if side == -1:
+        v_lo *= 0.5
+    return lo, v_lo, x, v, -1
+
+
+@njit(cache=True, nogil=True)
 def _solved(t, origin, e, a, m_a, b, m_b, resolution, point, direction, scratch, counts, evaluations):
     """The first root in [a, b] (margin > 0 at the certified front a, <= 0 at b), to ROOT_TOL.
 
@@ -138,21 +161,10 @@ def _solved(t, origin, e, a, m_a, b, m_b, resolution, point, direction, scratch,
     while True:
         side = 0
         while hi - lo > ROOT_TOL:
-            x = hi - m_hi * (hi - lo) / (m_hi - m_lo)
-            if not (lo < x < hi) or hi - lo < 4.0 * ROOT_TOL:
-                x = 0.5 * (lo + hi)
+            x = illinois_point(lo, m_lo, hi, m_hi)
             m_x = _margin_along(t, origin, e, x, point, scratch)
             evaluations += 1
-            if m_x > 0.0:
-                lo, m_lo = x, m_x
-                if side == 1:
-                    m_hi *= 0.5
-                side = 1
-            else:
-                hi, m_hi = x, m_x
-                if side == -1:
-                    m_lo *= 0.5
-                side = -1
+            lo, m_lo, hi, m_hi, side = illinois_update(x, m_x, m_x > 0.0, lo, m_lo, hi, m_hi, side)
         earlier = False
         known = False
         m_front = 0.0
@@ -190,7 +202,7 @@ def _solved(t, origin, e, a, m_a, b, m_b, resolution, point, direction, scratch,
         front = last
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def hull_radii(t, center, directions, neighbours, cap, resolution, radii, counts):
     """Radius (m) of the first exit from the wrench-feasible set along every direction from `center`.
 
