@@ -83,8 +83,8 @@ def test_volume_invariant_under_rigid_motion_and_cubic_in_scale(case, scale, off
     assert moved_model.hull.volume == pytest.approx(model.hull.volume, rel=1e-7)
     assert moved_model.hull.surface == pytest.approx(model.hull.surface, rel=1e-7)
     # any rotation: the same up to the ray discretisation.  Elongated workspaces are the worst
-    # case (README, numerics): a 5:1 one differed by 4 % at level 4 and 2.3 % at level 6, an
-    # 8:1 one by 8.8 % at level 5 between two orientations of the ray set; so frames up to 2:1 here.
+    # case: before the adaptive refinement a 5:1 one differed by 4 % at level 4 and 2.3 % at level 6,
+    # an 8:1 one by 8.8 % at level 5 between two orientations of the ray set; so frames up to 2:1 here.
     q2 = rpy_to_matrix(0.3, -0.2, 0.7)
     turned = make_robot("turned", robot.anchors @ q2.T, robot.platform, robot.pattern)
     turned_model = build_model(turned, q2 @ rot, center=q2 @ c, subdivisions=5)
