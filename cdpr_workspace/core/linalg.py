@@ -10,6 +10,15 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
+def swap_rows(a, i, k, start, stop):
+    """Swap rows i and k of `a` over the columns start:stop (the row exchange of every pivoting here)."""
+    for j in range(start, stop):
+        t = a[i, j]
+        a[i, j] = a[k, j]
+        a[k, j] = t
+
+
+@njit(cache=True, nogil=True)
 def eliminate(a, n, rhs, nrhs):
     """Reduce a[:n, :n] to upper triangular form in place (partial pivoting), applying the same
     row operations to rhs[:n, :nrhs]; returns det(a[:n, :n]), or 0.0 at a zero pivot (then
@@ -26,14 +35,8 @@ def eliminate(a, n, rhs, nrhs):
         if best == 0.0:
             return 0.0
         if p != k:
-            for j in range(k, n):
-                t = a[k, j]
-                a[k, j] = a[p, j]
-                a[p, j] = t
-            for j in range(nrhs):
-                t = rhs[k, j]
-                rhs[k, j] = rhs[p, j]
-                rhs[p, j] = t
+            swap_rows(a, k, p, k, n)
+            swap_rows(rhs, k, p, 0, nrhs)
             det = -det
         pivot = a[k, k]
         det *= pivot

@@ -132,14 +132,20 @@ def check_position(robot: Robot, position) -> np.ndarray:
     return pos
 
 
-def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DEFAULT_SUBDIVISIONS,
-                planar_rays: int = DEFAULT_PLANAR_RAYS) -> WorkspaceModel:
-    """Identify the boundary polynomials at `rotation` (3 x 3), pick the centre, cast the hull."""
+def check_rotation(robot: Robot, rotation) -> np.ndarray:
+    """The orientation as a finite 3 x 3 matrix (identity for None); tilts of a planar robot rejected."""
     rot = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
     if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
         raise PoseError("orientation must be a finite 3 x 3 rotation matrix")
     if robot.pattern.planar:
         planar_yaw(rot)  # rejects tilted orientations with a clear message
+    return rot
+
+
+def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DEFAULT_SUBDIVISIONS,
+                planar_rays: int = DEFAULT_PLANAR_RAYS) -> WorkspaceModel:
+    """Identify the boundary polynomials at `rotation` (3 x 3), pick the centre, cast the hull."""
+    rot = check_rotation(robot, rotation)
     polys = identify(robot, rot)
     surfaces = distinct_surfaces(polys.coeffs, *side_tables(robot.num_cables, robot.pattern.dof))
     directions, mesh, _ = hull_directions(robot.dim, subdivisions, planar_rays)

@@ -13,7 +13,6 @@ import numpy as np
 
 from ..core.distance import DistanceResult
 from ..core.errors import PoseError
-from ..core.frozen import freeze_fields
 from ..core.model import WorkspaceModel
 from ..core.robot import Robot
 from ..core.rotation import quaternion_to_matrix, rotation_angle_between
@@ -30,7 +29,9 @@ class Pose:
     rotation: np.ndarray
 
     def __post_init__(self) -> None:
-        freeze_fields(self)
+        # built per pose on the control path from arrays `validate` owns: made read-only in place, not copied
+        self.position.setflags(write=False)
+        self.rotation.setflags(write=False)
 
 
 @dataclass
@@ -96,7 +97,7 @@ class WorkspaceTracker:
             if now < self.last_now - self.jump_back_s:
                 self._reset_guard()
             self.last_now = now
-        pos = np.asarray(position, dtype=float)
+        pos = np.array(position, dtype=float)  # our own copy: the Pose makes it read-only
         if not (math.isfinite(stamp) and np.all(np.isfinite(pos))):
             raise self._reject("non_finite", "pose has a non-finite stamp or position; dropped")
         try:
@@ -117,7 +118,7 @@ class WorkspaceTracker:
         if self.robot.pattern.planar:
             if abs(rotation[2, 2] - 1.0) > 1e-6:
                 raise self._reject("not_planar", "planar robot: the orientation must be a rotation about z; dropped")
-            pos = pos[:2]
+            pos = pos[:2].copy()
         self.last_stamp = stamp
         self._jumped_to = None
         return Pose(stamp, pos, rotation)

@@ -23,6 +23,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..linalg import swap_rows
+
 #: A cable subset whose elimination meets a pivot below this spans no facet (columns are unit wrenches).
 PIVOT_TOL = 1e-10
 #: Gauss-Jordan pivots below this mean A^T has rank < n at the pose (no interior, margin 0).
@@ -106,10 +108,7 @@ def null_vector(work, k, n, perm, out):
         if best < PIVOT_TOL:
             return False
         if br != s:
-            for c in range(n):
-                tmp = work[s, c]
-                work[s, c] = work[br, c]
-                work[br, c] = tmp
+            swap_rows(work, s, br, 0, n)
         if bc != s:
             tmp = perm[s]
             perm[s] = perm[bc]
@@ -169,10 +168,7 @@ def reduce_to_basis(cols, t, jordan, coord, gram):
         if best < BASIS_TOL:
             return False
         if br != s:
-            for c in range(total):
-                tmp = jordan[s, c]
-                jordan[s, c] = jordan[br, c]
-                jordan[br, c] = tmp
+            swap_rows(jordan, s, br, 0, total)
         coord[bc] = s
         inv = 1.0 / jordan[s, bc]
         for c in range(total):

@@ -16,9 +16,14 @@ import numpy as np
 from ..errors import PoseError
 from ..hull import Hull, empty_hull, hull_directions, measure_planar, measure_spatial
 from ..hull_volume import quadrature_volume
-from ..model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, UNBOUNDED_RADIUS, check_position
+from ..model import (
+    DEFAULT_PLANAR_RAYS,
+    DEFAULT_SUBDIVISIONS,
+    UNBOUNDED_RADIUS,
+    check_position,
+    check_rotation,
+)
 from ..robot import Robot
-from ..rotation import planar_yaw
 from .margin import margins_at
 from .rays import hull_radii
 from .tables import WrenchTables, build_tables
@@ -83,11 +88,7 @@ class FeasibleModel:
 def build_feasible_model(robot: Robot, rotation=None, center=None, subdivisions: int = DEFAULT_SUBDIVISIONS,
                          planar_rays: int = DEFAULT_PLANAR_RAYS) -> FeasibleModel:
     """Tables at `rotation` (3 x 3), the centre (given or automatic), and the hull cast from it."""
-    rot = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
-    if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
-        raise PoseError("orientation must be a finite 3 x 3 rotation matrix")
-    if robot.pattern.planar:
-        planar_yaw(rot)
+    rot = check_rotation(robot, rotation)
     tables = build_tables(robot, rot)
     directions, mesh, neighbours = hull_directions(robot.dim, subdivisions, planar_rays)
     triangles = mesh.triangles if mesh is not None else np.zeros((0, 2), dtype=np.int64)
