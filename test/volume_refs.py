@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import qmc
 
+from cdpr_workspace.core.robot import make_robot
+
 from references import closure_reference, structure_matrix_metres
 
 VALIDATION_POINTS = 150
@@ -68,3 +70,15 @@ def visible_fraction(model, center, seed: int = 1, count: int = 4000) -> float:
     t = np.linspace(0.0, 1.0, SEGMENT_STEPS + 1)[1:-1, None, None]
     seg = (center + t * (pts - center)).reshape(-1, model.dim)
     return float(contains(seg).reshape(t.shape[0], -1).all(axis=0).mean())
+
+
+#: An 8-cable robot (rounded from a random draw) whose workspace is not star-shaped from its centre.
+NOT_STAR = np.array([
+    [0.4, 0.81, 1.99, 0.03, -0.15, -0.18], [1.51, 2.57, 0.43, 0.22, -0.22, 0.11],
+    [1.21, 0.35, 0.75, -0.1, 0.2, 0.2], [3.93, 0.7, 1.46, -0.14, 0.12, 0.29],
+    [2.1, 1.08, 1.98, -0.04, -0.13, -0.18], [0.71, 0.09, 1.46, 0.07, 0.07, -0.04],
+    [2.38, 0.48, 1.22, -0.11, -0.22, -0.18], [3.22, 0.23, 1.86, 0.24, 0.17, -0.0]])
+
+
+def not_star_robot():
+    return make_robot("not_star8", NOT_STAR[:, :3], NOT_STAR[:, 3:])

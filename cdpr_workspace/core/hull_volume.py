@@ -28,6 +28,7 @@ from numba import njit
 
 from .hull import NEIGHBOUR_SLACK
 from .rays import first_crossing, ray_coefficients, ray_scratch, taylor_shift
+from .volume_full import seen_volume
 
 #: Refinement stops when the estimated error of the plain sum of the finest cones is below this
 #: fraction of the volume (the Richardson-corrected value reported is then much closer).
@@ -56,6 +57,7 @@ class HullVolume:
     error: float        # estimated error of `volume`
     converged: bool     # error <= VOLUME_TOLERANCE * volume
     extra_rays: int     # rays cast by the refinement
+    lines: int = 0      # > 0: measured along this many parallel lines instead (`star_volume`)
 
 
 @njit(cache=True, nogil=True)
@@ -246,6 +248,23 @@ def refined_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray,
     return _result(fine, value, error, extra, tolerance)
 
 
+def star_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray, box: tuple[np.ndarray, np.ndarray],
+                tolerance: float = VOLUME_TOLERANCE) -> HullVolume:
+    """Volume (scaled) of the part of the workspace star-shaped from u0: the refined cones, or, where they do
+    not converge (a thin slab seen from inside, whose rim lies within a degree of the horizon), the exact
+    closure intervals along parallel lines across `box` when every interval they meet is seen from u0.
+
+    Otherwise the cones' plain sum, flagged not converged.
+    """
+    vol = refined_volume(surfaces, basis, u0, mesh, radii, tolerance)
+    if vol.converged:
+        return vol
+    seen = seen_volume(surfaces, basis, box, u0)
+    if seen.all_seen and seen.error <= tolerance * seen.volume:
+        return HullVolume(seen.volume, seen.error, True, vol.extra_rays, seen.lines)
+    return vol
+
+
 def quadrature_volume(mesh, radii: np.ndarray) -> float:
     """Volume of a hull with `radii` on `mesh` from the lambda^3 / 3 quadrature over the sphere (exact solid
     angles), Richardson-extrapolated against the coarser level whose rays are a subset of the same rays.
@@ -264,6 +283,10 @@ def quadrature_volume(mesh, radii: np.ndarray) -> float:
 def volume_note(vol: HullVolume, level: int, unit: float) -> str:
     """What the volume is worth, for the hull message (`unit`: scaled volume -> m^3)."""
     rays = f" with {vol.extra_rays} refinement rays" if vol.extra_rays else ""
+    if vol.lines:
+        return (f"volume from exact closure intervals on {vol.lines} parallel lines, every interval seen from the "
+                f"centre (estimated error {100 * vol.error / max(abs(vol.volume), 1e-300):.2g} %; the cones did "
+                f"not converge{rays})")
     if vol.converged:
         return f"volume converged{rays} (estimated error {100 * vol.error / max(abs(vol.volume), 1e-300):.2g} %)"
     return (f"volume NOT converged at level {level}{rays}: plain sum of the finest cones, estimated error "

@@ -17,7 +17,7 @@ from .closure import clear_slack, closure_of_values, side_tables
 from .errors import PoseError
 from .frozen import freeze_fields
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
-from .hull_volume import mesh_volume, refined_volume, volume_note
+from .hull_volume import mesh_volume, star_volume, volume_note
 from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
 from .robot import Robot
 from .rotation import planar_yaw
@@ -193,14 +193,14 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
     if mesh is None:
         return measure_planar(center_m, directions, radii, bounded, message)
     volume = functools.partial(_hull_volume, model.surfaces, polys.basis, u0, mesh, radii_scaled, s, bounded,
-                               subdivisions)  # a partial, not a closure: a model must pickle (worker process)
+                               subdivisions, closure_box(polys.cs))  # a partial, not a closure: a model must pickle (worker process)
     return measure_spatial(center_m, directions, radii, mesh, bounded, message, volume)
 
 
-def _hull_volume(surfaces, basis, u0, mesh, radii_scaled, scale, bounded, subdivisions) -> tuple[float, str]:
+def _hull_volume(surfaces, basis, u0, mesh, radii_scaled, scale, bounded, subdivisions, box) -> tuple[float, str]:
     """Converged volume (m^3) of a spatial hull and a note on it; run on first use of `Hull.volume`."""
     if bounded:
-        vol = refined_volume(surfaces, basis, u0, mesh, radii_scaled)
+        vol = star_volume(surfaces, basis, u0, mesh, radii_scaled, box)
     else:
         vol = mesh_volume(mesh, np.where(np.isfinite(radii_scaled), radii_scaled, UNBOUNDED_RADIUS))
     return vol.volume * scale ** 3, volume_note(vol, subdivisions, scale ** 3)

@@ -15,6 +15,7 @@ the odd-numbered lines is the error estimate.  Works in the scaled frame.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -22,11 +23,24 @@ import numpy as np
 from numba import njit
 
 from .monomials import ShiftPairs
-from .rays import ROOT_MERGE_TOL, real_roots, status_at, taylor_shift
+from .rays import (
+    ROOT_MERGE_TOL,
+    first_crossing,
+    ray_coefficients,
+    ray_scratch,
+    real_roots,
+    status_at,
+    taylor_shift,
+)
 
 #: Lines across the box: a Fibonacci number (spatial lattice), and planar lines.
 DEFAULT_LINES = 4181
 DEFAULT_LINES_PLANAR = 1024
+
+#: A closure interval's end counts as seen from a hull's centre when the centre's ray toward it
+#: leaves the workspace no earlier than this (relative) before it: the two are roots of the same
+#: surface found along different lines, equal up to rounding.
+SEEN_TOL = 1e-7
 
 #: Above this relative error estimate (half the gap between the even- and the odd-numbered
 #: lines) the measure is reported as not converged.
@@ -71,15 +85,13 @@ def _axis_pairs(basis, axis: int) -> ShiftPairs:
 
 
 @njit(cache=True, nogil=True)
-def line_intervals(tables, origin, length, ray, roots, values, out):
-    """Closure intervals of the segment origin + t e_axis, t in (0, length).
+def line_roots(tables, origin, length, ray, roots):
+    """Sorted roots in (0, length) of every surface along the segment origin + t e_axis, after a 0.
 
-    `ray` (nsurf x 4), `roots` (3 nsurf + 2) and `values` (nsurf) are scratch.  Fills
-    out[0] = total closure length, out[1] = integral of t over it, out[2], out[3] = start
-    and end of the longest closure interval (both 0 when there is none).
+    Fills `ray` (nsurf x 4) with the line's cubics and roots[:count] (`roots` is 3 nsurf + 4 long,
+    its last three values scratch); returns count.
     """
     taylor_shift(tables.coeffs, tables.shift, origin, ray)
-    count = 0
     roots[0] = 0.0
     count = 1
     tmp = roots[roots.shape[0] - 3:]
@@ -94,30 +106,61 @@ def line_intervals(tables, origin, length, ray, roots, values, out):
                     j -= 1
                 roots[j] = t
                 count += 1
-    total = 0.0
-    moment = 0.0
-    best_lo = 0.0
-    best_hi = 0.0
-    run_lo = -1.0
-    for k in range(count):
+    return count
+
+
+@njit(cache=True, nogil=True)
+def next_run(tables, ray, roots, count, length, start, values, run):
+    """The next closure interval (run[0], run[1]) of a line whose roots were found by `line_roots`,
+    from root number `start` on; returns the root number to continue from (count when done).
+
+    Consecutive closure pieces merge into one interval (a root where the status does not change), and
+    a piece shorter than ROOT_MERGE_TOL (two surfaces' equal roots, or a double root split by rounding)
+    carries no status and separates nothing.  run[0] = run[1] = -1 when no interval is left.
+    """
+    run[0] = -1.0
+    run[1] = -1.0
+    for k in range(start, count):
         t0 = roots[k]
         t1 = roots[k + 1] if k + 1 < count else length
-        inside = t1 - t0 > ROOT_MERGE_TOL and status_at(ray, 0.5 * (t0 + t1), tables.surface_index, tables.sign, values)
+        if t1 - t0 <= ROOT_MERGE_TOL:
+            continue
+        inside = status_at(ray, 0.5 * (t0 + t1), tables.surface_index, tables.sign, values)
         if inside:
-            total += t1 - t0
-            moment += 0.5 * (t1 * t1 - t0 * t0)
-            if run_lo < 0.0:
-                run_lo = t0
-        if run_lo >= 0.0 and (not inside or k + 1 == count):
-            run_hi = t1 if inside else t0
-            if run_hi - run_lo > best_hi - best_lo:
-                best_lo = run_lo
-                best_hi = run_hi
-            run_lo = -1.0
+            if run[0] < 0.0:
+                run[0] = t0
+            run[1] = t1
+        elif run[0] >= 0.0:
+            return k + 1
+    return count
+
+
+@njit(cache=True, nogil=True)
+def line_intervals(tables, origin, length, ray, roots, values, out):
+    """Closure intervals of the segment origin + t e_axis, t in (0, length).
+
+    `ray` (nsurf x 4), `roots` (3 nsurf + 4) and `values` (nsurf) are scratch.  Fills
+    out[0] = total closure length, out[1] = integral of t over it, out[2], out[3] = start
+    and end of the longest closure interval (both 0 when there is none).
+    """
+    count = line_roots(tables, origin, length, ray, roots)
+    run = np.empty(2)
+    total = 0.0
+    moment = 0.0
+    out[2] = 0.0
+    out[3] = 0.0
+    k = 0
+    while k < count:
+        k = next_run(tables, ray, roots, count, length, k, values, run)
+        if run[0] < 0.0:
+            break
+        total += run[1] - run[0]
+        moment += 0.5 * (run[1] * run[1] - run[0] * run[0])
+        if run[1] - run[0] > out[3] - out[2]:
+            out[2] = run[0]
+            out[3] = run[1]
     out[0] = total
     out[1] = moment
-    out[2] = best_lo
-    out[3] = best_hi
 
 
 @njit(cache=True, nogil=True)
@@ -129,6 +172,68 @@ def scan_lines_kernel(tables, origins, length, out):
     values = np.empty(nsurf)
     for line in range(origins.shape[0]):
         line_intervals(tables, origins[line], length, ray, roots, values, out[line])
+
+
+class Sight(NamedTuple):
+    """What casting from a hull's centre needs: the surfaces Taylor-shifted to the centre u0 and
+    the closure tables (`rays.first_crossing`)."""
+
+    u0: np.ndarray
+    shifted: np.ndarray
+    tree: np.ndarray
+    degree_start: np.ndarray
+    surface_index: np.ndarray
+    sign: np.ndarray
+
+
+@njit(cache=True, nogil=True)
+def _seen(sight, q, e, ray, mono, roots, owner, values):
+    """True when the segment from the centre to q lies in the workspace (up to SEEN_TOL before q)."""
+    d = 0.0
+    for j in range(q.shape[0]):
+        e[j] = q[j] - sight.u0[j]
+        d += e[j] * e[j]
+    d = math.sqrt(d)
+    if d == 0.0:
+        return True
+    for j in range(q.shape[0]):
+        e[j] /= d
+    ray_coefficients(sight.shifted, sight.tree, sight.degree_start, e, mono, ray)
+    t = first_crossing(ray, sight.surface_index, sight.sign, True, roots, owner, values, d * (1.0 + SEEN_TOL))[0]
+    return t >= d * (1.0 - SEEN_TOL)
+
+
+@njit(cache=True, nogil=True)
+def seen_lines_kernel(tables, sight, origins, axis, length, out):
+    """Per line i: out[i, 0] its closure length, out[i, 1] 1.0 when both ends and the middle of every
+    closure interval on it are seen from the centre (else 0.0)."""
+    nsurf = tables.coeffs.shape[0]
+    line = np.empty((nsurf, 4))
+    line_roots_ = np.empty(3 * nsurf + 4)
+    line_values = np.empty(nsurf)
+    ray, mono, roots, owner, values = ray_scratch(sight.shifted.shape[0], sight.tree.shape[0])
+    run = np.empty(2)
+    q = np.empty(origins.shape[1])
+    e = np.empty(origins.shape[1])
+    for i in range(origins.shape[0]):
+        count = line_roots(tables, origins[i], length, line, line_roots_)
+        total = 0.0
+        seen = True
+        k = 0
+        while k < count and seen:
+            k = next_run(tables, line, line_roots_, count, length, k, line_values, run)
+            if run[0] < 0.0:
+                break
+            total += run[1] - run[0]
+            for t in (run[0], 0.5 * (run[0] + run[1]), run[1]):
+                for j in range(q.shape[0]):
+                    q[j] = origins[i, j]
+                q[axis] += t
+                if not _seen(sight, q, e, ray, mono, roots, owner, values):
+                    seen = False
+                    break
+        out[i, 0] = total
+        out[i, 1] = 1.0 if seen else 0.0
 
 
 @functools.lru_cache(maxsize=None)
@@ -198,13 +303,10 @@ def closure_box(cs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo - pad, hi + pad
 
 
-def scan_lines(model, axis: int, lines: int) -> LineScan:
-    """Closure intervals along about `lines` lines parallel to `axis` across the box of the c_i.
-
-    Spatial: a Fibonacci lattice over the box face normal to `axis`; planar: evenly spaced.
-    """
-    dim = model.dim
-    lo, hi = closure_box(model.polys.cs)
+def line_origins(lo: np.ndarray, hi: np.ndarray, axis: int, lines: int) -> np.ndarray:
+    """Starts, on the box face normal to `axis`, of about `lines` lines parallel to it across the box
+    (a Fibonacci lattice in space, evenly spaced in the plane)."""
+    dim = lo.shape[0]
     others = [j for j in range(dim) if j != axis]
     if dim == 3:
         unit = fibonacci_lattice(int(lines))
@@ -213,10 +315,52 @@ def scan_lines(model, axis: int, lines: int) -> LineScan:
     origins = np.empty((unit.shape[0], dim))
     origins[:, axis] = lo[axis]
     origins[:, others] = lo[others] + unit * (hi[others] - lo[others])
-    out = np.empty((unit.shape[0], 4))
+    return origins
+
+
+def scan_lines(model, axis: int, lines: int) -> LineScan:
+    """Closure intervals along about `lines` lines parallel to `axis` across the box of the c_i."""
+    lo, hi = closure_box(model.polys.cs)
+    origins = line_origins(lo, hi, axis, lines)
+    out = np.empty((origins.shape[0], 4))
     tables = line_tables(model.surfaces, model.polys.basis, axis)
     scan_lines_kernel(tables, origins, float(hi[axis] - lo[axis]), out)
     return LineScan(axis, lo, hi, origins, out)
+
+
+@dataclass(frozen=True)
+class SeenVolume:
+    """The star-shaped part's measure along parallel lines, where the lines show it is the whole set."""
+
+    volume: float      # scaled units
+    error: float       # half the gap between the even- and odd-numbered lines (scaled)
+    all_seen: bool     # every closure interval's ends and middle are seen from the centre
+    lines: int
+
+
+def seen_volume(surfaces, basis, box: tuple[np.ndarray, np.ndarray], u0: np.ndarray,
+                lines: int | None = None) -> SeenVolume:
+    """Measure (scaled) of the closure set along lines parallel to the last axis across `box`, and whether
+    every closure interval met is seen from the centre u0 (its ends and middle).
+
+    When they all are, the part of the workspace star-shaped from u0 and the whole set agree on every line,
+    so this measure is the hull's volume as well; it converges for thin or elongated sets, where cones from
+    the centre do not.
+    """
+    lo, hi = box
+    dim = lo.shape[0]
+    axis = dim - 1
+    origins = line_origins(lo, hi, axis, int(lines or (DEFAULT_LINES if dim == 3 else DEFAULT_LINES_PLANAR)))
+    shifted = np.empty_like(surfaces.coeffs)
+    taylor_shift(surfaces.coeffs, basis.shift, u0, shifted)
+    sight = Sight(np.ascontiguousarray(u0, dtype=float), shifted, basis.tree, basis.degree_start, surfaces.index,
+                  surfaces.sign)
+    out = np.empty((origins.shape[0], 2))
+    seen_lines_kernel(line_tables(surfaces, basis, axis), sight, origins, axis, float(hi[axis] - lo[axis]), out)
+    cell_area = float(np.prod(np.delete(hi - lo, axis)))
+    length = out[:, 0]
+    error = 0.5 * abs(float(length[0::2].mean()) - float(length[1::2].mean())) * cell_area
+    return SeenVolume(float(length.mean()) * cell_area, error, bool(np.all(out[:, 1] > 0.0)), origins.shape[0])
 
 
 @dataclass(frozen=True)

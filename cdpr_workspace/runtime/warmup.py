@@ -9,11 +9,11 @@ import numpy as np
 from ..core.distance import signed_distance
 from ..core.feasible.distance import feasible_distance
 from ..core.feasible.model import build_feasible_model
-from ..core.hull_volume import refined_volume
+from ..core.hull_volume import star_volume
 from ..core.model import build_model
 from ..core.robot import Feasibility, make_robot
 from ..core.sphere import octahedron_sphere
-from ..core.volume_full import full_volume
+from ..core.volume_full import closure_box, full_volume
 
 
 def warm_up() -> float:
@@ -35,9 +35,9 @@ def warm_up() -> float:
         signed_distance(model, center + 5.0)
         model.contains(np.atleast_2d(center))
         full_volume(model, 16)
-        if robot.dim == 3:  # tolerance 0: the refinement casts rays whatever the first estimate
-            refined_volume(model.surfaces, model.polys.basis, model.to_scaled(center), octahedron_sphere(1),
-                           model.hull.radii / robot.frame_scale, tolerance=0.0)
+        if robot.dim == 3:  # tolerance 0: the refinement casts rays, and then the lines, whatever the estimates
+            star_volume(model.surfaces, model.polys.basis, model.to_scaled(center), octahedron_sphere(1),
+                        model.hull.radii / robot.frame_scale, closure_box(model.polys.cs), tolerance=0.0)
     for robot in (planar, spatial):  # the wrench-feasible kernels, with a wrench box (its code paths too)
         dim, m = robot.dim, robot.num_cables
         loads = Feasibility(np.full(m, 1.0), np.full(m, 100.0), 1.0, np.zeros(dim), -9.81 * np.eye(dim)[dim - 1],

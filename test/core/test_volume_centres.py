@@ -5,8 +5,6 @@ with the LP-validated membership test of `volume_refs`), so the star-shaped part
 is the whole set whose Monte Carlo volume is the reference.
 """
 
-import re
-
 import numpy as np
 import pytest
 from volume_refs import monte_carlo_volume, visible_fraction
@@ -59,9 +57,10 @@ SLAB_CENTRES = [None, (2.4, -2.6, 5.51), (-3.0, 1.0, 5.45)]
 
 
 @pytest.mark.parametrize("which", range(3))
-def test_thin_slab_volume_is_right_or_says_it_is_not(which):
-    """Suspended robot (slab 0.25 m thick, 14 m wide): the rays cannot always resolve its rim at the
-    default level.  Then the message must say so and its stated error must cover the reference."""
+def test_thin_slab_volume_converges_from_three_centres(which):
+    """Suspended robot (slab 0.25 m thick, 14 m wide): its rim lies within a degree of the horizon seen from
+    inside, where the cones cannot converge at the default level; the exact closure intervals along parallel
+    lines, every one seen from the centre, give the volume instead, and the message says how it was made."""
     if "suspended" not in _CACHE:
         model = build_model(load_robot(CONFIG / "suspended8.yaml"))
         _CACHE["suspended"] = (model, *monte_carlo_volume(model))
@@ -69,9 +68,6 @@ def test_thin_slab_volume_is_right_or_says_it_is_not(which):
     center = model.hull.center if SLAB_CENTRES[which] is None else np.array(SLAB_CENTRES[which])
     assert visible_fraction(model, center, count=1500) == 1.0
     hull = model.hull if which == 0 else hull_at(model, center)
-    if hull.volume_converged:
-        assert abs(hull.volume - mc) < TOLERANCE * mc + 2 * se, (center.tolist(), hull.volume, mc)
-        return
-    assert "NOT converged" in hull.message and "not extrapolated" in hull.message
-    stated = float(re.search(r"estimated error ([0-9.e+-]+) m\^3", hull.message).group(1))
-    assert abs(hull.volume - mc) < stated + 2 * se, (center.tolist(), hull.volume, mc, stated)
+    assert hull.volume_converged, hull.message
+    assert "parallel lines, every interval seen from the centre" in hull.message
+    assert abs(hull.volume - mc) < TOLERANCE * mc + 2 * se, (center.tolist(), hull.volume, mc, se)

@@ -1,27 +1,14 @@
 """Whole-workspace measure (`volume_full`) against Monte Carlo with an LP-validated membership test."""
 
-import numpy as np
 import pytest
-from volume_refs import monte_carlo_volume, visible_fraction
+from volume_refs import monte_carlo_volume, not_star_robot, visible_fraction
 
 from cdpr_workspace.core.model import build_model
-from cdpr_workspace.core.robot import load_robot, make_robot
+from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
-from cdpr_workspace.core.volume_full import full_volume
+from cdpr_workspace.core.volume_full import closure_box, full_volume, seen_volume
 
 from references import CONFIG, ROOT
-
-#: An 8-cable robot (rounded from a random draw) whose workspace is not star-shaped from its centre.
-NOT_STAR = np.array([
-    [0.4, 0.81, 1.99, 0.03, -0.15, -0.18], [1.51, 2.57, 0.43, 0.22, -0.22, 0.11],
-    [1.21, 0.35, 0.75, -0.1, 0.2, 0.2], [3.93, 0.7, 1.46, -0.14, 0.12, 0.29],
-    [2.1, 1.08, 1.98, -0.04, -0.13, -0.18], [0.71, 0.09, 1.46, 0.07, 0.07, -0.04],
-    [2.38, 0.48, 1.22, -0.11, -0.22, -0.18], [3.22, 0.23, 1.86, 0.24, 0.17, -0.0]])
-
-
-def not_star_robot():
-    return make_robot("not_star8", NOT_STAR[:, :3], NOT_STAR[:, 3:])
-
 
 CASES = [("ipanema1.yaml", (0, 0, 0)), ("planar4.yaml", (0, 0, 0.1)), ("spatial8.yaml", (0.1, -0.05, 0.2)),
          ("suspended8.yaml", (0, 0, 0)), ("r7", (0, 0, 0))]
@@ -53,6 +40,10 @@ def test_volume_full_of_a_workspace_not_star_shaped_from_its_centre():
     assert abs(full.volume - mc) < 0.005 * mc, (full.volume, mc, se)
     assert model.hull.volume < 0.95 * full.volume  # the star-shaped part is smaller, and the fraction says so
     assert abs(model.hull.volume / full.volume - visible) < 0.03
+    # the line measure of the hull's volume declines here: some closure interval is hidden from the centre
+    seen = seen_volume(model.surfaces, model.polys.basis, closure_box(model.polys.cs), model.to_scaled(model.hull.center))
+    assert not seen.all_seen
+    assert "parallel lines" not in model.hull.message
 
 
 def test_volume_full_is_zero_for_an_empty_workspace():

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from volume_refs import NOT_STAR
 
 from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
@@ -86,9 +87,15 @@ def test_volume_json_reports_the_whole_workspace(run):
     assert "volume converged" in out["message"] and out["notes"] == []
 
 
-def test_volume_json_notes_an_unconverged_volume(run):
-    out = json.loads(run("volume", "--robot", str(CONFIG / "suspended8.yaml"), "--json").stdout)
-    model = build_model(load_robot(CONFIG / "suspended8.yaml"))
+def test_volume_json_notes_an_unconverged_volume(run, tmp_path):
+    """A workspace not star-shaped from its centre, at 2 subdivisions: the cones cannot converge and the
+    lines decline (some interval is hidden from the centre), so the plain sum comes with a note."""
+    rows = "\n".join(f"  - {{a: {list(r[:3])}, b: {list(r[3:])}}}" for r in NOT_STAR.tolist())
+    robot = tmp_path / "not_star8.yaml"
+    robot.write_text(f"name: not_star8\nmotion_pattern: 3R3T\ncables:\n{rows}\n")
+    out = json.loads(run("volume", "--robot", str(robot), "--subdivisions", "2", "--json").stdout)
+    model = build_model(load_robot(robot), subdivisions=2)
     assert out["volume"] == pytest.approx(model.hull.volume)
-    if not model.hull.volume_converged:
-        assert any("NOT converged" in n for n in out["notes"])
+    assert not model.hull.volume_converged
+    assert any("NOT converged" in n for n in out["notes"]), out["notes"]
+    assert out["star_fraction"] < 0.9  # and the whole set is larger, as the note warns
