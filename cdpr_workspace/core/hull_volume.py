@@ -61,8 +61,9 @@ class HullVolume:
 
 
 @njit(cache=True, nogil=True)
-def cast_rays(shifted, tree, degree_start, directions, limits, surface_index, sign, radii):
-    """First closure exit along each direction from the origin of `shifted`, looking within limits[k] first.
+def cast_rays(shifted, tree, degree_start, directions, limits, surface_index, sign, lower, upper, radii):
+    """First closure exit along each direction from the origin of `shifted`, looking within limits[k] first,
+    capped where the ray leaves the box [lower, upper] (relative to the origin; +-inf: no box).
 
     A ray with no exit before its limit is solved to any range (same radius either way;
     see `rays.first_crossing`).
@@ -73,6 +74,12 @@ def cast_rays(shifted, tree, degree_start, directions, limits, surface_index, si
         t = first_crossing(ray, surface_index, sign, True, roots, owner, values, limits[k])[0]
         if t == np.inf and limits[k] < np.inf:
             t = first_crossing(ray, surface_index, sign, True, roots, owner, values, np.inf)[0]
+        for j in range(directions.shape[1]):
+            e = directions[k, j]
+            if e > 0.0:
+                t = min(t, upper[j] / e)
+            elif e < 0.0:
+                t = min(t, lower[j] / e)
         radii[k] = t
 
 
@@ -216,9 +223,11 @@ def mesh_volume(mesh, radii: np.ndarray, tolerance: float = VOLUME_TOLERANCE) ->
 
 
 def refined_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray,
-                   tolerance: float = VOLUME_TOLERANCE) -> HullVolume:
-    """Volume (scaled) of the hull with finite scaled `radii` on `mesh` from scaled centre u0, refined."""
+                   tolerance: float = VOLUME_TOLERANCE, clip: tuple[np.ndarray, np.ndarray] | None = None) -> HullVolume:
+    """Volume (scaled) of the hull with finite scaled `radii` on `mesh` from scaled centre u0, refined; its
+    rays capped at the faces of the box `clip` (scaled) when given."""
     tree = _Tree(mesh, radii)
+    lower, upper = (np.full(3, -np.inf), np.full(3, np.inf)) if clip is None else (clip[0] - u0, clip[1] - u0)
     shifted = None
     budget = min(REFINE_RAY_FACTOR * mesh.directions.shape[0], MAX_REFINE_RAYS)
     extra = 0
@@ -240,7 +249,7 @@ def refined_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray,
         new_radii = np.empty(new_dirs.shape[0])
         limits = NEIGHBOUR_SLACK * np.maximum(tree.radii[ends[:, 0]], tree.radii[ends[:, 1]])
         cast_rays(shifted, basis.tree, basis.degree_start, new_dirs, limits, surfaces.index,
-                  surfaces.sign, new_radii)
+                  surfaces.sign, lower, upper, new_radii)
         if not np.all(np.isfinite(new_radii)):  # a refinement ray that never left: keep the plain sum
             return HullVolume(fine, np.inf, False, extra + new_dirs.shape[0])
         tree.add_rays(new_dirs, new_radii)
@@ -249,14 +258,15 @@ def refined_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray,
 
 
 def star_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray, box: tuple[np.ndarray, np.ndarray],
-                tolerance: float = VOLUME_TOLERANCE) -> HullVolume:
+                tolerance: float = VOLUME_TOLERANCE, clip: tuple[np.ndarray, np.ndarray] | None = None) -> HullVolume:
     """Volume (scaled) of the part of the workspace star-shaped from u0: the refined cones, or, where they do
     not converge (a thin slab seen from inside, whose rim lies within a degree of the horizon), the exact
     closure intervals along parallel lines across `box` when every interval they meet is seen from u0.
 
-    Otherwise the cones' plain sum, flagged not converged.
+    Otherwise the cones' plain sum, flagged not converged.  `clip` (scaled): the box the workspace is
+    clipped to (the robot's `bounds`), already within `box`; the rays stop at its faces.
     """
-    vol = refined_volume(surfaces, basis, u0, mesh, radii, tolerance)
+    vol = refined_volume(surfaces, basis, u0, mesh, radii, tolerance, clip)
     if vol.converged:
         return vol
     seen = seen_volume(surfaces, basis, box, u0)

@@ -318,9 +318,10 @@ def line_origins(lo: np.ndarray, hi: np.ndarray, axis: int, lines: int) -> np.nd
     return origins
 
 
-def scan_lines(model, axis: int, lines: int) -> LineScan:
-    """Closure intervals along about `lines` lines parallel to `axis` across the box of the c_i."""
-    lo, hi = closure_box(model.polys.cs)
+def scan_lines(model, axis: int, lines: int, box: tuple[np.ndarray, np.ndarray] | None = None) -> LineScan:
+    """Closure intervals along about `lines` lines parallel to `axis` across the box of the c_i (or `box`,
+    scaled: the lines measure only what lies in it)."""
+    lo, hi = closure_box(model.polys.cs) if box is None else box
     origins = line_origins(lo, hi, axis, lines)
     out = np.empty((origins.shape[0], 4))
     tables = line_tables(model.surfaces, model.polys.basis, axis)
@@ -374,15 +375,16 @@ class FullVolume:
     message: str
 
 
-def full_volume(model, lines: int | None = None) -> FullVolume:
-    """Whole-workspace measure of `model` along lines parallel to z (y for planar robots)."""
+def full_volume(model, lines: int | None = None, box: tuple[np.ndarray, np.ndarray] | None = None) -> FullVolume:
+    """Whole-workspace measure of `model` along lines parallel to z (y for planar robots), within `box`
+    (scaled) when given."""
     dim = model.dim
     lines = int(lines or (DEFAULT_LINES if dim == 3 else DEFAULT_LINES_PLANAR))
     if lines < 8:
         raise ValueError(f"the whole-workspace measure needs at least 8 lines, got {lines}")
     if model.polys.rank_deficient:
         return FullVolume(0.0, 0.0, True, 0, "structure matrix is rank-deficient: the workspace is empty")
-    scan = scan_lines(model, dim - 1, lines)
+    scan = scan_lines(model, dim - 1, lines, box)
     s = model.robot.frame_scale ** dim
     volume = scan.measure() * s
     area = float(np.prod(np.delete(scan.hi - scan.lo, scan.axis))) * s

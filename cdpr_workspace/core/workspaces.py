@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
+from .clipped import (
+    ClippedModel,
+    build_clipped_model,
+    clipped_distance,
+    clipped_full_volume,
+    clipped_hull,
+)
 from .errors import CdprError
 from .model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, build_model
 from .robot import Robot
+from .volume_full import FullVolume, full_volume
 
 #: Names of the workspace kinds, and their WorkspaceDistance / GetWorkspaceVolume codes.
 KINDS = {"closure": 0, "feasible": 1}
@@ -21,6 +29,9 @@ def build_workspace_model(kind: str, robot: Robot, rotation=None, center=None,
                           subdivisions: int = DEFAULT_SUBDIVISIONS, planar_rays: int = DEFAULT_PLANAR_RAYS):
     """A WorkspaceModel ("closure") or FeasibleModel ("feasible") at `rotation`."""
     if check_kind(kind) == "closure":
+        if robot.bounds is not None:
+            return build_clipped_model(robot, rotation, center=center, subdivisions=subdivisions,
+                                       planar_rays=planar_rays)
         return build_model(robot, rotation, center=center, subdivisions=subdivisions, planar_rays=planar_rays)
     from .feasible.model import build_feasible_model
 
@@ -33,6 +44,8 @@ def hull_from_center(model, center, subdivisions: int = DEFAULT_SUBDIVISIONS):
         from .feasible.model import build_feasible_model
 
         return build_feasible_model(model.robot, model.rotation, center=center, subdivisions=subdivisions).hull
+    if isinstance(model, ClippedModel):
+        return clipped_hull(model.base, center, "given centre", subdivisions)
     from .model import hull_at
 
     return hull_at(model, center, subdivisions=subdivisions)
@@ -44,6 +57,18 @@ def signed_distance_of(model, position, stats=None):
         from .feasible.distance import feasible_distance
 
         return feasible_distance(model, position)
+    if isinstance(model, ClippedModel):
+        return clipped_distance(model, position, stats)
     from .distance import signed_distance
 
     return signed_distance(model, position, stats)
+
+
+def full_volume_of(model, lines: int | None = None) -> FullVolume | None:
+    """The whole workspace's measure (`volume_full`) of a closure model, clipped to its bounds when it has
+    them; None for the feasible kind (not measured)."""
+    if getattr(model, "kind", "closure") == "feasible":
+        return None
+    if isinstance(model, ClippedModel):
+        return clipped_full_volume(model, lines)
+    return full_volume(model, lines)

@@ -27,8 +27,8 @@ from visualization_msgs.msg import MarkerArray
 from ..core.errors import CdprError, PoseError, RobotFileError
 from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix
-from ..core.volume_full import full_volume, star_fraction
-from ..core.workspaces import KINDS, build_workspace_model, check_kind
+from ..core.volume_full import star_fraction
+from ..core.workspaces import KINDS, build_workspace_model, check_kind, full_volume_of
 from ..runtime import defaults
 from ..runtime.background import BackgroundRecompute
 from ..runtime.periods import ControlPeriods
@@ -352,8 +352,8 @@ class WorkspaceLogic:
         hull = model.hull
         response.success = True
         response.workspace = KINDS[kind]
-        if kind == "closure":
-            full = full_volume(model)
+        full = full_volume_of(model)
+        if full is not None:
             response.message = hull.message if full.converged else f"{hull.message}; {full.message}"
             response.volume_full = float(full.volume)
             response.star_fraction = star_fraction(hull.volume, full)

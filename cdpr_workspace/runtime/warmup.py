@@ -14,6 +14,7 @@ from ..core.model import build_model
 from ..core.robot import Feasibility, make_robot
 from ..core.sphere import octahedron_sphere
 from ..core.volume_full import closure_box, full_volume
+from ..core.workspaces import build_workspace_model, signed_distance_of
 
 
 def warm_up() -> float:
@@ -38,6 +39,16 @@ def warm_up() -> float:
         if robot.dim == 3:  # tolerance 0: the refinement casts rays, and then the lines, whatever the estimates
             star_volume(model.surfaces, model.polys.basis, model.to_scaled(center), octahedron_sphere(1),
                         model.hull.radii / robot.frame_scale, closure_box(model.polys.cs), tolerance=0.0)
+    for robot in (planar, spatial):  # clipped to a box (`bounds`) that cuts the workspace
+        lo, hi = robot.anchors.min(axis=0), robot.anchors.max(axis=0)
+        box = np.array([lo + 0.45 * (hi - lo), hi])
+        clipped = build_workspace_model("closure", make_robot(robot.name, robot.anchors, robot.platform, bounds=box),
+                                        subdivisions=1, planar_rays=16)
+        if not clipped.valid:
+            raise RuntimeError(f"warm-up robot {robot.name} has an empty clipped workspace")
+        for p in (clipped.hull.center, lo + 0.4 * (hi - lo), hi + 1.0):
+            signed_distance_of(clipped, p)
+        clipped.hull.volume
     for robot in (planar, spatial):  # the wrench-feasible kernels, with a wrench box (its code paths too)
         dim, m = robot.dim, robot.num_cables
         loads = Feasibility(np.full(m, 1.0), np.full(m, 100.0), 1.0, np.zeros(dim), -9.81 * np.eye(dim)[dim - 1],

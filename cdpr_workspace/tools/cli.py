@@ -13,8 +13,8 @@ from ..core.errors import CdprError
 from ..core.model import DEFAULT_PLANAR_RAYS, DEFAULT_SUBDIVISIONS, check_position
 from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix, rpy_to_matrix
-from ..core.volume_full import DEFAULT_LINES, DEFAULT_LINES_PLANAR, full_volume, star_fraction
-from ..core.workspaces import KINDS, build_workspace_model, signed_distance_of
+from ..core.volume_full import DEFAULT_LINES, DEFAULT_LINES_PLANAR, star_fraction
+from ..core.workspaces import KINDS, build_workspace_model, full_volume_of, signed_distance_of
 from . import bags
 
 
@@ -181,8 +181,8 @@ def _volume(robot, rotation, args, kind: str) -> dict:
     notes = list(robot.notes)
     if not hull.volume_converged:
         notes.append("volume: " + hull.volume_note)
-    if kind == "closure":
-        full = full_volume(model, args.lines)
+    full = full_volume_of(model, args.lines)
+    if full is not None:
         whole = {"volume_full": full.volume, "volume_full_error": full.error,
                  "star_fraction": star_fraction(hull.volume, full), "volume_full_message": full.message}
         if not full.converged:

@@ -97,5 +97,6 @@ def test_sweep_table_plot_and_intersection(tmp_path):
     xs, ys = np.meshgrid(np.linspace(-0.5, 3.5, 400), np.linspace(-0.5, 2.5, 300), indexing="ij")
     pts = np.column_stack([xs.ravel(), ys.ravel()])
     inside = np.logical_and.reduce([m.contains(pts) for m in models])
+    inside &= np.all((pts > robot.bounds[0]) & (pts < robot.bounds[1]), axis=1)  # clipped to the frame
     grid_area = inside.mean() * 4.0 * 3.0
     assert out["intersection_volume"] == pytest.approx(grid_area, rel=0.02)

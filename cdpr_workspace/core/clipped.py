@@ -1,0 +1,255 @@
+"""The wrench-closure workspace clipped to the robot's `bounds` box (floor, walls, ceiling).
+
+The closure engine (`model`, `distance`) measures the closure set W itself; a robot file
+with `bounds` asks for W n B, B the box.  This layer gives that set the interface of a
+model (hull, `contains`, `valid`) and its signed distance:
+
+- inside W n B the distance to its complement is min(d_W, d_B) exactly, so the lower and
+  upper bounds are those of W each capped by the distance to the nearest face;
+- outside, dist(p, W n B) is at least the larger of dist(p, W) and dist(p, B) (the other
+  bound), and at most the distance to a verified point of W n B: W's verified nearest
+  boundary point when it lies in B, p clamped to B when that lies in W, or the nearest hull
+  vertex (each is c + min(r_W, r_B) e from a centre c inside both).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from .distance import DistanceResult, signed_distance
+from .errors import CdprError
+from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
+from .hull_volume import star_volume, volume_note
+from .model import (
+    DEFAULT_PLANAR_RAYS,
+    DEFAULT_SUBDIVISIONS,
+    UNBOUNDED_RADIUS,
+    WorkspaceModel,
+    build_model,
+    hull_at,
+)
+from .volume_full import FullVolume, closure_box, full_volume, scan_lines
+
+#: Candidate centres tried per batch when the closure model's centre lies outside the box.
+CENTER_BATCH = 64
+
+
+def in_box(points: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """Rows of points strictly inside box = [lower, upper]."""
+    pts = np.atleast_2d(points)
+    return np.all((pts > box[0]) & (pts < box[1]), axis=1)
+
+
+def box_exits(center: np.ndarray, directions: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """Distance from `center` (inside the box) along each unit direction to the box's faces."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ahead = np.where(directions > 0.0, (box[1] - center) / directions,
+                         np.where(directions < 0.0, (box[0] - center) / directions, np.inf))
+    return ahead.min(axis=1)
+
+
+def box_distance(position: np.ndarray, box: np.ndarray) -> tuple[float, np.ndarray]:
+    """(signed distance to the box's boundary, > 0 inside; the nearest boundary point)."""
+    lower, upper = box
+    if np.all(position > lower) and np.all(position < upper):
+        gaps = np.concatenate([position - lower, upper - position])
+        k = int(np.argmin(gaps))
+        nearest = position.copy()
+        nearest[k % position.size] = (lower if k < position.size else upper)[k % position.size]
+        return float(gaps[k]), nearest
+    nearest = np.clip(position, lower, upper)
+    return -float(np.linalg.norm(position - nearest)), nearest
+
+
+def bounds_of(robot) -> np.ndarray:
+    """The robot's `bounds` box (2 x dim, metres); a CdprError when it has none."""
+    if robot.bounds is None:
+        raise CdprError(f"robot {robot.name!r} has no `bounds`: nothing to clip (use build_model)")
+    return robot.bounds
+
+
+@dataclass(frozen=True)
+class ClippedModel:
+    """A closure model and the hull of its workspace clipped to the robot's `bounds`."""
+
+    base: WorkspaceModel
+    hull: Hull
+    kind = "closure"
+
+    @property
+    def robot(self):
+        return self.base.robot
+
+    @property
+    def rotation(self) -> np.ndarray:
+        return self.base.rotation
+
+    @property
+    def dim(self) -> int:
+        return self.base.dim
+
+    @property
+    def box(self) -> np.ndarray:
+        """The `bounds` box (2 x dim, metres)."""
+        return bounds_of(self.base.robot)
+
+    @property
+    def valid(self) -> bool:
+        """False when the clipped workspace is empty at this orientation."""
+        return self.hull.center_inside
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Wrench closure inside the box, for each row of points (metres)."""
+        pts = np.atleast_2d(np.asarray(points, dtype=float))
+        return self.base.contains(pts) & in_box(pts, self.box)
+
+
+def build_clipped_model(robot, rotation=None, center=None, subdivisions: int = DEFAULT_SUBDIVISIONS,
+                        planar_rays: int = DEFAULT_PLANAR_RAYS) -> ClippedModel:
+    """The closure workspace of a robot with `bounds`, clipped to them (see the module docstring)."""
+    box = bounds_of(robot)
+    if center is not None:
+        center = np.asarray(center, dtype=float)
+        if not in_box(center, box)[0]:
+            raise CdprError(f"the given centre {center.tolist()} is outside the robot's bounds "
+                            f"{box[0].tolist()} to {box[1].tolist()} m; give one inside, or omit it")
+    base = build_model(robot, rotation, center=center, subdivisions=subdivisions, planar_rays=planar_rays)
+    if not base.valid and center is None:
+        return ClippedModel(base, base.hull)
+    if center is None:
+        center, how = _center_in_box(base)
+        if center is None:
+            empty = _empty(base.hull, f"no wrench-closure position inside the bounds "
+                                                           f"{box[0].tolist()} to {box[1].tolist()} m: the clipped "
+                                                           "workspace is empty")
+            return ClippedModel(base, empty)
+    else:
+        how = "given centre"
+    if not base.valid:  # the given centre is outside W: build_model said so
+        return ClippedModel(base, base.hull)
+    return ClippedModel(base, clipped_hull(base, center, how, subdivisions, planar_rays))
+
+
+def _empty(hull: Hull, summary: str) -> Hull:
+    """An empty hull (no centre inside) saying why."""
+    return empty_hull(hull.center, hull.directions, hull.triangles, summary)
+
+
+def _center_in_box(base: WorkspaceModel) -> tuple[np.ndarray | None, str]:
+    """The closure model's centre when it is inside the box, else the midpoint of the longest closure interval
+    nearest the clipped set's centroid, along lines across the box of the c_i clipped to the bounds."""
+    box = bounds_of(base.robot)
+    if in_box(base.hull.center, box)[0]:
+        return base.hull.center, "automatic centre"
+    scan_box = _scan_box(base)
+    if scan_box is None:
+        return None, ""
+    scans = [scan_lines(base, axis, 1597, scan_box) for axis in range(base.dim)]
+    points = np.vstack([scan.interval_midpoints() for scan in scans])
+    if points.shape[0] == 0:
+        return None, ""
+    centroid = next((c for c in (scan.centroid() for scan in scans) if c is not None), points[0])
+    points = points[np.argsort(np.linalg.norm(points - centroid, axis=1), kind="stable")]
+    cand = base.robot.frame_center + base.robot.frame_scale * points
+    for start in range(0, cand.shape[0], CENTER_BATCH):
+        batch = cand[start:start + CENTER_BATCH]
+        ok = base.contains(batch) & in_box(batch, box)
+        if np.any(ok):
+            return batch[int(np.argmax(ok))], "automatic centre inside the bounds"
+    return None, ""
+
+
+def _scan_box(base: WorkspaceModel) -> tuple[np.ndarray, np.ndarray] | None:
+    """The box of the c_i clipped to the bounds, scaled; None when they do not overlap."""
+    lo, hi = closure_box(base.polys.cs)
+    robot = base.robot
+    blo, bhi = ((v - robot.frame_center) / robot.frame_scale for v in bounds_of(robot))
+    lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
+    return (lo, hi) if np.all(hi > lo) else None
+
+
+def clipped_hull(base: WorkspaceModel, center: np.ndarray, how: str, subdivisions: int = DEFAULT_SUBDIVISIONS,
+                 planar_rays: int = DEFAULT_PLANAR_RAYS) -> Hull:
+    """The hull of W n B from a centre inside both: each closure radius capped at the box's face."""
+    robot = base.robot
+    center = np.array(center, dtype=float)  # a fresh array: the kernels' signatures take writable ones
+    same = base.hull.center_inside and np.array_equal(center, base.hull.center)
+    full = base.hull if same else hull_at(base, center, how, subdivisions, planar_rays)
+    box = bounds_of(robot)
+    exits = box_exits(center, full.directions, box)
+    radii = np.minimum(full.radii, exits)
+    capped = full.radii >= UNBOUNDED_RADIUS * robot.frame_scale * (1.0 - 1e-12)
+    bounded = bool(np.all(~capped | (exits <= full.radii)))
+    message = f"{full.summary}, clipped to the bounds {box[0].tolist()} to {box[1].tolist()} m"
+    directions, mesh, _ = hull_directions(robot.dim, subdivisions, planar_rays)
+    if mesh is None:
+        return measure_planar(center, directions, radii, bounded, message)
+    s = robot.frame_scale
+    scan_box = _scan_box(base)
+    clip = tuple((v - robot.frame_center) / s for v in box)
+    volume = functools.partial(_clipped_volume, base.surfaces, base.polys.basis, base.to_scaled(center), mesh,
+                               radii / s, s, subdivisions, scan_box, clip)
+    return measure_spatial(center, directions, radii, mesh, bounded, message, volume)
+
+
+def _clipped_volume(surfaces, basis, u0, mesh, radii_scaled, scale, subdivisions, scan_box, clip):
+    vol = star_volume(surfaces, basis, u0, mesh, radii_scaled, scan_box, clip=clip)
+    return vol.volume * scale ** 3, volume_note(vol, subdivisions, scale ** 3)
+
+
+def clipped_full_volume(model: ClippedModel, lines: int | None = None) -> FullVolume:
+    """The whole clipped workspace's measure: the lines of `volume_full` across the box clipped to the bounds."""
+    scan_box = _scan_box(model.base)
+    if scan_box is None:
+        return FullVolume(0.0, 0.0, True, 0, "the bounds do not meet the box around the points a_i - R b_i: empty")
+    full = full_volume(model.base, lines, scan_box)
+    return FullVolume(full.volume, full.error, full.converged, full.lines, full.message + ", clipped to the bounds")
+
+
+def clipped_distance(model: ClippedModel, position, stats=None) -> DistanceResult:
+    """Signed distance to the boundary of W n B with both bounds (see the module docstring)."""
+    p = np.asarray(position, dtype=float)
+    r = signed_distance(model.base, p, stats)
+    d_box, face = box_distance(p, model.box)
+    if r.inside and d_box > 0.0:
+        lower = min(r.distance, d_box)
+        upper = min(r.distance_upper, d_box)
+        nearest = face if d_box <= r.distance_upper else r.nearest
+        return DistanceResult(lower, True, nearest, _unit(nearest - p), True, upper)
+    to_w = 0.0 if r.inside else -r.distance_upper  # certified: no closure point nearer
+    lower = max(to_w, max(-d_box, 0.0))
+    candidates = [_seen_from_center(model, q) for q in (p, face, r.nearest) if model.valid]
+    if not r.inside and r.found and np.all(r.nearest >= model.box[0]) and np.all(r.nearest <= model.box[1]):
+        candidates.append(r.nearest)
+    if d_box <= 0.0 and model.base.contains(face)[0]:
+        candidates.append(face)
+    if model.valid:
+        candidates.extend(model.hull.vertices)
+    if not candidates:
+        return DistanceResult(-np.inf, False, p.copy(), np.zeros_like(p), False, -lower)
+    pts = np.asarray(candidates)
+    gaps = np.linalg.norm(pts - p, axis=1)
+    k = int(np.argmin(gaps))
+    return DistanceResult(-float(gaps[k]), False, pts[k], _unit(pts[k] - p), True, -lower)
+
+
+def _seen_from_center(model: ClippedModel, target: np.ndarray) -> np.ndarray:
+    """The point of W n B where the ray from the hull's centre towards `target` first leaves it (a point of
+    its closure: the segment before it lies in both)."""
+    base, center = model.base, model.hull.center
+    e = _unit(target - center)
+    if not np.any(e):
+        return center.copy()
+    u0 = np.ascontiguousarray(base.to_scaled(center))
+    r_w = cast_hull(base.surfaces, base.polys.basis, u0, np.ascontiguousarray(e[None, :]),
+                    np.full((1, 2), -1, dtype=np.int64))[0] * base.robot.frame_scale
+    reach = min(r_w, float(box_exits(center, e[None, :], model.box)[0]))
+    return center + reach * e
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0.0 else np.zeros_like(v)
