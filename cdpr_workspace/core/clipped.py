@@ -221,12 +221,13 @@ def clipped_distance(model: ClippedModel, position, stats=None) -> DistanceResul
         return DistanceResult(lower, True, nearest, _unit(nearest - p), True, upper)
     to_w = 0.0 if r.inside else -r.distance_upper  # certified: no closure point nearer
     lower = max(to_w, max(-d_box, 0.0))
-    candidates = [_seen_from_center(model, q) for q in (p, face, r.nearest) if model.valid]
+    candidates = []
     if not r.inside and r.found and np.all(r.nearest >= model.box[0]) and np.all(r.nearest <= model.box[1]):
         candidates.append(r.nearest)
     if d_box <= 0.0 and model.base.contains(face)[0]:
         candidates.append(face)
-    if model.valid:
+    if not candidates and model.valid:  # the rays from the centre, and the hull's vertices
+        candidates.extend(_seen_from_center(model, q) for q in (p, face, r.nearest))
         candidates.extend(model.hull.vertices)
     if not candidates:
         return DistanceResult(-np.inf, False, p.copy(), np.zeros_like(p), False, -lower)

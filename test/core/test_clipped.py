@@ -10,7 +10,11 @@ from cdpr_workspace.core.clipped import ClippedModel
 from cdpr_workspace.core.errors import CdprError
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
-from cdpr_workspace.core.workspaces import build_workspace_model, full_volume_of, signed_distance_of
+from cdpr_workspace.core.workspaces import (
+    build_workspace_model,
+    full_volume_of,
+    signed_distance_of,
+)
 
 from references import CONFIG, closure_reference, structure_matrix_metres
 
