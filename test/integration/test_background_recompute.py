@@ -11,10 +11,9 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 
-from cdpr_workspace.core.distance import signed_distance
-from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import quaternion_to_matrix
+from cdpr_workspace.core.workspaces import build_workspace_model, signed_distance_of
 from cdpr_workspace.ros.node import WorkspaceNode
 from cdpr_workspace.runtime.background import BackgroundRecompute
 from cdpr_workspace.runtime.tracking import WorkspaceTracker
@@ -47,9 +46,9 @@ def test_old_model_answers_until_the_swap_and_the_swapped_model_is_the_inline_on
         tracker.swap(model)
         after = tracker.answer(pose, recompute=False)
         assert not after.model_behind and after.generation == 2
-        inline = build_model(robot, pose.rotation, subdivisions=5)
+        inline = build_workspace_model("closure", robot, pose.rotation, subdivisions=5)  # as the tracker builds
         assert np.array_equal(model.hull.radii, inline.hull.radii)
-        assert after.result.distance == signed_distance(inline, p).distance
+        assert after.result.distance == signed_distance_of(inline, p).distance
         assert after.result.inside == closure_reference(structure_matrix_metres(robot, pose.rotation, p), 6)
         # a build for settings no longer in force is dropped
         worker.request(quaternion_to_matrix(*_yaw(0.2)))
@@ -105,6 +104,6 @@ def test_every_pose_answered_while_the_orientation_changes_every_100_ms(kind):
     flagged = [m for m in got if m.stale]
     assert 19 <= len(flagged) < len(got) / 2
     robot = load_robot(CONFIG / "ipanema1.yaml")
-    last = build_model(robot, quaternion_to_matrix(*_yaw(sent[-1][2])))
-    assert not got[-1].stale and got[-1].distance == pytest.approx(signed_distance(last, (1.8, 1.5, 0.8)).distance,
+    last = build_workspace_model("closure", robot, quaternion_to_matrix(*_yaw(sent[-1][2])))
+    assert not got[-1].stale and got[-1].distance == pytest.approx(signed_distance_of(last, (1.8, 1.5, 0.8)).distance,
                                                                    abs=1e-12)
