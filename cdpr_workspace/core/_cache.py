@@ -4,7 +4,10 @@ Numba checks a cached kernel against its own file only: a kernel that calls (or
 inlines) one from another module, or reads a constant defined there, keeps the
 old code after that module changes.  So the cache lives in a folder named by a
 hash of every source file of `core`: any edit there starts a fresh cache, and an
-unchanged tree reuses it.  A user's own NUMBA_CACHE_DIR is respected.
+unchanged tree reuses it.  Inside it, kernels are filed by their module's path within
+the core, not by the absolute path Numba would use, so every copy of the same sources
+(a colcon install space, a clean clone, a worktree) loads the kernels compiled once.
+A user's own NUMBA_CACHE_DIR is respected (and Numba's own locators are used then).
 """
 
 from __future__ import annotations
@@ -12,6 +15,9 @@ from __future__ import annotations
 import hashlib
 import os
 import pathlib
+
+import numba
+from numba.core.caching import UserProvidedCacheLocator
 
 CORE = pathlib.Path(__file__).resolve().parent
 
@@ -40,8 +46,29 @@ def configure_cache() -> str | None:
     """
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
-    import numba
-
     folder = os.fspath(cache_root() / f"numba-{source_hash()}")
     numba.config.CACHE_DIR = folder
+    others = numba.config.CACHE_LOCATOR_CLASSES or ",".join(NUMBA_LOCATORS)
+    numba.config.CACHE_LOCATOR_CLASSES = f"{__name__}.CoreCacheLocator,{others}"
     return folder
+
+
+#: Numba's own locators, tried after ours for functions outside the core (numba.core.caching).
+NUMBA_LOCATORS = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator", "IPythonCacheLocator",
+                  "ZipCacheLocator")
+
+
+class CoreCacheLocator(UserProvidedCacheLocator):
+    """Numba's locator for the configured cache folder, filing a core kernel under its module's folder within
+    the core rather than under its absolute path; for functions defined elsewhere, the next locator."""
+
+    def __init__(self, py_func, py_file):
+        super().__init__(py_func, py_file)
+        inner = pathlib.Path(py_file).resolve().parent.relative_to(CORE)
+        self._cache_path = os.path.join(numba.config.CACHE_DIR, "_".join(("core", *inner.parts)))
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not numba.config.CACHE_DIR or not pathlib.Path(py_file).resolve().is_relative_to(CORE):
+            return None
+        return super().from_function(py_func, py_file)

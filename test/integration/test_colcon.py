@@ -87,7 +87,7 @@ def test_node_from_the_install_space_answers(workspace):
     try:
         lines = []
         start = time.monotonic()
-        while time.monotonic() - start < 400:  # the install space's kernels compile on its first start
+        while time.monotonic() - start < 120:
             line = proc.stdout.readline()
             if not line:
                 break
