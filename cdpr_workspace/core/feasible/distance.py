@@ -2,7 +2,7 @@
 
 `distance` is never larger than the true signed distance and `distance_upper` never smaller:
 
-- inside, `distance` is the radius of the ball the capacity margin certifies (`margin.ball_radius`,
+- inside, `distance` is the radius of the ball the facets' slacks certify (`margin.ball_radius`,
   and the `bounds` faces), `distance_upper` the distance to a verified boundary point (a sign
   change of the margin bracketed and solved to `rays.ROOT_TOL`);
 - outside, `distance` is minus the distance to a verified boundary point, `distance_upper` minus
@@ -24,7 +24,7 @@ from numba import njit
 from ..distance import DistanceResult
 from ..model import check_position
 from ..ordering import insert_sorted
-from .margin import ball_radius, box_margin, capacity_margin, new_scratch
+from .margin import ball_margin, ball_radius, box_margin, capacity_margin, new_scratch
 from .rays import ROOT_TOL, illinois_point, illinois_update
 
 #: Normal refinements of the boundary point.
@@ -181,11 +181,11 @@ def distance_kernel(t, position, seeds, reach, out):
     found is False when no boundary point was verified.
     """
     d = position.shape[0]
-    scratch = new_scratch(t.w_mid.shape[0], t.exits.shape[0], t.w_gen.shape[1])
+    scratch = new_scratch(t)
     probe = np.empty(d)
     grad = np.empty(d)
     e = np.empty(d)
-    margin = capacity_margin(t, position, scratch)
+    margin = ball_margin(t, position, scratch)
     lengths = scratch[1].copy()
     rate = 0.0
     for i in range(t.exits.shape[0]):
@@ -193,7 +193,7 @@ def distance_kernel(t, position, seeds, reach, out):
     box = box_margin(t, position)
     value = min(margin / rate, box)
     inside = value > 0.0
-    certified = ball_radius(t, position, margin, lengths) if (margin != 0.0 and (margin > 0.0) == inside) else 0.0
+    certified = ball_radius(t, scratch, margin) if (margin > 0.0) == inside else 0.0
     if inside:
         certified = min(certified, box)
     elif box < 0.0:

@@ -10,10 +10,18 @@ The required set W is a box (shifted by gravity), and -W lies in Z iff for every
 (Guay et al. 2014): the distance (in the scaled wrench space, N) from the worst wrench of -W to
 the boundary of Z when positive, a negative number when some wrench is out of reach.
 
-Certificates.  With M* = min over all unit c of (h_Z(c) - h_-W(c)), M* = M where M > 0 and
-M* <= M < 0 elsewhere, and M* changes by at most the Hausdorff distance between the zonotopes,
-<= sum_i f_max_i stretch_i |u_i(p') - u_i(p)|.  So a point with margin M keeps its sign within
-the ball (or segment) where that sum stays below |M| (`ball_radius`, `segment_step`).
+Certificates (per facet, directional).  With g_i(x) = f_mid_i x + f_half_i |x| the support of Z
+in direction c is sum_i g_i(c.a_i), and g_i(x + y) >= g_i(x) + f_mid_i y - f_half_i |y|.  So when
+the columns move by da_i, h_Z'(c) >= h_Z(c) - h_D(c) for every c, where D is the zonotope
+-sum_i f_mid_i da_i + sum_i f_half_i [-1, 1] da_i; and -W stays inside Z' when -W + D lies inside
+Z, which is decided on Z's facets: slack(+-c_J) > h_D(+-c_J) for every J.  Moving by r along a
+direction, da_i = r a_i' + R_i with the exact rates a_i' (`column_rates`, `column_jacobians`) and
+|R_i| <= stretch_i 3 r^2 / (2 (l_i - r)^2) (|u''| <= 3 / l^2 for a unit vector towards a fixed
+point), so each facet keeps a positive slack while slack - r (sum f_half |c.a_i'| - +-c.sum f_mid
+a_i') - sum f_max stretch |R_i| > 0: a concave, decreasing function of r, solved from below
+(`certified_length`).  A negative slack proves infeasibility (h_Z(c) < h_-W(c)) and keeps its
+sign under the mirrored bound.  Facets far above the minimum get a long reach, so the step is
+set by the few near-active facets and the directions that really move them.
 """
 
 from __future__ import annotations
@@ -31,6 +39,55 @@ PIVOT_TOL = 1e-10
 BASIS_TOL = 1e-9
 #: Shorter cables (m) make the pose singular: margin 0, no certificate.
 MIN_CABLE = 1e-9
+#: A certified length is solved to this relative tolerance (from below), in at most this many steps.
+LENGTH_TOL = 1e-2
+MAX_ITERATIONS_LENGTH = 12
+
+
+@njit(cache=True, nogil=True)
+def place_column(t, i, ux, uy, uz, out, k):
+    """out[:, k] = the scaled wrench [u; (R b_i / rho) x u] of cable i for the vector u, reduced to the pattern's rows.
+
+    Linear in u: it places unit directions (the columns) and their derivatives (the rates) alike.
+    """
+    bx = t.rb[i, 0] / t.rho
+    by = t.rb[i, 1] / t.rho
+    bz = t.rb[i, 2] / t.rho
+    mx = by * uz - bz * uy
+    my = bz * ux - bx * uz
+    mz = bx * uy - by * ux
+    if t.code == 0:  # 2T
+        out[0, k] = ux
+        out[1, k] = uy
+    elif t.code == 1:  # 1R2T
+        out[0, k] = ux
+        out[1, k] = uy
+        out[2, k] = mz
+    elif t.code == 2:  # 3T
+        out[0, k] = ux
+        out[1, k] = uy
+        out[2, k] = uz
+    elif t.code == 4:  # 3R3T
+        out[0, k] = ux
+        out[1, k] = uy
+        out[2, k] = uz
+        out[3, k] = mx
+        out[4, k] = my
+        out[5, k] = mz
+    else:  # 2R3T: projected onto the complement of the platform-line twist (orthonormal rows)
+        for r in range(5):
+            pr = t.projection[r]
+            out[r, k] = pr[0] * ux + pr[1] * uy + pr[2] * uz + pr[3] * mx + pr[4] * my + pr[5] * mz
+
+
+@njit(cache=True, nogil=True)
+def _unit(t, i, p, lengths):
+    """Unit vector (3 components, 0 for planar z) from p towards cable i's exit; lengths[i] from `unit_columns`."""
+    length = max(lengths[i], MIN_CABLE)
+    ux = (t.exits[i, 0] - p[0]) / length
+    uy = (t.exits[i, 1] - p[1]) / length
+    uz = (t.exits[i, 2] - p[2]) / length if p.shape[0] == 3 else 0.0
+    return ux, uy, uz, length
 
 
 @njit(cache=True, nogil=True)
@@ -46,43 +103,35 @@ def unit_columns(t, p, cols, lengths):
         ux = t.exits[i, 0] - p[0]
         uy = t.exits[i, 1] - p[1]
         uz = t.exits[i, 2] - p[2] if d == 3 else 0.0
-        length = math.sqrt(ux * ux + uy * uy + uz * uz)
-        lengths[i] = length
-        shortest = min(shortest, length)
-        if length < MIN_CABLE:
-            length = MIN_CABLE
-        ux /= length
-        uy /= length
-        uz /= length
-        bx = t.rb[i, 0] / t.rho
-        by = t.rb[i, 1] / t.rho
-        bz = t.rb[i, 2] / t.rho
-        mx = by * uz - bz * uy
-        my = bz * ux - bx * uz
-        mz = bx * uy - by * ux
-        if t.code == 0:  # 2T
-            cols[0, i] = ux
-            cols[1, i] = uy
-        elif t.code == 1:  # 1R2T
-            cols[0, i] = ux
-            cols[1, i] = uy
-            cols[2, i] = mz
-        elif t.code == 2:  # 3T
-            cols[0, i] = ux
-            cols[1, i] = uy
-            cols[2, i] = uz
-        elif t.code == 4:  # 3R3T
-            cols[0, i] = ux
-            cols[1, i] = uy
-            cols[2, i] = uz
-            cols[3, i] = mx
-            cols[4, i] = my
-            cols[5, i] = mz
-        else:  # 2R3T: projected onto the complement of the platform-line twist
-            for k in range(5):
-                pr = t.projection[k]
-                cols[k, i] = pr[0] * ux + pr[1] * uy + pr[2] * uz + pr[3] * mx + pr[4] * my + pr[5] * mz
+        lengths[i] = math.sqrt(ux * ux + uy * uy + uz * uz)
+        shortest = min(shortest, lengths[i])
+        ux, uy, uz, _ = _unit(t, i, p, lengths)
+        place_column(t, i, ux, uy, uz, cols, i)
     return shortest
+
+
+@njit(cache=True, nogil=True)
+def column_rates(t, p, e, lengths, out):
+    """out[:, i] = d a_i / ds of the columns at p + s e, s = 0 (e unit): du_i/ds = -(e - (e.u_i) u_i) / l_i."""
+    ez = e[2] if p.shape[0] == 3 else 0.0
+    for i in range(t.exits.shape[0]):
+        ux, uy, uz, length = _unit(t, i, p, lengths)
+        along = e[0] * ux + e[1] * uy + ez * uz
+        place_column(t, i, -(e[0] - along * ux) / length, -(e[1] - along * uy) / length, -(ez - along * uz) / length,
+                     out, i)
+
+
+@njit(cache=True, nogil=True)
+def column_jacobians(t, p, lengths, out):
+    """out[:, d i + k] = d a_i / d p_k of the columns at p (d columns per cable)."""
+    d = p.shape[0]
+    for i in range(t.exits.shape[0]):
+        ux, uy, uz, length = _unit(t, i, p, lengths)
+        for k in range(d):
+            comp = ux if k == 0 else (uy if k == 1 else uz)
+            place_column(t, i, -((1.0 if k == 0 else 0.0) - comp * ux) / length,
+                         -((1.0 if k == 1 else 0.0) - comp * uy) / length,
+                         -((1.0 if k == 2 else 0.0) - comp * uz) / length, out, d * i + k)
 
 
 @njit(cache=True, nogil=True)
@@ -130,16 +179,17 @@ def null_vector(work, k, n, perm, out):
 
 
 @njit(cache=True, nogil=True)
-def reduce_to_basis(cols, t, jordan, coord, gram):
-    """Gauss-Jordan with complete pivoting on [A^T | I] (n x (m + n)): picks n basis cables B.
+def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
+    """Gauss-Jordan with complete pivoting on [A^T | ... | I] (n rows): picks n basis cables B.
 
     Afterwards jordan[:, :m] = C = B^-1 A^T (unit column s at basis cable s), jordan[:, m] =
-    B^-1 (A^T f_mid + w_mid), jordan[:, m+1:] = B^-1 g_q; coord[i] = the basis coordinate of
-    cable i (-1 when it is not in the basis); gram = B^-1 B^-T.  False when A^T has rank < n.
+    B^-1 (A^T f_mid + w_mid), jordan[:, m+1:m+1+q] = B^-1 g_q, the next `count` columns
+    B^-1 extra[:, :count]; coord[i] = the basis coordinate of cable i (-1 when it is not in the
+    basis); gram = B^-1 B^-T.  False when A^T has rank < n.
     """
     n, m = cols.shape
     q = t.w_gen.shape[1]
-    width = m + 1 + q
+    width = m + 1 + q + count
     for r in range(n):
         acc = t.w_mid[r]
         for i in range(m):
@@ -148,6 +198,8 @@ def reduce_to_basis(cols, t, jordan, coord, gram):
         jordan[r, m] = acc
         for g in range(q):
             jordan[r, m + 1 + g] = t.w_gen[r, g]
+        for k in range(count):
+            jordan[r, m + 1 + q + k] = extra[r, k]
         for c in range(n):
             jordan[r, width + c] = 1.0 if c == r else 0.0
     for i in range(m):
@@ -190,18 +242,20 @@ def reduce_to_basis(cols, t, jordan, coord, gram):
 
 
 @njit(cache=True, nogil=True)
-def margin_of_columns(t, cols, scratch):
+def margin_of_columns(t, cols, extra, count, scratch, facets):
     """Capacity margin (N) of the unit wrenches `cols` (n x m) against the required set.
 
     The facet normal of subset J is c = B^-T e with e orthogonal to the columns of C over J:
     e vanishes on the basis coordinates of J's basis cables, so it lives on the 1 + |J - B|
     others and is a null vector of a tiny system; then c.a_i = e.C_i and |c|^2 = e.G e.
     0 when A^T has rank < n (a flat available set has no interior).
+    With count > 0, row s of `facets` gets subset s's slack on the side +c, on the side -c, and
+    c.extra[:, k] (unit c) for the `count` extra columns; subsets that span no facet get +inf slacks.
     """
     jordan, coord, gram, work, perm, e, support, used, basis = scratch
     n, m = cols.shape
     q = t.w_gen.shape[1]
-    if not reduce_to_basis(cols, t, jordan, coord, gram):
+    if not reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
         return 0.0
     for i in range(m):
         if coord[i] >= 0:
@@ -209,30 +263,35 @@ def margin_of_columns(t, cols, scratch):
     best = np.inf
     k = t.subsets.shape[1]
     for s in range(t.subsets.shape[0]):
+        if count > 0:
+            facets[s, 0] = np.inf
+            facets[s, 1] = np.inf
+            for c in range(count):
+                facets[s, 2 + c] = 0.0
         for c in range(n):
             used[c] = False
-        extra = 0
+        extra_cables = 0
         for r in range(k):
             j = t.subsets[s, r]
             if coord[j] >= 0:
                 used[coord[j]] = True
             else:
-                perm[n - 1 - extra] = j  # the subset's cables outside the basis, kept at the end of perm
-                extra += 1
+                perm[n - 1 - extra_cables] = j  # the subset's cables outside the basis, kept at the end of perm
+                extra_cables += 1
         size = 0
         for c in range(n):
             if not used[c]:
                 support[size] = c
                 size += 1
-        if extra == 0:
+        if extra_cables == 0:
             e[0] = 1.0
-        elif extra == 1:  # e orthogonal to one 2-vector
+        elif extra_cables == 1:  # e orthogonal to one 2-vector
             j = perm[n - 1]
             e[0] = jordan[support[1], j]
             e[1] = -jordan[support[0], j]
             if abs(e[0]) + abs(e[1]) < PIVOT_TOL:
                 continue
-        elif extra == 2:  # e orthogonal to two 3-vectors: their cross product
+        elif extra_cables == 2:  # e orthogonal to two 3-vectors: their cross product
             j1 = perm[n - 1]
             j2 = perm[n - 2]
             x0, x1, x2 = jordan[support[0], j1], jordan[support[1], j1], jordan[support[2], j1]
@@ -243,11 +302,11 @@ def margin_of_columns(t, cols, scratch):
             if abs(e[0]) + abs(e[1]) + abs(e[2]) < PIVOT_TOL:
                 continue
         else:
-            for r in range(extra):
+            for r in range(extra_cables):
                 j = perm[n - 1 - r]
                 for c in range(size):
                     work[r, c] = jordan[support[c], j]
-            if not null_vector(work, extra, size, perm, e):
+            if not null_vector(work, extra_cables, size, perm, e):
                 continue
         norm2 = 0.0
         for a in range(size):
@@ -270,29 +329,66 @@ def margin_of_columns(t, cols, scratch):
         dot = 0.0
         for a in range(size):
             dot += e[a] * jordan[support[a], m]
-        slack = (reach - abs(dot)) / math.sqrt(norm2)
+        inv_norm = 1.0 / math.sqrt(norm2)
+        slack = (reach - abs(dot)) * inv_norm
         if slack < best:
             best = slack
+        if count > 0:
+            facets[s, 0] = (reach + dot) * inv_norm
+            facets[s, 1] = (reach - dot) * inv_norm
+            for c in range(count):
+                acc = 0.0
+                for a in range(size):
+                    acc += e[a] * jordan[support[a], m + 1 + q + c]
+                facets[s, 2 + c] = acc * inv_norm
     return best if best < np.inf else 0.0
 
 
 @njit(cache=True, nogil=True)
-def new_scratch(n, m, q):
-    """(cols, lengths, inner) for `capacity_margin`; inner is the scratch of `margin_of_columns`:
-    (jordan, coord, gram, work, perm, e, support, used, basis)."""
-    inner = (np.empty((n, m + 1 + q + n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty((n, n)),
+def new_scratch(t):
+    """Scratch of the margin kernels: (cols, lengths, inner, extra, facets, pairs).
+
+    inner is the scratch of `margin_of_columns`: (jordan, coord, gram, work, perm, e, support, used, basis);
+    extra holds up to d m rate columns, facets one row per cable subset, pairs two (slack, rate) rows per subset.
+    """
+    n = t.w_mid.shape[0]
+    m, d = t.exits.shape
+    q = t.w_gen.shape[1]
+    inner = (np.empty((n, m + 1 + q + d * m + n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty((n, n)),
              np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.bool_),
              np.empty(n, dtype=np.int64))
-    return np.empty((n, m)), np.empty(m), inner
+    subsets = t.subsets.shape[0]
+    return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 2 + d * m)),
+            np.empty((2 * subsets, 2)))
 
 
 @njit(cache=True, nogil=True)
 def capacity_margin(t, p, scratch):
     """Capacity margin (N) at position p (m), ignoring `bounds`; 0 when a cable has zero length."""
-    cols, lengths, inner = scratch
+    cols, lengths, inner, extra, facets, _ = scratch
     if unit_columns(t, p, cols, lengths) < MIN_CABLE:
         return 0.0
-    return margin_of_columns(t, cols, inner)
+    return margin_of_columns(t, cols, extra, 0, inner, facets)
+
+
+@njit(cache=True, nogil=True)
+def ray_margin(t, p, e, scratch):
+    """Capacity margin (N) at p, leaving in scratch the facet rates along unit e (for `ray_length`)."""
+    cols, lengths, inner, extra, facets, _ = scratch
+    if unit_columns(t, p, cols, lengths) < MIN_CABLE:
+        return 0.0
+    column_rates(t, p, e, lengths, extra)
+    return margin_of_columns(t, cols, extra, t.exits.shape[0], inner, facets)
+
+
+@njit(cache=True, nogil=True)
+def ball_margin(t, p, scratch):
+    """Capacity margin (N) at p, leaving in scratch the facet Jacobians (for `ball_radius`)."""
+    cols, lengths, inner, extra, facets, _ = scratch
+    if unit_columns(t, p, cols, lengths) < MIN_CABLE:
+        return 0.0
+    column_jacobians(t, p, lengths, extra)
+    return margin_of_columns(t, cols, extra, p.shape[0] * t.exits.shape[0], inner, facets)
 
 
 @njit(cache=True, nogil=True)
@@ -307,98 +403,139 @@ def box_margin(t, p):
 @njit(cache=True, nogil=True)
 def margins_at(t, points, margins, inside):
     """Capacity margin of each position (rows of points, m) and feasibility including `bounds`."""
-    scratch = new_scratch(t.w_mid.shape[0], t.exits.shape[0], t.w_gen.shape[1])
+    scratch = new_scratch(t)
     for k in range(points.shape[0]):
         margins[k] = capacity_margin(t, points[k], scratch)
         inside[k] = margins[k] > 0.0 and box_margin(t, points[k]) > 0.0
 
 
 @njit(cache=True, nogil=True)
-def _chord(p, q, e, r):
-    """|u(p + r e) - u(p)| for the unit vector u(x) from x towards q."""
-    d = p.shape[0]
-    l0 = 0.0
-    l1 = 0.0
-    for j in range(d):
-        l0 += (q[j] - p[j]) ** 2
-        l1 += (q[j] - p[j] - r * e[j]) ** 2
-    l0 = math.sqrt(l0)
-    l1 = math.sqrt(l1)
-    if l0 < MIN_CABLE or l1 < MIN_CABLE:
-        return 2.0
+def _remainder(t, r, lengths):
+    """Bound (N) of the second-order part of the drift after moving r (m): sum f_max stretch 3 r^2 / (2 (l - r)^2)."""
     acc = 0.0
-    for j in range(d):
-        acc += ((q[j] - p[j]) / l0 - (q[j] - p[j] - r * e[j]) / l1) ** 2
-    return math.sqrt(acc)
-
-
-@njit(cache=True, nogil=True)
-def segment_drift(t, p, e, r):
-    """Bound (N) on how far the margin can move between p and p + r e (e unit): sum f_max stretch |du|."""
-    acc = 0.0
-    for i in range(t.exits.shape[0]):
-        acc += t.f_max[i] * t.stretch[i] * _chord(p, t.exits[i], e, r)
+    for i in range(lengths.shape[0]):
+        x = r / (max(lengths[i], MIN_CABLE) - r)
+        acc += t.f_max[i] * t.stretch[i] * 1.5 * x * x
     return acc
 
 
 @njit(cache=True, nogil=True)
-def segment_step(t, p, e, margin, lengths):
-    """A length r > 0 such that the margin keeps the sign of `margin` on [p, p + r e].
+def _lowest(t, pairs, count, r, lengths):
+    """min over the (slack, rate) rows of slack - r rate, less the remainder: concave and decreasing in r."""
+    best = np.inf
+    for k in range(count):
+        best = min(best, pairs[k, 0] - r * pairs[k, 1])
+    return best - _remainder(t, r, lengths)
 
-    Each |u_i(p + s e) - u_i(p)| grows with s (the angle the segment subtends at the cable's
-    exit grows), so checking the end of the segment certifies all of it.  `lengths` are the
-    cable lengths at p (from `unit_columns`).
+
+@njit(cache=True, nogil=True)
+def certified_length(t, pairs, count, lengths):
+    """Largest r found (from below) with every slack - r rate - remainder > 0; 0 when none is positive at r = 0.
+
+    The function is concave, so a secant from a point where it is positive never overshoots far;
+    each accepted r has been checked.  r stays below the shortest cable length.
     """
-    target = abs(margin)
-    if target == 0.0:
+    value = _lowest(t, pairs, count, 0.0, lengths)
+    if not value > 0.0:
         return 0.0
-    rate = 0.0
-    for i in range(t.exits.shape[0]):
-        rate += t.f_max[i] * t.stretch[i] / max(lengths[i], MIN_CABLE)
-    r = target / rate  # the first-order step; grow or shrink it while the exact drift allows
-    for _ in range(8):
-        drift = segment_drift(t, p, e, r)
-        if drift < target:
-            if drift > 0.9 * target:
-                return r
-            grown = r * min(4.0, 0.95 * target / max(drift, 1e-300))
-            if segment_drift(t, p, e, grown) < target:
-                r = grown
-                continue
-            return r
-        r *= 0.95 * target / drift
-    return r if segment_drift(t, p, e, r) < target else 0.0
-
-
-@njit(cache=True, nogil=True)
-def ball_drift(t, p, r, lengths):
-    """Bound (N) on how far the margin can move within the ball of radius r around p."""
-    acc = 0.0
-    for i in range(t.exits.shape[0]):
-        x = r / max(lengths[i], MIN_CABLE)
-        chord = 2.0 if x >= 1.0 else math.sqrt(2.0 - 2.0 * math.sqrt(1.0 - x * x))
-        acc += t.f_max[i] * t.stretch[i] * chord
-    return acc
-
-
-@njit(cache=True, nogil=True)
-def ball_radius(t, p, margin, lengths):
-    """Largest r (to 1e-3 relative, from below) with the margin keeping its sign in the ball B(p, r)."""
-    target = abs(margin)
-    if target == 0.0:
-        return 0.0
-    lo = 0.0
     hi = np.inf
     for i in range(lengths.shape[0]):
         hi = min(hi, lengths[i])
-    if ball_drift(t, p, hi, lengths) < target:
-        return hi  # then the chord bound saturates only beyond the nearest exit; stay below it
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        if ball_drift(t, p, mid, lengths) < target:
-            lo = mid
+    hi *= 0.999
+    for k in range(count):
+        if pairs[k, 1] > 0.0:
+            hi = min(hi, pairs[k, 0] / pairs[k, 1])
+    lo, v_lo = 0.0, value
+    v_hi = _lowest(t, pairs, count, hi, lengths)
+    if v_hi > 0.0:
+        return hi
+    side = 0
+    for _ in range(MAX_ITERATIONS_LENGTH):
+        x = lo + v_lo * (hi - lo) / (v_lo - v_hi)
+        if not (lo < x < hi):
+            x = 0.5 * (lo + hi)
+        v = _lowest(t, pairs, count, x, lengths)
+        if v > 0.0:
+            lo, v_lo = x, v
+            if side == 1:
+                v_hi *= 0.5
+            side = 1
         else:
-            hi = mid
-        if hi - lo <= 1e-3 * hi:
+            hi, v_hi = x, v
+            if side == -1:
+                v_lo *= 0.5
+            side = -1
+        if hi - lo <= LENGTH_TOL * hi:
             break
     return lo
+
+
+@njit(cache=True, nogil=True)
+def ray_length(t, scratch, sign):
+    """A length r with the margin positive on [p, p + r sign e], from the facet rates `ray_margin` left at p
+    along e (0 when the margin there is not positive)."""
+    _, lengths, _, _, facets, pairs = scratch
+    m = t.exits.shape[0]
+    count = 0
+    for s in range(facets.shape[0]):
+        if facets[s, 0] == np.inf:
+            continue
+        spread = 0.0
+        drift = 0.0
+        for i in range(m):
+            rate = facets[s, 2 + i]
+            spread += t.f_half[i] * abs(rate)
+            drift += t.f_mid[i] * rate
+        pairs[count, 0] = facets[s, 0]
+        pairs[count, 1] = spread - sign * drift
+        pairs[count + 1, 0] = facets[s, 1]
+        pairs[count + 1, 1] = spread + sign * drift
+        count += 2
+    return certified_length(t, pairs, count, lengths)
+
+
+@njit(cache=True, nogil=True)
+def ball_radius(t, scratch, margin):
+    """Radius of a ball around p where the margin keeps the sign of `margin`, from the facet Jacobians
+    `ball_margin` left at p.
+
+    A facet's slack moves at most r (sum f_half |J_i^T c| + |sum f_mid J_i^T c|) plus the remainder;
+    positive: every facet must stay positive; negative: one facet with a negative slack must stay negative.
+    """
+    _, lengths, _, _, facets, pairs = scratch
+    if margin == 0.0:
+        return 0.0
+    m, d = t.exits.shape
+    count = 0
+    best = 0.0
+    for s in range(facets.shape[0]):
+        if facets[s, 0] == np.inf:
+            continue
+        spread = 0.0
+        for i in range(m):
+            norm = 0.0
+            for k in range(d):
+                norm += facets[s, 2 + d * i + k] ** 2
+            spread += t.f_half[i] * math.sqrt(norm)
+        mid = 0.0
+        for k in range(d):
+            acc = 0.0
+            for i in range(m):
+                acc += t.f_mid[i] * facets[s, 2 + d * i + k]
+            mid += acc * acc
+        rate = spread + math.sqrt(mid)
+        if margin > 0.0:
+            pairs[count, 0] = facets[s, 0]
+            pairs[count, 1] = rate
+            pairs[count + 1, 0] = facets[s, 1]
+            pairs[count + 1, 1] = rate
+            count += 2
+        else:
+            for side in range(2):
+                if facets[s, side] < 0.0:
+                    pairs[0, 0] = -facets[s, side]
+                    pairs[0, 1] = rate
+                    best = max(best, certified_length(t, pairs, 1, lengths))
+    if margin > 0.0:
+        return certified_length(t, pairs, count, lengths)
+    return best

@@ -1,18 +1,20 @@
 """First crossing of the wrench-feasible boundary along a ray, certified, and the hull's radii.
 
 The margin along p + s e is only piecewise smooth and its zero set can be thin, so the search
-never steps blindly: every interval it passes is certified by `margin.segment_step` (the
-margin cannot change sign there).  Probes ahead of the certified front (the predicted root,
-or a neighbouring ray's radius) are only used when their own certified interval backwards
-joins the front; a probe with a negative margin gives a bracket, solved by the Illinois
-method to `ROOT_TOL`, and the front is then carried up to the root.
+never steps blindly: the certified front advances by the length `margin.ray_length` proves
+(every facet of the available wrench set keeps a positive slack there, from the facets' rates
+along the ray).  Probes ahead of the front (a neighbouring ray's radius, or LEAP certified
+steps on) are kept when their own certified interval backwards joins the front; a probe with a
+non-positive margin gives a bracket, solved by the Illinois method to `ROOT_TOL` with the
+plain margin, and the front is then carried up to the bracket (a non-positive margin met on
+the way gives an earlier bracket).  All rays start beyond the centre's certified ball.
 
-The certificate is a worst case over all cables, often 5 to 20 times the margin's actual
-slope, so near the boundary it would crawl (and with force ratios of 1e6 almost stop).  So
-no step is shorter than `resolution` times the distance from the origin (and THIN): a
-region thinner than that along a ray can be passed unseen.  The hull passes a tenth of its
-rays' angular spacing, so such a region would also fit between neighbouring rays; a step
-that lands beyond the root brackets it, and Illinois solves it.
+Near the boundary the certified length shrinks with the margin, so the front would crawl.
+So an uncertified gap of at most `resolution` times the distance from the origin (and THIN)
+is allowed after each certified interval: only a region thinner than that along a ray can be
+passed unseen.  The hull passes a tenth of its rays' angular spacing, so such a region would
+also fit between neighbouring rays; a gap that ends beyond the root brackets it, and Illinois
+solves it.
 """
 
 from __future__ import annotations
@@ -20,15 +22,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .margin import capacity_margin, new_scratch, segment_step, unit_columns
+from .margin import ball_margin, ball_radius, capacity_margin, new_scratch, ray_length, ray_margin
 
 #: Roots are solved, and thin regions resolved, to this length (m).
 ROOT_TOL = 1e-6
-#: Steps are never shorter than this (m), nor than `resolution` times the distance travelled.
+#: Uncertified gaps are never longer than this (m), nor than `resolution` times the distance travelled.
 THIN = 1e-5
 #: Predicted roots are probed this much beyond the prediction (relative), so they bracket.
 OVERSHOOT = 1.1
-#: A probe ahead of the front goes this many certified steps on.
+#: A probe ahead of the front goes this many certified lengths on.
 LEAP = 1.8
 #: Evaluations one ray may spend before it reports what it has (the front, a lower bound).
 MAX_EVALUATIONS = 400
@@ -44,86 +46,6 @@ def box_exit(t, origin, e):
         elif e[j] < 0.0:
             best = min(best, (t.lower[j] - origin[j]) / e[j])
     return best
-
-
-@njit(cache=True, nogil=True)
-def _margin_along(t, origin, e, s, point, scratch):
-    for j in range(origin.shape[0]):
-        point[j] = origin[j] + s * e[j]
-    return capacity_margin(t, point, scratch)
-
-
-@njit(cache=True, nogil=True)
-def _step_from(t, origin, e, s, margin, sign, point, direction, lengths):
-    """Certified length from origin + s e in direction sign * e; `lengths` are the cable lengths there."""
-    for j in range(origin.shape[0]):
-        point[j] = origin[j] + s * e[j]
-        direction[j] = sign * e[j]
-    return segment_step(t, point, direction, margin, lengths)
-
-
-@njit(cache=True, nogil=True)
-def first_exit(t, origin, e, m0, limit, hint, resolution, scratch, point, direction, counts):
-    """Distance along unit e from origin (margin m0 > 0) to the first point that is not strictly feasible.
-
-    Returns `limit` (box exit or cap) when the ray gets there first.  `hint` (> 0, or inf) is
-    a guess of the root (a neighbouring ray's radius).  No step is shorter than `resolution`
-    times the distance travelled (see the module docstring).  counts[0] += margin evaluations.
-    """
-    front = 0.0           # [0, front] certified feasible (up to steps of THIN)
-    m_front = m0
-    known = True          # m_front and the cable lengths in scratch[1] are those at the front
-    unit_columns(t, origin, scratch[0], scratch[1])
-    last = 0.0            # the last front point with a positive margin, and its margin
-    m_last = m0
-    evaluations = 0
-    while True:
-        if not known:
-            m_front = _margin_along(t, origin, e, front, point, scratch)
-            evaluations += 1
-            if m_front <= 0.0:  # a THIN step passed the root: it lies in [last, front]
-                return _solved(t, origin, e, last, m_last, front, m_front, resolution, point, direction, scratch, counts,
-                               evaluations)
-        known = False
-        last = front
-        m_last = m_front
-        r = _step_from(t, origin, e, front, m_front, 1.0, point, direction, scratch[1])
-        reach = front + max(r, THIN, resolution * front)  # a thinner region may be stepped over
-        if reach >= limit:
-            if front + r < limit:  # the floor, not the certificate, reached the limit: look there
-                end = limit - ROOT_TOL
-                m_end = _margin_along(t, origin, e, end, point, scratch)
-                evaluations += 1
-                if m_end <= 0.0:
-                    return _solved(t, origin, e, front, m_front, end, m_end, resolution, point, direction, scratch,
-                                   counts, evaluations)
-            counts[0] += evaluations
-            return limit
-        if evaluations >= MAX_EVALUATIONS:
-            counts[0] += evaluations
-            return front
-        # a probe ahead (the hint first, then LEAP certified steps on): kept when its own certified
-        # interval backwards joins the front, a bracket when its margin is not positive
-        target = min(front + LEAP * r, limit)
-        if hint < np.inf and hint > reach:
-            target = min(hint * OVERSHOOT, limit)
-            hint = np.inf
-        if target > reach:
-            m_probe = _margin_along(t, origin, e, target, point, scratch)
-            evaluations += 1
-            if m_probe <= 0.0:
-                return _solved(t, origin, e, front, m_front, target, m_probe, resolution, point, direction, scratch, counts,
-                               evaluations)
-            back = _step_from(t, origin, e, target, m_probe, -1.0, point, direction, scratch[1])
-            if target - back <= reach:
-                if target >= limit:
-                    counts[0] += evaluations
-                    return limit
-                front = target
-                m_front = m_probe
-                known = True
-                continue
-        front = reach
 
 
 @njit(cache=True, nogil=True)
@@ -150,56 +72,101 @@ def illinois_update(x, v, keeps_low, lo, v_lo, hi, v_hi, side):
 
 
 @njit(cache=True, nogil=True)
-def _solved(t, origin, e, a, m_a, b, m_b, resolution, point, direction, scratch, counts, evaluations):
-    """The first root in [a, b] (margin > 0 at the certified front a, <= 0 at b), to ROOT_TOL.
+def _at(origin, e, s, point):
+    for j in range(origin.shape[0]):
+        point[j] = origin[j] + s * e[j]
+    return point
 
-    Illinois brackets a root; the certified front is then carried up to it, and when the front
-    meets a non-positive margin first, the root before it is solved instead.
+
+@njit(cache=True, nogil=True)
+def _carry(t, origin, e, front, goal, check_goal, hint, resolution, scratch, point):
+    """Carries the certified front along unit e from `front` ([0, front] certified) towards `goal`.
+
+    Returns (covered, lo, m_lo, hi, m_hi, evaluations).  Without a bracket hi is inf and covered
+    = goal (when a gap reached goal and `check_goal`, the margin just before goal was checked);
+    out of evaluations hi is -inf.  With a bracket margin(lo) > 0 >= margin(hi), [0, covered] is
+    certified and covered <= hi.
     """
-    front = a
-    lo, m_lo, hi, m_hi = a, m_a, b, m_b
+    evaluations = 0
+    covered = front
+    prev, m_prev = front, 1.0  # the last point evaluated positive: the low end of a bracket
+    s = front
     while True:
+        m = ray_margin(t, _at(origin, e, s, point), e, scratch)
+        evaluations += 1
+        while True:  # the facet rates in scratch are those at s (margin m)
+            if m <= 0.0:  # only at the end of a gap (or at `front` by round-off): the root lies in the gap
+                return covered, prev, m_prev, s, m, evaluations
+            prev, m_prev = s, m
+            r = ray_length(t, scratch, 1.0)
+            covered = s + r
+            floor = max(THIN, resolution * s)
+            reach = covered + floor if r < floor else covered
+            if reach >= goal:
+                if check_goal and covered < goal:
+                    end = goal - ROOT_TOL
+                    m_end = capacity_margin(t, _at(origin, e, end, point), scratch)
+                    evaluations += 1
+                    if m_end <= 0.0:
+                        return covered, s, m, end, m_end, evaluations
+                return goal, 0.0, 0.0, np.inf, 0.0, evaluations
+            if evaluations >= MAX_EVALUATIONS:
+                return covered, 0.0, 0.0, -np.inf, 0.0, evaluations
+            target = min(s + LEAP * r, goal)
+            if hint < np.inf and hint > reach:
+                target = min(hint * OVERSHOOT, goal)
+                hint = np.inf
+            if target <= reach:
+                break
+            m_target = ray_margin(t, _at(origin, e, target, point), e, scratch)
+            evaluations += 1
+            if m_target <= 0.0:
+                return covered, s, m, target, m_target, evaluations
+            if target - ray_length(t, scratch, -1.0) > reach:
+                break  # the probe's certified interval does not join the front: step on
+            if target >= goal:
+                return goal, 0.0, 0.0, np.inf, 0.0, evaluations
+            s, m = target, m_target
+        s = reach
+
+
+@njit(cache=True, nogil=True)
+def first_exit(t, origin, e, start, limit, hint, resolution, scratch, point, counts):
+    """Distance along unit e from origin ([0, start] certified feasible) to the first point that is not strictly
+    feasible.
+
+    Returns `limit` (box exit or cap) when the ray gets there first.  `hint` (> 0, or inf) is
+    a guess of the root (a neighbouring ray's radius).  See the module docstring for the gaps.
+    counts[0] += margin evaluations.
+    """
+    front = start
+    goal = limit
+    spent = 0
+    root = 0.0
+    while True:
+        covered, lo, m_lo, hi, m_hi, evaluations = _carry(t, origin, e, front, goal, goal == limit, hint,
+                                                          resolution, scratch, point)
+        spent += evaluations
+        hint = np.inf
+        if hi == -np.inf:
+            counts[0] += spent
+            return covered
+        if hi == np.inf:
+            counts[0] += spent
+            return limit if goal == limit else root
+        gap = max(THIN, resolution * lo)  # the gap allowed after the bracket's low end
         side = 0
         while hi - lo > ROOT_TOL:
             x = illinois_point(lo, m_lo, hi, m_hi)
-            m_x = _margin_along(t, origin, e, x, point, scratch)
-            evaluations += 1
+            m_x = capacity_margin(t, _at(origin, e, x, point), scratch)
+            spent += 1
             lo, m_lo, hi, m_hi, side = illinois_update(x, m_x, m_x > 0.0, lo, m_lo, hi, m_hi, side)
-        earlier = False
-        known = False
-        m_front = 0.0
-        while front < lo and evaluations < MAX_EVALUATIONS:
-            if not known:
-                m_front = _margin_along(t, origin, e, front, point, scratch)
-                evaluations += 1
-            known = False
-            if m_front <= 0.0:
-                earlier = True
-                break
-            last, m_last = front, m_front
-            r = _step_from(t, origin, e, front, m_front, 1.0, point, direction, scratch[1])
-            reach = front + max(r, THIN, resolution * front)
-            if reach >= lo:
-                break
-            target = min(front + LEAP * r, lo)  # a leap, kept when certified back to the front
-            if target > reach:
-                m_t = _margin_along(t, origin, e, target, point, scratch)
-                evaluations += 1
-                if m_t <= 0.0:
-                    front, m_front = target, m_t
-                    earlier = True
-                    break
-                back = _step_from(t, origin, e, target, m_t, -1.0, point, direction, scratch[1])
-                if target - back <= reach:
-                    front, m_front = target, m_t
-                    known = True
-                    continue
-            front = reach
-        if not earlier:
-            counts[0] += evaluations
-            return 0.5 * (lo + hi)
-        lo, m_lo, hi, m_hi = last, m_last, front, m_front
-        front = last
+        root = 0.5 * (lo + hi)
+        if covered + gap >= lo or spent >= MAX_EVALUATIONS:
+            counts[0] += spent
+            return root if covered + gap >= lo else covered
+        front = covered
+        goal = lo  # carry the front up to the bracket: a non-positive margin on the way is an earlier root
 
 
 @njit(cache=True, nogil=True)
@@ -210,15 +177,17 @@ def hull_radii(t, center, directions, neighbours, cap, resolution, radii, counts
     Rays that reach `cap` get cap (unbounded in that direction).  `resolution`: see `first_exit`.
     """
     d = center.shape[0]
-    scratch = new_scratch(t.w_mid.shape[0], t.exits.shape[0], t.w_gen.shape[1])
+    scratch = new_scratch(t)
     point = np.empty(d)
-    direction = np.empty(d)
     e = np.empty(d)
-    m0 = capacity_margin(t, center, scratch)
+    start = ball_radius(t, scratch, ball_margin(t, center, scratch))  # every ray starts beyond the centre's ball
     for k in range(directions.shape[0]):
         for j in range(d):
             e[j] = directions[k, j]
         limit = min(cap, box_exit(t, center, e))
+        if start >= limit:
+            radii[k] = limit
+            continue
         hint = np.inf
         a = neighbours[k, 0]
         b = neighbours[k, 1]
@@ -226,4 +195,4 @@ def hull_radii(t, center, directions, neighbours, cap, resolution, radii, counts
             hint = 0.5 * (radii[a] + radii[b])
         elif a >= 0:
             hint = radii[a]
-        radii[k] = first_exit(t, center, e, m0, limit, hint, resolution, scratch, point, direction, counts)
+        radii[k] = first_exit(t, center, e, start, limit, hint, resolution, scratch, point, counts)

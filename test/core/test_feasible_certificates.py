@@ -1,0 +1,94 @@
+"""The per-facet certificates of the capacity margin: certified segments and balls against the LP."""
+
+import numpy as np
+import pytest
+from feasible_references import lp_force_margin
+from test_feasible import CASES
+
+from cdpr_workspace.core.feasible.margin import (
+    ball_margin,
+    ball_radius,
+    new_scratch,
+    ray_length,
+    ray_margin,
+)
+from cdpr_workspace.core.feasible.model import search_box
+from cdpr_workspace.core.feasible.tables import build_tables
+
+
+def _unit(rng, count, dim):
+    d = rng.normal(size=(count, dim))
+    return d / np.linalg.norm(d, axis=1)[:, None]
+
+
+def _positions(robot, count, seed):
+    lo, hi = search_box(robot)
+    return np.random.default_rng(seed).uniform(lo, hi, size=(count, robot.dim))
+
+
+@pytest.mark.parametrize("case", ["spatial8", "spatial8_turned_loaded", "planar4", "ipanema1_2r3t",
+                                  "point_3t_wrench_box"])
+def test_certified_segments_stay_feasible(case):
+    """Forward and backward certified lengths along random rays: the LP finds every sampled point feasible."""
+    robot, rotation = CASES[case]()
+    t = build_tables(robot, rotation)
+    scratch = new_scratch(t)
+    rng = np.random.default_rng(11)
+    samples, lengths = [], []
+    for p, e in zip(_positions(robot, 400, 5), _unit(rng, 400, robot.dim)):
+        if ray_margin(t, p, e, scratch) <= 0.0:
+            continue
+        forward, backward = ray_length(t, scratch, 1.0), ray_length(t, scratch, -1.0)
+        lengths.append(forward)
+        for s in np.linspace(0.0, 1.0, 9)[1:]:
+            samples += [p + s * forward * e, p - s * backward * e]
+        if len(lengths) == 40:
+            break
+    assert len(lengths) == 40 and min(lengths) > 0.0
+    margins = lp_force_margin(robot, rotation, np.array(samples))
+    assert np.all(margins > 0.0), np.array(samples)[margins <= 0.0][:3]
+
+
+@pytest.mark.parametrize("case", ["spatial8", "spatial8_turned_loaded", "planar4", "ipanema1_2r3t"])
+def test_certified_balls_keep_the_sign(case):
+    """Inside and outside: points on and within the certified ball have the centre's LP sign."""
+    robot, rotation = CASES[case]()
+    t = build_tables(robot, rotation)
+    scratch = new_scratch(t)
+    rng = np.random.default_rng(12)
+    samples, signs, radii = [], [], []
+    for p in _positions(robot, 60, 6):
+        margin = ball_margin(t, p, scratch)
+        if margin == 0.0:
+            continue
+        r = ball_radius(t, scratch, margin)
+        radii.append(r)
+        for q in p + r * _unit(rng, 12, robot.dim) * rng.uniform(0.5, 1.0, size=(12, 1)) ** 0.2:
+            samples.append(q)
+            signs.append(margin > 0.0)
+    assert min(radii) > 0.0 and 0.05 < np.mean(signs) < 0.95
+    margins = lp_force_margin(robot, rotation, np.array(samples))
+    assert np.all((margins > 0.0) == np.array(signs))
+
+
+def test_unit_vector_remainder_bound():
+    """|u(s) - u(0) - s u'(0)| <= 3 s^2 / (2 (l - s)^2) for u(s) the unit vector from p + s e to q (the kernels'
+    second-order bound), on random and nearly worst-case geometry."""
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(4000):
+        v = rng.normal(size=3)
+        length = np.linalg.norm(v)
+        e = _unit(rng, 1, 3)[0]
+        if rng.uniform() < 0.3:  # nearly across the cable, where u turns fastest
+            e = np.cross(v, rng.normal(size=3))
+            e /= np.linalg.norm(e)
+        s = length * rng.uniform(0.0, 0.95)
+        u0 = v / length
+        du = -(e - (e @ u0) * u0) / length
+        w = v - s * e
+        rem = np.linalg.norm(w / np.linalg.norm(w) - u0 - s * du)
+        bound = 1.5 * (s / (length - s)) ** 2
+        assert rem <= bound + 1e-12
+        worst = max(worst, rem / max(bound, 1e-300))
+    assert worst > 0.2  # the bound is not vacuous either
