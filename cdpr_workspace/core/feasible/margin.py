@@ -44,7 +44,7 @@ LENGTH_TOL = 1e-2
 MAX_ITERATIONS_LENGTH = 12
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def place_column(t, i, ux, uy, uz, out, k):
     """out[:, k] = the scaled wrench [u; (R b_i / rho) x u] of cable i for the vector u, reduced to the pattern's rows.
 
@@ -81,16 +81,6 @@ def place_column(t, i, ux, uy, uz, out, k):
 
 
 @njit(cache=True, nogil=True)
-def _unit(t, i, p, lengths):
-    """Unit vector (3 components, 0 for planar z) from p towards cable i's exit; lengths[i] from `unit_columns`."""
-    length = max(lengths[i], MIN_CABLE)
-    ux = (t.exits[i, 0] - p[0]) / length
-    uy = (t.exits[i, 1] - p[1]) / length
-    uz = (t.exits[i, 2] - p[2]) / length if p.shape[0] == 3 else 0.0
-    return ux, uy, uz, length
-
-
-@njit(cache=True, nogil=True)
 def unit_columns(t, p, cols, lengths):
     """Fill cols (n x m) with the scaled unit wrenches of the cables at position p; lengths (m).
 
@@ -103,35 +93,43 @@ def unit_columns(t, p, cols, lengths):
         ux = t.exits[i, 0] - p[0]
         uy = t.exits[i, 1] - p[1]
         uz = t.exits[i, 2] - p[2] if d == 3 else 0.0
-        lengths[i] = math.sqrt(ux * ux + uy * uy + uz * uz)
-        shortest = min(shortest, lengths[i])
-        ux, uy, uz, _ = _unit(t, i, p, lengths)
-        place_column(t, i, ux, uy, uz, cols, i)
+        length = math.sqrt(ux * ux + uy * uy + uz * uz)
+        lengths[i] = length
+        shortest = min(shortest, length)
+        inv = 1.0 / max(length, MIN_CABLE)
+        place_column(t, i, ux * inv, uy * inv, uz * inv, cols, i)
     return shortest
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def column_rates(t, p, e, lengths, out):
-    """out[:, i] = d a_i / ds of the columns at p + s e, s = 0 (e unit): du_i/ds = -(e - (e.u_i) u_i) / l_i."""
+    """out[:, i] = d a_i / ds of the columns at p + s e, s = 0 (e unit): du_i/ds = -(e - (e.u_i) u_i) / l_i.
+
+    `lengths` from `unit_columns` at p.
+    """
     ez = e[2] if p.shape[0] == 3 else 0.0
     for i in range(t.exits.shape[0]):
-        ux, uy, uz, length = _unit(t, i, p, lengths)
+        inv = 1.0 / max(lengths[i], MIN_CABLE)
+        ux = (t.exits[i, 0] - p[0]) * inv
+        uy = (t.exits[i, 1] - p[1]) * inv
+        uz = (t.exits[i, 2] - p[2]) * inv if p.shape[0] == 3 else 0.0
         along = e[0] * ux + e[1] * uy + ez * uz
-        place_column(t, i, -(e[0] - along * ux) / length, -(e[1] - along * uy) / length, -(ez - along * uz) / length,
-                     out, i)
+        place_column(t, i, (along * ux - e[0]) * inv, (along * uy - e[1]) * inv, (along * uz - ez) * inv, out, i)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def column_jacobians(t, p, lengths, out):
-    """out[:, d i + k] = d a_i / d p_k of the columns at p (d columns per cable)."""
+    """out[:, d i + k] = d a_i / d p_k of the columns at p (d columns per cable); `lengths` from `unit_columns`."""
     d = p.shape[0]
     for i in range(t.exits.shape[0]):
-        ux, uy, uz, length = _unit(t, i, p, lengths)
+        inv = 1.0 / max(lengths[i], MIN_CABLE)
+        ux = (t.exits[i, 0] - p[0]) * inv
+        uy = (t.exits[i, 1] - p[1]) * inv
+        uz = (t.exits[i, 2] - p[2]) * inv if d == 3 else 0.0
         for k in range(d):
             comp = ux if k == 0 else (uy if k == 1 else uz)
-            place_column(t, i, -((1.0 if k == 0 else 0.0) - comp * ux) / length,
-                         -((1.0 if k == 1 else 0.0) - comp * uy) / length,
-                         -((1.0 if k == 2 else 0.0) - comp * uz) / length, out, d * i + k)
+            place_column(t, i, (comp * ux - (1.0 if k == 0 else 0.0)) * inv, (comp * uy - (1.0 if k == 1 else 0.0)) * inv,
+                         (comp * uz - (1.0 if k == 2 else 0.0)) * inv, out, d * i + k)
 
 
 @njit(cache=True, nogil=True)
@@ -178,7 +176,7 @@ def null_vector(work, k, n, perm, out):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
     """Gauss-Jordan with complete pivoting on [A^T | ... | I] (n rows): picks n basis cables B.
 
@@ -241,20 +239,23 @@ def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
     return True
 
 
-@njit(cache=True, nogil=True)
-def margin_of_columns(t, cols, extra, count, scratch, facets):
+@njit(cache=True, nogil=True, inline="always")
+def margin_of_columns(t, cols, extra, group, scratch, facets):
     """Capacity margin (N) of the unit wrenches `cols` (n x m) against the required set.
 
     The facet normal of subset J is c = B^-T e with e orthogonal to the columns of C over J:
     e vanishes on the basis coordinates of J's basis cables, so it lives on the 1 + |J - B|
     others and is a null vector of a tiny system; then c.a_i = e.C_i and |c|^2 = e.G e.
     0 when A^T has rank < n (a flat available set has no interior).
-    With count > 0, row s of `facets` gets subset s's slack on the side +c, on the side -c, and
-    c.extra[:, k] (unit c) for the `count` extra columns; subsets that span no facet get +inf slacks.
+    With group > 0, `extra` holds m groups of `group` columns (cable i's rates, group i) and row s
+    of `facets` gets subset s's slack on the side +c, on the side -c, the spread
+    sum_i f_half_i |c.extra_i| and the drift sum_i f_mid_i c.extra_i (`group` components), unit c;
+    subsets that span no facet get +inf slacks.
     """
     jordan, coord, gram, work, perm, e, support, used, basis = scratch
     n, m = cols.shape
     q = t.w_gen.shape[1]
+    count = group * m
     if not reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
         return 0.0
     for i in range(m):
@@ -263,10 +264,10 @@ def margin_of_columns(t, cols, extra, count, scratch, facets):
     best = np.inf
     k = t.subsets.shape[1]
     for s in range(t.subsets.shape[0]):
-        if count > 0:
+        if group > 0:
             facets[s, 0] = np.inf
             facets[s, 1] = np.inf
-            for c in range(count):
+            for c in range(1 + group):
                 facets[s, 2 + c] = 0.0
         for c in range(n):
             used[c] = False
@@ -333,14 +334,20 @@ def margin_of_columns(t, cols, extra, count, scratch, facets):
         slack = (reach - abs(dot)) * inv_norm
         if slack < best:
             best = slack
-        if count > 0:
+        if group > 0:
             facets[s, 0] = (reach + dot) * inv_norm
             facets[s, 1] = (reach - dot) * inv_norm
-            for c in range(count):
-                acc = 0.0
-                for a in range(size):
-                    acc += e[a] * jordan[support[a], m + 1 + q + c]
-                facets[s, 2 + c] = acc * inv_norm
+            spread = 0.0
+            for i in range(m):
+                norm2 = 0.0
+                for g in range(group):
+                    acc = 0.0
+                    for a in range(size):
+                        acc += e[a] * jordan[support[a], m + 1 + q + group * i + g]
+                    norm2 += acc * acc
+                    facets[s, 3 + g] += t.f_mid[i] * acc * inv_norm
+                spread += t.f_half[i] * math.sqrt(norm2)
+            facets[s, 2] = spread * inv_norm
     return best if best < np.inf else 0.0
 
 
@@ -349,7 +356,8 @@ def new_scratch(t):
     """Scratch of the margin kernels: (cols, lengths, inner, extra, facets, pairs).
 
     inner is the scratch of `margin_of_columns`: (jordan, coord, gram, work, perm, e, support, used, basis);
-    extra holds up to d m rate columns, facets one row per cable subset, pairs two (slack, rate) rows per subset.
+    extra holds up to d m rate columns, facets one row per cable subset (see `margin_of_columns`), pairs two
+    (slack, rate) rows per subset.
     """
     n = t.w_mid.shape[0]
     m, d = t.exits.shape
@@ -358,7 +366,7 @@ def new_scratch(t):
              np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.bool_),
              np.empty(n, dtype=np.int64))
     subsets = t.subsets.shape[0]
-    return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 2 + d * m)),
+    return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 3 + d)),
             np.empty((2 * subsets, 2)))
 
 
@@ -378,7 +386,7 @@ def ray_margin(t, p, e, scratch):
     if unit_columns(t, p, cols, lengths) < MIN_CABLE:
         return 0.0
     column_rates(t, p, e, lengths, extra)
-    return margin_of_columns(t, cols, extra, t.exits.shape[0], inner, facets)
+    return margin_of_columns(t, cols, extra, 1, inner, facets)
 
 
 @njit(cache=True, nogil=True)
@@ -388,7 +396,7 @@ def ball_margin(t, p, scratch):
     if unit_columns(t, p, cols, lengths) < MIN_CABLE:
         return 0.0
     column_jacobians(t, p, lengths, extra)
-    return margin_of_columns(t, cols, extra, p.shape[0] * t.exits.shape[0], inner, facets)
+    return margin_of_columns(t, cols, extra, p.shape[0], inner, facets)
 
 
 @njit(cache=True, nogil=True)
@@ -409,7 +417,7 @@ def margins_at(t, points, margins, inside):
         inside[k] = margins[k] > 0.0 and box_margin(t, points[k]) > 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _remainder(t, r, lengths):
     """Bound (N) of the second-order part of the drift after moving r (m): sum f_max stretch 3 r^2 / (2 (l - r)^2)."""
     acc = 0.0
@@ -419,16 +427,16 @@ def _remainder(t, r, lengths):
     return acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _lowest(t, pairs, count, r, lengths):
-    """min over the (slack, rate) rows of slack - r rate, less the remainder: concave and decreasing in r."""
+    """min over the (slack, rate) rows of slack - r rate, less the remainder: concave in r."""
     best = np.inf
     for k in range(count):
         best = min(best, pairs[k, 0] - r * pairs[k, 1])
     return best - _remainder(t, r, lengths)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def certified_length(t, pairs, count, lengths):
     """Largest r found (from below) with every slack - r rate - remainder > 0; 0 when none is positive at r = 0.
 
@@ -475,21 +483,14 @@ def ray_length(t, scratch, sign):
     """A length r with the margin positive on [p, p + r sign e], from the facet rates `ray_margin` left at p
     along e (0 when the margin there is not positive)."""
     _, lengths, _, _, facets, pairs = scratch
-    m = t.exits.shape[0]
     count = 0
     for s in range(facets.shape[0]):
         if facets[s, 0] == np.inf:
             continue
-        spread = 0.0
-        drift = 0.0
-        for i in range(m):
-            rate = facets[s, 2 + i]
-            spread += t.f_half[i] * abs(rate)
-            drift += t.f_mid[i] * rate
         pairs[count, 0] = facets[s, 0]
-        pairs[count, 1] = spread - sign * drift
+        pairs[count, 1] = facets[s, 2] - sign * facets[s, 3]
         pairs[count + 1, 0] = facets[s, 1]
-        pairs[count + 1, 1] = spread + sign * drift
+        pairs[count + 1, 1] = facets[s, 2] + sign * facets[s, 3]
         count += 2
     return certified_length(t, pairs, count, lengths)
 
@@ -505,25 +506,16 @@ def ball_radius(t, scratch, margin):
     _, lengths, _, _, facets, pairs = scratch
     if margin == 0.0:
         return 0.0
-    m, d = t.exits.shape
+    d = t.exits.shape[1]
     count = 0
     best = 0.0
     for s in range(facets.shape[0]):
         if facets[s, 0] == np.inf:
             continue
-        spread = 0.0
-        for i in range(m):
-            norm = 0.0
-            for k in range(d):
-                norm += facets[s, 2 + d * i + k] ** 2
-            spread += t.f_half[i] * math.sqrt(norm)
-        mid = 0.0
+        drift = 0.0
         for k in range(d):
-            acc = 0.0
-            for i in range(m):
-                acc += t.f_mid[i] * facets[s, 2 + d * i + k]
-            mid += acc * acc
-        rate = spread + math.sqrt(mid)
+            drift += facets[s, 3 + k] ** 2
+        rate = facets[s, 2] + math.sqrt(drift)
         if margin > 0.0:
             pairs[count, 0] = facets[s, 0]
             pairs[count, 1] = rate

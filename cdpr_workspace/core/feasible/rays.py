@@ -79,13 +79,15 @@ def _at(origin, e, s, point):
 
 
 @njit(cache=True, nogil=True)
-def _carry(t, origin, e, front, goal, check_goal, hint, resolution, scratch, point):
+def _carry(t, origin, e, front, goal, m_goal, hint, aim, resolution, scratch, point):
     """Carries the certified front along unit e from `front` ([0, front] certified) towards `goal`.
 
-    Returns (covered, lo, m_lo, hi, m_hi, evaluations).  Without a bracket hi is inf and covered
-    = goal (when a gap reached goal and `check_goal`, the margin just before goal was checked);
-    out of evaluations hi is -inf.  With a bracket margin(lo) > 0 >= margin(hi), [0, covered] is
-    certified and covered <= hi.
+    m_goal: the margin at goal when it is a bracket's non-positive end, else +inf (goal is the
+    ray's limit).  hint: a first probe (or inf); aim: the predicted root (or inf), where leaps
+    are placed so that their certified interval backwards just joins the front.
+    Returns (covered, lo, m_lo, hi, m_hi, evaluations): [0, covered] is certified; with a bracket
+    margin(lo) > 0 >= margin(hi) and covered <= hi; without one hi is inf and the limit was
+    reached (the margin just before it checked when a gap reached it); out of evaluations, -inf.
     """
     evaluations = 0
     covered = front
@@ -103,7 +105,9 @@ def _carry(t, origin, e, front, goal, check_goal, hint, resolution, scratch, poi
             floor = max(THIN, resolution * s)
             reach = covered + floor if r < floor else covered
             if reach >= goal:
-                if check_goal and covered < goal:
+                if m_goal <= 0.0:
+                    return min(covered, goal), s, m, goal, m_goal, evaluations
+                if covered < goal:
                     end = goal - ROOT_TOL
                     m_end = capacity_margin(t, _at(origin, e, end, point), scratch)
                     evaluations += 1
@@ -112,11 +116,14 @@ def _carry(t, origin, e, front, goal, check_goal, hint, resolution, scratch, poi
                 return goal, 0.0, 0.0, np.inf, 0.0, evaluations
             if evaluations >= MAX_EVALUATIONS:
                 return covered, 0.0, 0.0, -np.inf, 0.0, evaluations
-            target = min(s + LEAP * r, goal)
             if hint < np.inf and hint > reach:
                 target = min(hint * OVERSHOOT, goal)
                 hint = np.inf
-            if target <= reach:
+            elif aim < np.inf and aim > reach:  # the back interval of a point short of the root is about as long
+                target = min(s + 2.0 * r / (1.0 + r / (aim - s)), goal)
+            else:
+                target = min(s + LEAP * r, goal)
+            if target <= reach or (target >= goal and m_goal <= 0.0):  # (the goal's margin is known)
                 break
             m_target = ray_margin(t, _at(origin, e, target, point), e, scratch)
             evaluations += 1
@@ -136,37 +143,39 @@ def first_exit(t, origin, e, start, limit, hint, resolution, scratch, point, cou
     feasible.
 
     Returns `limit` (box exit or cap) when the ray gets there first.  `hint` (> 0, or inf) is
-    a guess of the root (a neighbouring ray's radius).  See the module docstring for the gaps.
+    a guess of the root (a neighbouring ray's radius).  A bracket is only solved once the
+    certified front has come within a gap of its non-positive end (so the bracket is short and
+    the root in it is the first); until then the front is carried towards that end.
     counts[0] += margin evaluations.
     """
     front = start
     goal = limit
+    m_goal = np.inf
+    aim = hint
     spent = 0
-    root = 0.0
     while True:
-        covered, lo, m_lo, hi, m_hi, evaluations = _carry(t, origin, e, front, goal, goal == limit, hint,
-                                                          resolution, scratch, point)
+        covered, lo, m_lo, hi, m_hi, evaluations = _carry(t, origin, e, front, goal, m_goal, hint, aim, resolution,
+                                                          scratch, point)
         spent += evaluations
         hint = np.inf
-        if hi == -np.inf:
+        if hi == -np.inf or spent >= MAX_EVALUATIONS:
             counts[0] += spent
             return covered
         if hi == np.inf:
             counts[0] += spent
-            return limit if goal == limit else root
-        gap = max(THIN, resolution * lo)  # the gap allowed after the bracket's low end
+            return limit
+        if covered + max(THIN, resolution * lo) < hi:  # carry the front on towards the bracket's end
+            front, goal, m_goal = covered, hi, m_hi
+            aim = hi - m_hi * (hi - lo) / (m_hi - m_lo)
+            continue
         side = 0
         while hi - lo > ROOT_TOL:
             x = illinois_point(lo, m_lo, hi, m_hi)
             m_x = capacity_margin(t, _at(origin, e, x, point), scratch)
             spent += 1
             lo, m_lo, hi, m_hi, side = illinois_update(x, m_x, m_x > 0.0, lo, m_lo, hi, m_hi, side)
-        root = 0.5 * (lo + hi)
-        if covered + gap >= lo or spent >= MAX_EVALUATIONS:
-            counts[0] += spent
-            return root if covered + gap >= lo else covered
-        front = covered
-        goal = lo  # carry the front up to the bracket: a non-positive margin on the way is an earlier root
+        counts[0] += spent
+        return 0.5 * (lo + hi)
 
 
 @njit(cache=True, nogil=True)
