@@ -37,6 +37,8 @@ NEAREST_SEEDS = 4
 PATTERN_START = 0.1
 PATTERN_END = 2e-4
 PATTERN_POLLS = 8
+#: A poll counts when it finds the boundary nearer than this fraction of the best distance (one evaluation when not).
+POLL_GAIN = 0.9999
 #: A direction is first probed at this fraction of the best distance so far (its bracket then needs
 #: one or two growth steps, or none when the boundary is nearer).
 GUESS = 0.6
@@ -159,7 +161,7 @@ def _pattern_search(t, position, value, normal, best, rate, scratch, probe, tria
             norm = math.sqrt(norm)
             for j in range(3):
                 trial[j] /= norm
-            s = _crossing(t, position, value, trial, best * 0.999, best, rate, scratch, probe)
+            s = _crossing(t, position, value, trial, best * POLL_GAIN, best * POLL_GAIN, rate, scratch, probe)
             if s < best:
                 best = s
                 for j in range(3):
