@@ -239,7 +239,7 @@ def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
     return True
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def margin_of_columns(t, cols, extra, group, scratch, facets):
     """Capacity margin (N) of the unit wrenches `cols` (n x m) against the required set.
 
