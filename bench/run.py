@@ -102,6 +102,7 @@ def core_cases(quick: bool) -> dict:
         gaps = np.array(gaps)
         res[f"distance_gap_mm_p99{suffix}"] = float(np.percentile(gaps, 99) * 1e3)
         res[f"distance_gap_mm_p99_inside{suffix}"] = float(np.percentile(gaps[inside], 99) * 1e3)
+        res[f"distance_gap_mm_p99_outside{suffix}"] = float(np.percentile(gaps[~inside], 99) * 1e3)
         if key == "3r3t_m7":  # the controller's usual case, and the rest
             res["certified_distance_us_p50_r7"] = res["distance_us_p50"]  # every answer is certified now
             res["certified_distance_us_p99_r7"] = res["distance_us_p99"]

@@ -9,13 +9,17 @@ dimension 2: the rows of the kernel basis lie in an open half-plane).  For each 
   `-distance_upper`, less 1e-6 m): sampled on spheres inside it, densely for some points;
 - the verified nearest point is a genuine crossing: the reference status is the point's just
   before it along the direction and not just after;
-- inside, the gap `distance_upper - distance` is at most 1 mm at the 99th percentile.
+- the gap `distance_upper - distance` is at most 1 mm at the 99th percentile, inside and outside.
 """
+
+import functools
+import itertools
 
 import numpy as np
 import pytest
 
 from cdpr_workspace.core.distance import signed_distance
+from cdpr_workspace.core.distance.tables import named_tables
 from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot, make_robot
 from cdpr_workspace.core.rotation import rpy_to_matrix
@@ -50,8 +54,11 @@ def _structure_batch(robot, rotation, points):
 def closure_batch(robot, rotation, points) -> np.ndarray:
     """Independent wrench-closure test of many positions (metres)."""
     pts = np.atleast_2d(np.asarray(points, dtype=float))
-    mats = _structure_batch(robot, rotation, pts)
-    dof = robot.pattern.dof
+    return _positively_spanning(_structure_batch(robot, rotation, pts), robot.pattern.dof)
+
+
+def _positively_spanning(mats, dof) -> np.ndarray:
+    """Whether the columns of each matrix (npts, rows, m) of rank `dof` positively span its range."""
     _, sv, vt = np.linalg.svd(mats)
     full_rank = sv[:, dof - 1] > 1e-10 * sv[:, 0]
     kernel = vt[:, dof:, :]                                       # (npts, k, m)
@@ -85,6 +92,8 @@ ROBOTS = {
     "ipanema1": lambda: load_robot(CONFIG / "ipanema1.yaml"),
     "planar4": lambda: load_robot(CONFIG / "planar4.yaml"),
     "spatial8": lambda: load_robot(CONFIG / "spatial8.yaml"),
+    "suspended8": lambda: load_robot(CONFIG / "suspended8.yaml"),
+    "ipanema1_wirex8": lambda: load_robot(CONFIG / "ipanema1_wirex8.yaml"),
     "r7": lambda: load_robot(ROOT / "test" / "data" / "robots" / "r7.yaml"),
     "crossed8": _crossed8,
 }
@@ -143,7 +152,10 @@ def _check(robot, model, points, rng, samples):
     return np.array(gaps_in), np.array(gaps_out)
 
 
+@functools.lru_cache(maxsize=None)
 def _random_points(name):
+    """(inside gaps, outside gaps) of 2000 points of a robot, the rule asserted at each: computed
+    once for both tests below."""
     robot = ROBOTS[name]()
     rng = np.random.default_rng(2026)
     rot = np.eye(3) if robot.dim == 2 or name != "spatial8" else rpy_to_matrix(0.05, -0.04, 0.08)
@@ -152,7 +164,7 @@ def _random_points(name):
     gaps_in, gaps_out = _check(robot, model, _queries(model, rng, 2000), rng, samples=24)
     assert gaps_in.size > 300 and gaps_out.size > 300
     assert np.all(gaps_out >= 0.0)
-    return gaps_in
+    return gaps_in, gaps_out
 
 
 @pytest.mark.parametrize("name", list(ROBOTS))
@@ -161,12 +173,59 @@ def test_random_points_never_overstate(name):
     _random_points(name)
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(
-    strict=True, reason="missed: 3R3T with 8 cables (redundancy 2) inside gap p99 ~1 m, p50 ~2 mm: the row "
-    "bound of zero sets crossing the interior")) if n in ("spatial8", "crossed8") else n for n in ROBOTS])
+#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): deep inside 8-cable
+#: robots the cells stall where many minors vanish together; outside r7, IPAnema 1 and the
+#: 8-cable suspended8 and turned spatial8 at points far out, where several minors vanish together.
+MISSED_INSIDE = {"spatial8": "0.69 m", "suspended8": "0.11 m", "ipanema1_wirex8": "0.82 m", "crossed8": "0.91 m"}
+MISSED_OUTSIDE = {"ipanema1": "1.6 m", "r7": "1.4 m", "spatial8": "1.1 m", "suspended8": "1.8 m"}
+
+
+def _marked(missed):
+    return [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=f"missed: gap p99 {missed[n]}"))
+            if n in missed else n for n in ROBOTS]
+
+
+@pytest.mark.parametrize("name", _marked(MISSED_INSIDE))
 def test_inside_gap_is_at_most_1_mm_at_p99(name):
-    gaps_in = _random_points(name)
+    gaps_in, _ = _random_points(name)
     assert np.percentile(gaps_in, 99) <= 1e-3, np.percentile(gaps_in, 99)
+
+
+@pytest.mark.parametrize("name", _marked(MISSED_OUTSIDE))
+def test_outside_gap_is_at_most_1_mm_at_p99(name):
+    _, gaps_out = _random_points(name)
+    assert np.percentile(gaps_out, 99) <= 1e-3, np.percentile(gaps_out, 99)
+
+
+@pytest.mark.parametrize("name", ["spatial8", "crossed8", "ipanema1_wirex8", "r7"])
+def test_closure_set_is_the_union_of_its_n_plus_1_cable_subsets(name):
+    """What the subsets of the cells rest on (`distance.union`), checked with the reference alone:
+    a pose is in closure iff some n + 1 of its cables are; and the package's subset tables say
+    which, as the reference does for each subset."""
+    robot = ROBOTS[name]()
+    model = build_model(robot)
+    rng = np.random.default_rng(5)
+    points = _queries(model, rng, 3000)
+    mats = _structure_batch(robot, model.rotation, points)
+    dof, m = robot.pattern.dof, robot.num_cables
+    subsets = list(itertools.combinations(range(m), dof + 1))
+    per_subset = np.column_stack([_positively_spanning(mats[:, :, list(s)], dof) for s in subsets])
+    whole = _positively_spanning(mats, dof)
+    assert 300 < whole.sum() < 2700
+    assert np.array_equal(whole, per_subset.any(axis=1))
+    tables = named_tables.py_func(model.query_tables)
+    assert tables.subset_surface.shape == (len(subsets), dof + 1)
+    values = model._scaled_values(points, model.surfaces.coeffs)[1]
+    cramer = tables.subset_sign[None] * values[:, tables.subset_surface]  # (npts, nsub, n + 1)
+    inside_subset = np.all(cramer > 0, axis=2) | np.all(cramer < 0, axis=2)
+    assert np.array_equal(inside_subset, per_subset)
+
+
+def test_no_subset_tables_where_a_minor_vanishes_identically():
+    """IPAnema 1 (three minors identically zero): the union does not apply; the rows alone do."""
+    model = build_model(ROBOTS["ipanema1"]())
+    assert np.any(model.surfaces.of_minor < 0)
+    assert named_tables.py_func(model.query_tables).subset_surface.shape[0] == 0
 
 
 @pytest.mark.parametrize("name", ["r7", "crossed8", "ipanema1"])

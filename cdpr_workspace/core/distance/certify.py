@@ -37,18 +37,29 @@ import math
 import numpy as np
 from numba import njit
 
-from ..monomials import monomial_jet
 from ..rays import real_roots, root_free
+from .cells import cell_radius
+from .cones import (
+    MAX_DEPTH,
+    STACK_SIZE,
+    axis_jet,
+    cone_axis,
+    cone_terms,
+    first_cover,
+    push_children,
+    remainders,
+    tangents,
+)
 from .scan import cast
 
 #: Cones are subdivided until their bound is within this (metres) of the verified distance:
 #: half the 1 mm gap promised at the 99th percentile.
 GAP_TARGET = 0.5e-3
-#: Subdivision levels below the octahedron faces (or quadrant arcs): 2^-9 of a right angle,
-#: cones of 0.1 degree, where the second-order bound is within 1e-6 of the radius.
-MAX_DEPTH = 9
-#: Cones evaluated at most per query (a bound on the cost; the bound stays safe when it stops).
+#: Cones of single surfaces, or cells of the status (`cells`, inside on a redundant robot, or
+#: outside), evaluated at most per query (a bound on the cost; the bound stays safe when it stops).
 CONE_BUDGET = 48
+CELL_BUDGET_INSIDE = 1000
+CELL_BUDGET_OUTSIDE = 3000
 #: The published bound is lowered by this (relative) for the rounding of the shifted coefficients.
 ROUNDING_MARGIN = 1e-9
 #: Golden-section steps over the combinations of two terms of a row side (`pair_radius`).
@@ -56,8 +67,6 @@ PAIR_STEPS = 12
 GOLDEN = 0.6180339887498949
 #: Bisection steps on the trust-region multiplier (the radius to ~1e-12 relative).
 BISECTIONS = 60
-#: Stack depth of the subdivision: three siblings wait per level, plus the first cover.
-STACK_SIZE = 8 + 3 * (MAX_DEPTH + 1) + 4
 
 
 @njit(cache=True, nogil=True)
@@ -73,58 +82,26 @@ def _first_root(a0, a1, a2, a3, limit, tmp):
 
 
 @njit(cache=True, nogil=True)
-def cone_radius(shifted, s, degree_start, norms, e, tau, limit, mono, de1, de2, tmp):
+def cone_radius(shifted, s, degree_start, norms, e, tau, limit, mono, de1, de2, tmp, terms):
     """No point of the cone (axis e, tan of half-angle tau) nearer than this is a zero of surface
-    s; at most `limit`.  mono: the monomials at e, de1, de2 their derivatives along the tangents."""
+    s; at most `limit`.  mono: the monomials at e, de1, de2 their derivatives along the tangents;
+    tmp (3,), terms (3, 3): scratch."""
     c0 = shifted[s, 0]
     if c0 == 0.0:
         return 0.0
     sg = 1.0 if c0 > 0.0 else -1.0
-    q1 = q2 = q3 = 0.0
-    g11 = g12 = g13 = 0.0
-    g21 = g22 = g23 = 0.0
-    for k in range(1, 4):
-        q = 0.0
-        g1 = 0.0
-        g2 = 0.0
-        for a in range(degree_start[k], degree_start[k + 1]):
-            c = shifted[s, a]
-            q += c * mono[a]
-            g1 += c * de1[a]
-            g2 += c * de2[a]
-        if k == 1:
-            q1, g11, g21 = q, g1, g2
-        elif k == 2:
-            q2, g12, g22 = q, g1, g2
-        else:
-            q3, g13, g23 = q, g1, g2
-    t2 = tau * tau
-    b2 = norms[s, 1] * t2                     # |h_2(v)|
-    b3 = norms[s, 2] * (3.0 * t2 + t2 * tau)  # |3 T(e, v, v) + h_3(v)|
+    cone_terms(shifted, s, degree_start, mono, de1, de2, terms)
+    b2, b3 = remainders(norms[s], tau)
     r = limit
     for i in range(2):
         s1 = 1.0 if i == 0 else -1.0
         for m in range(2 if e.shape[0] == 3 else 1):
             s2 = 1.0 if m == 0 else -1.0
-            a1 = sg * q1 - tau * (s1 * g11 + s2 * g21)
-            a2 = sg * q2 - tau * (s1 * g12 + s2 * g22) - b2
-            a3 = sg * q3 - tau * (s1 * g13 + s2 * g23) - b3
+            a1 = sg * terms[0, 0] - tau * (s1 * terms[0, 1] + s2 * terms[0, 2])
+            a2 = sg * terms[1, 0] - tau * (s1 * terms[1, 1] + s2 * terms[1, 2]) - b2
+            a3 = sg * terms[2, 0] - tau * (s1 * terms[2, 1] + s2 * terms[2, 2]) - b3
             r = _first_root(abs(c0), a1, a2, a3, r, tmp)
     return r
-
-
-@njit(cache=True, nogil=True)
-def _axis_jet(tree, e, e1, e2, mono, dmono, de1, de2):
-    """Monomials at e and their derivatives along the tangents e1, e2."""
-    monomial_jet(tree, e, mono, dmono)
-    for a in range(mono.shape[0]):
-        x = 0.0
-        y = 0.0
-        for j in range(e.shape[0]):
-            x += dmono[a, j] * e1[j]
-            y += dmono[a, j] * e2[j]
-        de1[a] = x
-        de2[a] = y
 
 
 @njit(cache=True, nogil=True)
@@ -211,110 +188,6 @@ def status_radius(values, radii, surface_index, side_sign, inside, limit, row_bo
             out = r  # this row keeps every term on one strict side: still outside
             limiting[0], limiting[1], limiting[2] = r_s, j, -1
     return out
-
-
-@njit(cache=True, nogil=True)
-def _tangents(e, e1, e2):
-    """Orthonormal e1, e2 perpendicular to unit e (e2 zero in the plane)."""
-    if e.shape[0] == 2:
-        e1[0] = -e[1]
-        e1[1] = e[0]
-        return
-    a = 0 if abs(e[0]) < 0.6 else 1
-    e1[:] = 0.0
-    e1[a] = 1.0
-    dot = e[a]
-    for j in range(3):
-        e1[j] -= dot * e[j]
-    n = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
-    for j in range(3):
-        e1[j] /= n
-    e2[0] = e[1] * e1[2] - e[2] * e1[1]
-    e2[1] = e[2] * e1[0] - e[0] * e1[2]
-    e2[2] = e[0] * e1[1] - e[1] * e1[0]
-
-
-@njit(cache=True, nogil=True)
-def _first_cover(dim, stack):
-    """The first cones onto the stack: the 8 octahedron faces, or 4 quadrant arcs (as angles)."""
-    if dim == 2:
-        for k in range(4):
-            stack[k, 0, 0] = 0.5 * math.pi * k
-            stack[k, 0, 1] = 0.5 * math.pi * (k + 1)
-            stack[k, 3, 0] = 0.0
-        return 4
-    n = 0
-    for sx in (1.0, -1.0):
-        for sy in (1.0, -1.0):
-            for sz in (1.0, -1.0):
-                stack[n, :3, :] = 0.0
-                stack[n, 0, 0] = sx
-                stack[n, 1, 1] = sy
-                stack[n, 2, 2] = sz
-                stack[n, 3, 0] = 0.0
-                n += 1
-    return n
-
-
-@njit(cache=True, nogil=True)
-def _cone(cone, dim, e):
-    """Axis (into e) and tan of the half-angle of a stacked cone (triangle rows 0-2, or arc)."""
-    if dim == 2:
-        a, b = cone[0, 0], cone[0, 1]
-        mid = 0.5 * (a + b)
-        e[0] = math.cos(mid)
-        e[1] = math.sin(mid)
-        return math.tan(0.5 * (b - a))
-    norm = 0.0
-    for j in range(3):
-        e[j] = cone[0, j] + cone[1, j] + cone[2, j]
-        norm += e[j] * e[j]
-    norm = math.sqrt(norm)
-    cmin = 1.0
-    for j in range(3):
-        e[j] /= norm
-    for i in range(3):
-        cmin = min(cmin, cone[i, 0] * e[0] + cone[i, 1] * e[1] + cone[i, 2] * e[2])
-    return math.sqrt(max(1.0 - cmin * cmin, 0.0)) / cmin
-
-
-@njit(cache=True, nogil=True)
-def _push_children(stack, n, cone, dim):
-    """Replace a cone by its 4 sub-triangles (midpoints on the sphere) or 2 half-arcs."""
-    depth = cone[3, 0] + 1.0
-    if dim == 2:
-        a, b = cone[0, 0], cone[0, 1]
-        mid = 0.5 * (a + b)
-        for lo, hi in ((a, mid), (mid, b)):
-            stack[n, 0, 0] = lo
-            stack[n, 0, 1] = hi
-            stack[n, 3, 0] = depth
-            n += 1
-        return n
-    mids = np.empty((3, 3))
-    for i in range(3):
-        k = (i + 1) % 3
-        norm = 0.0
-        for j in range(3):
-            mids[i, j] = cone[i, j] + cone[k, j]
-            norm += mids[i, j] ** 2
-        norm = math.sqrt(norm)
-        for j in range(3):
-            mids[i, j] /= norm
-    # corners (v0, m01, m20), (m01, v1, m12), (m20, m12, v2), and the middle (m01, m12, m20)
-    for c in range(4):
-        for j in range(3):
-            if c == 0:
-                stack[n, 0, j], stack[n, 1, j], stack[n, 2, j] = cone[0, j], mids[0, j], mids[2, j]
-            elif c == 1:
-                stack[n, 0, j], stack[n, 1, j], stack[n, 2, j] = mids[0, j], cone[1, j], mids[1, j]
-            elif c == 2:
-                stack[n, 0, j], stack[n, 1, j], stack[n, 2, j] = mids[2, j], mids[1, j], cone[2, j]
-            else:
-                stack[n, 0, j], stack[n, 1, j], stack[n, 2, j] = mids[0, j], mids[1, j], mids[2, j]
-        stack[n, 3, 0] = depth
-        n += 1
-    return n
 
 
 @njit(cache=True, nogil=True)
@@ -463,19 +336,20 @@ def _surface_tree(caster, proj, s, norms, best, best_dir, inside, tol, stats, bu
     de1 = np.empty(nmono)
     de2 = np.empty(nmono)
     tmp = np.empty(3)
+    terms = np.empty((3, 3))
     e = np.empty(dim)
     e1 = np.zeros(dim)
     e2 = np.zeros(dim)
     stack = np.empty((STACK_SIZE, 4, 3))
-    n = _first_cover(dim, stack)
+    n = first_cover(dim, stack)
     radius = best_t
     while n > 0:
         n -= 1
         cone = stack[n].copy()
-        tau = _cone(cone, dim, e)
-        _tangents(e, e1, e2)
-        _axis_jet(caster.tree, e, e1, e2, mono, dmono, de1, de2)
-        r = cone_radius(shifted, s, caster.degree_start, norms, e, tau, best_t, mono, de1, de2, tmp)
+        tau = cone_axis(cone, dim, e)
+        tangents(e, e1, e2)
+        axis_jet(caster.tree, e, e1, e2, mono, dmono, de1, de2)
+        r = cone_radius(shifted, s, caster.degree_start, norms, e, tau, best_t, mono, de1, de2, tmp, terms)
         budget -= 1
         stats[4] += 1
         if r < best_t - tol:
@@ -487,7 +361,7 @@ def _surface_tree(caster, proj, s, norms, best, best_dir, inside, tol, stats, bu
         if r >= best_t - tol or cone[3, 0] >= MAX_DEPTH or budget <= 0 or n + 4 > STACK_SIZE:
             radius = min(radius, r)  # certified to the target, or refined as far as allowed
         else:
-            n = _push_children(stack, n, cone, dim)
+            n = push_children(stack, n, cone, dim)
     return min(radius, best_t), best_t, best_s, budget
 
 
@@ -522,17 +396,22 @@ def _term_sign(side_sign, index, row, s, side):
 
 
 @njit(cache=True, nogil=True)
-def certify(caster, proj, weights, quadratic_vars, values, best, best_dir, inside, tol, stats):
+def certify(caster, proj, subsets, weights, quadratic_vars, values, best, best_dir, inside, tol, stats):
     """Certified radius around the query point (origin of caster.shifted) within which the
     closure status cannot change, at most the best hit t; returns (radius, t, surface).
 
-    values: the surfaces' values at the point; weights: 1 / multinomial(alpha) per monomial.
+    values: the surfaces' values at the point; weights: 1 / multinomial(alpha) per monomial;
+    subsets: (subset_surface, subset_sign) of `union.subset_tables`, for the cells.
     Every surface first gets a ball radius (`ball_radius`); while the status radius over them
     falls more than `tol` short of the best hit, the surface that limits it is refined, first
-    by the trust-region bound (`quadratic_radius`), then, inside, over cones (`_surface_tree`).
-    Outside, the bound is limited by its row-wise nature (near an edge seen from outside, two
-    surfaces must change sign, and the row bound only knows that one must), which cones do not
-    improve: they are not tried there.  stats[4] counts the cones evaluated.
+    by the trust-region bound (`quadratic_radius`), then, on one side of a row inside, by a pair
+    of its terms (`pair_radius`), then over cones of directions: for a non-redundant robot
+    inside, the cones of that surface (`_surface_tree`); on a redundant robot, or outside a
+    planar or redundant one, the status itself over cells of cones and shells
+    (`cells.cell_radius`), once: there the order in which terms change sign matters (two
+    surfaces must change sign near an edge seen from outside; a zero set crosses the interior
+    where another term has changed sign first), which radii of single surfaces cannot tell.
+    stats[4] counts the cones and cells evaluated.
     """
     shifted = caster.shifted
     nsurf = shifted.shape[0]
@@ -550,11 +429,16 @@ def certify(caster, proj, weights, quadratic_vars, values, best, best_dir, insid
     row_bounds = np.zeros((index.shape[0], 2))
     paired = np.zeros((index.shape[0], 2), dtype=np.bool_)
     limiting = np.empty(3, dtype=np.int64)
-    budget = CONE_BUDGET
+    per_surface = inside and index.shape[1] == 2  # m = n + 1: each row has one term of each sign
+    # outside a non-redundant spatial robot the cells stall at curves where several minors vanish
+    # together (measured on r7: no gain, 15 times the time), so they are not tried there
+    use_cells = not per_surface and (inside or index.shape[1] > 2 or best_dir.shape[0] == 2)
+    budget = CONE_BUDGET if per_surface else (CELL_BUDGET_INSIDE if inside else CELL_BUDGET_OUTSIDE)
+    cells = 0.0
     while True:
         r = status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting)
         s, row, side = limiting[0], limiting[1], limiting[2]
-        if r >= best_t - tol or s < 0 or budget <= 0:
+        if max(r, cells) >= best_t - tol or s < 0 or budget <= 0:
             break
         if level[s] == 0:
             level[s] = 1
@@ -575,12 +459,16 @@ def certify(caster, proj, weights, quadratic_vars, values, best, best_dir, insid
             sb = _term_sign(side_sign, index, row, b, side)
             row_bounds[row, side] = pair_radius(shifted, a, b, sa, sb, quadratic_vars, caster.degree_start, weights,
                                                 best_t, hess, toward)
-        elif inside and level[s] == 1:
+        elif per_surface and level[s] == 1:
             level[s] = 2
             cones, best_t, best_s, budget = _surface_tree(caster, proj, s, norms, (best_t, best_s), best_dir, inside,
                                                           tol, stats, budget)
             radii[s] = max(radii[s], cones)
+        elif use_cells and level[s] == 1:
+            level[:] = 2
+            cells, best_t, best_s, budget = cell_radius(caster, proj, subsets, norms, radii, values, r,
+                                                        (best_t, best_s), best_dir, inside, tol, stats, budget)
         else:
-            break  # refined as far as it goes (outside: no cones, see above)
-    r = min(status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting), best_t)
-    return r * (1.0 - ROUNDING_MARGIN), best_t, best_s
+            break  # refined as far as it goes
+    r = max(status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting), cells)
+    return min(r, best_t) * (1.0 - ROUNDING_MARGIN), best_t, best_s

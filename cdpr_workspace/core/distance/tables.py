@@ -14,7 +14,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ..closure import side_tables
 from ..monomials import ShiftPairs
+from .union import subset_tables
 
 
 class DistanceTables(NamedTuple):
@@ -31,6 +33,8 @@ class DistanceTables(NamedTuple):
     tensor_weights: np.ndarray     # (nmono,) 1 / multinomial(alpha): squared coefficients to tensor norms
     quadratic_vars: np.ndarray     # (nmono, 2) int64, the variables (i, j) of each quadratic monomial
     zero_length: np.ndarray        # (m, dim) where each cable has zero length (a_i - R b_i, scaled)
+    subset_surface: np.ndarray     # (nsub, n + 1) int64 surfaces of each (n + 1)-cable subset (`union`)
+    subset_sign: np.ndarray        # (nsub, n + 1) their signs in the subset's Cramer kernel vector
     seeds: np.ndarray              # (dim, n) known boundary points, the hull centre first
     frame_center: np.ndarray       # (dim,) metres
     frame_scale: float             # metres per scaled unit
@@ -47,9 +51,11 @@ def distance_tables(model) -> tuple:
     weights = np.array([math.prod(math.factorial(x) for x in e) / math.factorial(sum(e)) for e in exps.tolist()])
     quadratic = np.array([[j for j in range(3) for _ in range(e[j])] if sum(e) == 2 else [-1, -1]
                           for e in exps.tolist()], dtype=np.int64)
+    robot = model.robot
+    subsets = subset_tables(sf, *side_tables(robot.num_cables, robot.pattern.dof), robot.num_cables, robot.pattern.dof)
     tables = DistanceTables(sf.coeffs, basis.shift, basis.tree, basis.degree_start, basis.derivative[0],
-                            basis.derivative[1], sf.index, sf.sign, weights, quadratic, model.polys.cs, model.seed_points, model.robot.frame_center,
-                            float(model.robot.frame_scale))
+                            basis.derivative[1], sf.index, sf.sign, weights, quadratic, model.polys.cs, *subsets,
+                            model.seed_points, robot.frame_center, float(robot.frame_scale))
     return tuple(tuple(field) if isinstance(field, ShiftPairs) else field for field in tables)
 
 

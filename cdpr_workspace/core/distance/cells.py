@@ -1,0 +1,223 @@
+"""A certified radius from the closure status over cells (a cone of directions x a shell of distances).
+
+The radii of `certify` say how far each surface keeps its sign; the closure tables then keep a
+row while one term of each sign does.  That misses the order in which terms change sign: on a
+redundant robot a minor's zero set crosses the interior where another term of the row has
+already changed sign (the status holds there), and outside, near an edge, two surfaces must
+change sign in turn.  Here a cell (a cone of axis e and tan of half-angle tau, distances
+[t0, t1]) gets, for every surface, the sign it certainly has over the whole cell, or none; the
+status is certain over the cell when every row of the tables has a certainly positive and a
+certainly negative term (inside), or some row has all its terms certainly of one strict sign
+(outside), or when the subsets of `union` settle it.  The rows hold for any redundancy, also
+where minors vanish identically; the subsets settle cells near a curve where n - 1 columns lose
+rank (every term of their row vanishes there, the status does not change).
+
+Sign over a cell.  A point of the cell is s (e + v), |v| <= tau, s in [t0 / sqrt(1 + tau^2), t1],
+and p(s (e + v)) = p(0) + sum_k s^k (h_k(e) + grad h_k(e) . v + R_k) (`cones.cone_terms`,
+`cones.remainders`), so p lies within tau max |G(s)| + b2 s1^2 + b3 s1^3 of the cubic
+p(0) + sum_k h_k(e) s^k, G(s) = sum_k s^k grad_t h_k(e) the tangential gradient along the axis;
+the ranges over the interval of that cubic and of both components of G are exact (ends and
+critical points).  G vanishes at the foot point of a surface on the axis, so the bound is of
+second order in tau there.
+A surface whose sign-keeping radius (`certify`) reaches t1 keeps its sign without that.
+
+Walk.  Each cone walks its shells outwards from the radius its parent cone reached: a cell
+that is certain is passed and the next is twice as thick; when one is not, bisection finds how
+far the status stays certain (to a quarter of the tolerance), and the cone is split there (its
+children start where it stopped) after a ray is cast along its axis (a closer hit replaces the
+best).  The bound is the smallest radius reached over the leaves.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .cones import (
+    MAX_DEPTH,
+    STACK_SIZE,
+    axis_jet,
+    cone_axis,
+    cone_terms,
+    first_cover,
+    push_children,
+    remainders,
+    tangents,
+)
+from .scan import cast
+from .union import union_certain
+
+#: The bisection of a cone's certain radius stops at shells this thin (times the tolerance), or
+#: BRACKET times the cone's width there (its children start there and get nearer).
+MIN_SHELL = 0.25
+BRACKET = 0.25
+
+
+@njit(cache=True, nogil=True)
+def cubic_range(c0, c1, c2, c3, s0, s1):
+    """(min, max) of c0 + c1 s + c2 s^2 + c3 s^3 over [s0, s1]: at the ends and critical points."""
+    v0 = c0 + s0 * (c1 + s0 * (c2 + s0 * c3))
+    v1 = c0 + s1 * (c1 + s1 * (c2 + s1 * c3))
+    lo = min(v0, v1)
+    hi = max(v0, v1)
+    a = 3.0 * c3
+    b = 2.0 * c2
+    if a != 0.0:
+        disc = b * b - 4.0 * a * c1
+        if disc >= 0.0:
+            sq = math.sqrt(disc)
+            q = -0.5 * (b + (sq if b >= 0.0 else -sq))  # roots q / a and c1 / q, without cancellation
+            for i in range(2):
+                if i == 0:
+                    r = q / a
+                elif q != 0.0:
+                    r = c1 / q
+                else:
+                    continue
+                if s0 < r < s1:
+                    v = c0 + r * (c1 + r * (c2 + r * c3))
+                    lo = min(lo, v)
+                    hi = max(hi, v)
+    elif b != 0.0:
+        r = -c1 / b
+        if s0 < r < s1:
+            v = c0 + r * (c1 + r * (c2 + r * c3))
+            lo = min(lo, v)
+            hi = max(hi, v)
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
+def _cell_signs(values, radii, terms, rem, tau, s0, s1, t1, signs):
+    """signs[s] = the sign surface s certainly has over the cell, 0 when it may vanish there."""
+    for s in range(values.shape[0]):
+        c0 = values[s]
+        if radii[s] >= t1:
+            signs[s] = 1.0 if c0 > 0.0 else (-1.0 if c0 < 0.0 else 0.0)
+            continue
+        tk = terms[s]
+        lo, hi = cubic_range(c0, tk[0, 0], tk[1, 0], tk[2, 0], s0, s1)
+        # the tangential part G(s) . v, |v| <= tau: each component of G over the interval exactly
+        lo1, hi1 = cubic_range(0.0, tk[0, 1], tk[1, 1], tk[2, 1], s0, s1)
+        lo2, hi2 = cubic_range(0.0, tk[0, 2], tk[1, 2], tk[2, 2], s0, s1)
+        g1 = max(-lo1, hi1)
+        g2 = max(-lo2, hi2)
+        err = tau * math.sqrt(g1 * g1 + g2 * g2) + rem[s, 0] * s1 * s1 + rem[s, 1] * s1 * s1 * s1
+        signs[s] = 1.0 if lo - err > 0.0 else (-1.0 if hi + err < 0.0 else 0.0)
+
+
+@njit(cache=True, nogil=True)
+def _cell_certain(caster, subsets, values, radii, terms, rem, tau, s0, t1, inside, signs, stats):
+    """Whether the closure status is certain over the cell of the current cone, s in [s0, t1]: by
+    the rows of the closure tables, or by the (n + 1)-cable subsets (`union`)."""
+    stats[4] += 1
+    _cell_signs(values, radii, terms, rem, tau, s0, t1, t1, signs)
+    return (status_certain(signs, caster.surface_index, caster.side_sign, inside)
+            or union_certain(signs, subsets[0], subsets[1], inside))
+
+
+@njit(cache=True, nogil=True)
+def status_certain(signs, surface_index, side_sign, inside):
+    """Whether surface signs (+-1, or 0 for unknown) settle the closure status: inside, every row has a
+    certain term of each sign; outside, some row has all its terms certainly of one strict sign."""
+    for j in range(surface_index.shape[0]):
+        pos = False
+        neg = False
+        unknown = False
+        terms = False
+        for c in range(surface_index.shape[1]):
+            if side_sign[j, c] == 0.0:
+                continue  # an identically zero minor: never on either side
+            terms = True
+            v = side_sign[j, c] * signs[surface_index[j, c]]
+            if v > 0.0:
+                pos = True
+            elif v < 0.0:
+                neg = True
+            else:
+                unknown = True
+        if not terms:
+            continue
+        if inside and not (pos and neg):
+            return False
+        if not inside and not unknown and pos != neg:
+            return True
+    return inside
+
+
+@njit(cache=True, nogil=True)
+def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_dir, inside, tol, stats, budget):
+    """Radius up to which the closure status certainly holds over every cone of an adaptive
+    cover (see the module docstring), at most the best hit t; returns (radius, t, surface,
+    budget left).  subsets: (subset_surface, subset_sign) of `union.subset_tables`; radii: the
+    surfaces' sign-keeping radii; start: a radius already certified in every direction; budget:
+    cells at most."""
+    shifted = caster.shifted
+    nsurf, nmono = shifted.shape
+    dim = best_dir.shape[0]
+    best_t, best_s = best
+    de1 = np.empty(nmono)
+    de2 = np.empty(nmono)
+    e = np.empty(dim)
+    e1 = np.zeros(dim)
+    e2 = np.zeros(dim)
+    terms = np.zeros((nsurf, 3, 3))
+    rem = np.zeros((nsurf, 2))
+    signs = np.empty(nsurf)
+    stack = np.empty((STACK_SIZE, 4, 3))
+    n = first_cover(dim, stack)
+    stack[:n, 3, 1] = start  # the radius each cone is certified to already
+    stack[:n, 3, 2] = max(start, tol)  # and the thickness of its first shell
+    radius = best_t
+    while n > 0:
+        n -= 1
+        cone = stack[n].copy()
+        t = cone[3, 1]
+        if t >= best_t - tol or budget <= 0:
+            radius = min(radius, t)
+            continue
+        tau = cone_axis(cone, dim, e)
+        tangents(e, e1, e2)
+        axis_jet(caster.tree, e, e1, e2, proj.mono, proj.dmono, de1, de2)
+        for s in range(nsurf):
+            if radii[s] < best_t:
+                cone_terms(shifted, s, caster.degree_start, proj.mono, de1, de2, terms[s])
+                rem[s, 0], rem[s, 1] = remainders(norms[s], tau)
+        shrink = 1.0 / math.sqrt(1.0 + tau * tau)
+        h = cone[3, 2]
+        t1 = t
+        while t < best_t - tol and budget > 0:
+            t1 = min(t + h, best_t - tol)
+            budget -= 1
+            if _cell_certain(caster, subsets, values, radii, terms, rem, tau, t * shrink, t1, inside, signs, stats):
+                t = t1
+                h *= 2.0
+                continue
+            # how far the status stays certain: bisection, to a fraction of the cone's width at t
+            while t1 - t > max(MIN_SHELL * tol, BRACKET * tau * t) and budget > 0:
+                mid = 0.5 * (t + t1)
+                budget -= 1
+                if _cell_certain(caster, subsets, values, radii, terms, rem, tau, t * shrink, mid, inside, signs,
+                                 stats):
+                    t = mid
+                else:
+                    t1 = mid
+            break
+        if t >= best_t - tol or budget <= 0:
+            radius = min(radius, t)
+            continue
+        hit_t, hit = cast(caster, e, inside, best_t)  # a closer boundary along the axis?
+        stats[0] += 1
+        if hit_t < best_t:
+            best_t, best_s = hit_t, hit
+            best_dir[:] = e
+        if cone[3, 0] >= MAX_DEPTH or n + 4 > STACK_SIZE:
+            radius = min(radius, t)
+        else:
+            first = n
+            n = push_children(stack, n, cone, dim)
+            stack[first:n, 3, 1] = t
+            stack[first:n, 3, 2] = max(2.0 * (t1 - t), tol)  # the children's first shell
+    return min(radius, best_t), best_t, best_s, budget
