@@ -173,10 +173,9 @@ def test_random_points_never_overstate(name):
     _random_points(name)
 
 
-#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): deep inside 8-cable
-#: robots the cells stall where many minors vanish together; outside r7, IPAnema 1 and the
-#: 8-cable suspended8 and turned spatial8 at points far out, where several minors vanish together.
-MISSED_INSIDE = {"spatial8": "0.69 m", "suspended8": "0.11 m", "ipanema1_wirex8": "0.82 m", "crossed8": "0.91 m"}
+#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): outside r7, IPAnema 1,
+#: suspended8 and the turned spatial8, at points far out, where several minors vanish together.
+MISSED_INSIDE: dict[str, str] = {}
 MISSED_OUTSIDE = {"ipanema1": "1.6 m", "r7": "1.4 m", "spatial8": "1.1 m", "suspended8": "1.8 m"}
 
 

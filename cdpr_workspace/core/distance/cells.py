@@ -90,22 +90,104 @@ def cubic_range(c0, c1, c2, c3, s0, s1):
 
 
 @njit(cache=True, nogil=True)
+def _combination_sign(values, terms, rem, tau, s0, s1, wa, a, wb, b):
+    """The sign wa p_a + wb p_b certainly has over the cell, 0 when it may vanish there."""
+    ta = terms[a]
+    tb = terms[b]
+    q1, q2, q3 = wa * ta[0, 0] + wb * tb[0, 0], wa * ta[1, 0] + wb * tb[1, 0], wa * ta[2, 0] + wb * tb[2, 0]
+    u1, u2, u3 = wa * ta[0, 1] + wb * tb[0, 1], wa * ta[1, 1] + wb * tb[1, 1], wa * ta[2, 1] + wb * tb[2, 1]
+    w1, w2, w3 = wa * ta[0, 2] + wb * tb[0, 2], wa * ta[1, 2] + wb * tb[1, 2], wa * ta[2, 2] + wb * tb[2, 2]
+    lo, hi = cubic_range(wa * values[a] + wb * values[b], q1, q2, q3, s0, s1)
+    # the tangential part G(s) . v, |v| <= tau: each component of G over the interval exactly
+    lo1, hi1 = cubic_range(0.0, u1, u2, u3, s0, s1)
+    lo2, hi2 = cubic_range(0.0, w1, w2, w3, s0, s1)
+    g1 = max(-lo1, hi1)
+    g2 = max(-lo2, hi2)
+    r2 = abs(wa) * rem[a, 0] + abs(wb) * rem[b, 0]
+    r3 = abs(wa) * rem[a, 1] + abs(wb) * rem[b, 1]
+    err = tau * math.sqrt(g1 * g1 + g2 * g2) + r2 * s1 * s1 + r3 * s1 * s1 * s1
+    return 1.0 if lo - err > 0.0 else (-1.0 if hi + err < 0.0 else 0.0)
+
+
+@njit(cache=True, nogil=True)
 def _cell_signs(values, radii, terms, rem, tau, s0, s1, t1, signs):
     """signs[s] = the sign surface s certainly has over the cell, 0 when it may vanish there."""
     for s in range(values.shape[0]):
         c0 = values[s]
         if radii[s] >= t1:
             signs[s] = 1.0 if c0 > 0.0 else (-1.0 if c0 < 0.0 else 0.0)
-            continue
-        tk = terms[s]
-        lo, hi = cubic_range(c0, tk[0, 0], tk[1, 0], tk[2, 0], s0, s1)
-        # the tangential part G(s) . v, |v| <= tau: each component of G over the interval exactly
-        lo1, hi1 = cubic_range(0.0, tk[0, 1], tk[1, 1], tk[2, 1], s0, s1)
-        lo2, hi2 = cubic_range(0.0, tk[0, 2], tk[1, 2], tk[2, 2], s0, s1)
-        g1 = max(-lo1, hi1)
-        g2 = max(-lo2, hi2)
-        err = tau * math.sqrt(g1 * g1 + g2 * g2) + rem[s, 0] * s1 * s1 + rem[s, 1] * s1 * s1 * s1
-        signs[s] = 1.0 if lo - err > 0.0 else (-1.0 if hi + err < 0.0 else 0.0)
+        else:
+            signs[s] = _combination_sign(values, terms, rem, tau, s0, s1, 1.0, s, 0.0, s)
+
+
+@njit(cache=True, nogil=True)
+def _axis_value(values, terms, s, x):
+    """Surface s at distance x along the cone's axis."""
+    return values[s] + x * (terms[s, 0, 0] + x * (terms[s, 1, 0] + x * terms[s, 2, 0]))
+
+
+@njit(cache=True, nogil=True)
+def _kernel_term(subset_surface, subset_sign, omit, i):
+    """(sign, surface) of component i of the kernel vector x^(omit) of the cables other than `omit`
+    (the Cramer vector of that subset, `union.subset_tables`; m = n + 2, subset m - 1 - omit)."""
+    m = subset_surface.shape[0]
+    pos = i if i < omit else i - 1
+    return subset_sign[m - 1 - omit, pos], subset_surface[m - 1 - omit, pos]
+
+
+@njit(cache=True, nogil=True)
+def kernel_certain(values, terms, rem, tau, s0, s1, subset_surface, subset_sign):
+    """Inside, for m = n + 2: whether one fixed kernel vector lam_a x^(a) + lam_b x^(b) (two Cramer
+    vectors, `_kernel_term`) is certainly positive over the cell, which proves closure there even
+    where Gale vectors coincide (ties, where every subset fails).  The pair (a, b) is the one
+    whose shared minor is largest at the middle of the cell, lam the bisector of the Gale
+    vectors' angular range there."""
+    m = subset_surface.shape[0]
+    if m == 0 or subset_surface.shape[1] != m - 1:
+        return False
+    mid = 0.5 * (s0 + s1)
+    big = -1.0
+    pa = 0
+    pb = 1
+    for a in range(m):
+        for b in range(a + 1, m):
+            v = abs(_axis_value(values, terms, _kernel_term(subset_surface, subset_sign, a, b)[1], mid))
+            if v > big:
+                big, pa, pb = v, a, b
+    angles = np.empty(m)
+    for i in range(m):
+        xa = 0.0
+        xb = 0.0
+        if i != pa:
+            w, s = _kernel_term(subset_surface, subset_sign, pa, i)
+            xa = w * _axis_value(values, terms, s, mid)
+        if i != pb:
+            w, s = _kernel_term(subset_surface, subset_sign, pb, i)
+            xb = w * _axis_value(values, terms, s, mid)
+        angles[i] = math.atan2(xb, xa)
+    # the largest circular gap between the angles; the occupied range is its complement
+    gap = -1.0
+    start = 0.0
+    for i in range(m):
+        nearest = 2.0 * math.pi
+        for j in range(m):
+            d = (angles[j] - angles[i]) % (2.0 * math.pi)
+            if j != i and d < nearest:
+                nearest = d
+        if nearest > gap:
+            gap = nearest
+            start = angles[i] + nearest  # the range starts after the gap
+    if gap <= math.pi:
+        return False  # no open half-plane at the middle
+    lam = start + 0.5 * (2.0 * math.pi - gap)
+    la = math.cos(lam)
+    lb = math.sin(lam)
+    for i in range(m):
+        wa, sa = (0.0, 0) if i == pa else _kernel_term(subset_surface, subset_sign, pa, i)
+        wb, sb = (0.0, 0) if i == pb else _kernel_term(subset_surface, subset_sign, pb, i)
+        if _combination_sign(values, terms, rem, tau, s0, s1, la * wa, sa, lb * wb, sb) <= 0.0:
+            return False
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -115,7 +197,8 @@ def _cell_certain(caster, subsets, values, radii, terms, rem, tau, s0, t1, insid
     stats[4] += 1
     _cell_signs(values, radii, terms, rem, tau, s0, t1, t1, signs)
     return (status_certain(signs, caster.surface_index, caster.side_sign, inside)
-            or union_certain(signs, subsets[0], subsets[1], inside))
+            or union_certain(signs, subsets[0], subsets[1], inside)
+            or (inside and kernel_certain(values, terms, rem, tau, s0, t1, subsets[0], subsets[1])))
 
 
 @njit(cache=True, nogil=True)
@@ -182,9 +265,8 @@ def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_d
         tangents(e, e1, e2)
         axis_jet(caster.tree, e, e1, e2, proj.mono, proj.dmono, de1, de2)
         for s in range(nsurf):
-            if radii[s] < best_t:
-                cone_terms(shifted, s, caster.degree_start, proj.mono, de1, de2, terms[s])
-                rem[s, 0], rem[s, 1] = remainders(norms[s], tau)
+            cone_terms(shifted, s, caster.degree_start, proj.mono, de1, de2, terms[s])
+            rem[s, 0], rem[s, 1] = remainders(norms[s], tau)
         shrink = 1.0 / math.sqrt(1.0 + tau * tau)
         h = cone[3, 2]
         t1 = t

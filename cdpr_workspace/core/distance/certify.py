@@ -58,7 +58,7 @@ GAP_TARGET = 0.5e-3
 #: Cones of single surfaces, or cells of the status (`cells`, inside on a redundant robot, or
 #: outside), evaluated at most per query (a bound on the cost; the bound stays safe when it stops).
 CONE_BUDGET = 48
-CELL_BUDGET_INSIDE = 1000
+CELL_BUDGET_INSIDE = 3000
 CELL_BUDGET_OUTSIDE = 3000
 #: The published bound is lowered by this (relative) for the rounding of the shifted coefficients.
 ROUNDING_MARGIN = 1e-9
