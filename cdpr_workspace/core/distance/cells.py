@@ -8,9 +8,11 @@ change sign in turn.  Here a cell (a cone of axis e and tan of half-angle tau, d
 [t0, t1]) gets, for every surface, the sign it certainly has over the whole cell, or none; the
 status is certain over the cell when every row of the tables has a certainly positive and a
 certainly negative term (inside), or some row has all its terms certainly of one strict sign
-(outside), or when the subsets of `union` settle it.  The rows hold for any redundancy, also
-where minors vanish identically; the subsets settle cells near a curve where n - 1 columns lose
-rank (every term of their row vanishes there, the status does not change).
+(outside), or when the subsets of `union` settle it, or (inside, m = n + 2) when one fixed
+kernel vector is certainly positive over the cell (`kernel_certain`).  The rows hold for any
+redundancy, also where minors vanish identically; the subsets settle cells near a curve where
+n - 1 columns lose rank (every term of their row vanishes there, the status does not change);
+the kernel vector settles cells where Gale vectors tie and every subset fails.
 
 Sign over a cell.  A point of the cell is s (e + v), |v| <= tau, s in [t0 / sqrt(1 + tau^2), t1],
 and p(s (e + v)) = p(0) + sum_k s^k (h_k(e) + grad h_k(e) . v + R_k) (`cones.cone_terms`,
