@@ -27,7 +27,8 @@ Outside, a row whose terms all have one strict sign keeps the pose outside up to
 smallest radius of its terms.  For redundant robots a surface's zero set can cross the
 interior; the bound stays valid (a sign change of one term does not change the status, and
 the max over terms allows for it), it is only less tight where all of a row's terms of one
-sign change sign near the point without the status changing.
+sign change sign near the point without the status changing: there the status itself is
+followed over cells of cones and shells (`cells`), which knows the order of the sign changes.
 """
 
 from __future__ import annotations
@@ -405,9 +406,9 @@ def certify(caster, proj, subsets, weights, quadratic_vars, values, best, best_d
     Every surface first gets a ball radius (`ball_radius`); while the status radius over them
     falls more than `tol` short of the best hit, the surface that limits it is refined, first
     by the trust-region bound (`quadratic_radius`), then, on one side of a row inside, by a pair
-    of its terms (`pair_radius`), then over cones of directions: for a non-redundant robot
-    inside, the cones of that surface (`_surface_tree`); on a redundant robot, or outside a
-    planar or redundant one, the status itself over cells of cones and shells
+    of its terms (`pair_radius`), then over cones of directions: inside a non-redundant
+    robot (or one without subset tables), the cones of that surface (`_surface_tree`); inside
+    a redundant robot, or outside a planar or redundant one, the status itself over cells of cones and shells
     (`cells.cell_radius`), once: there the order in which terms change sign matters (two
     surfaces must change sign near an edge seen from outside; a zero set crosses the interior
     where another term has changed sign first), which radii of single surfaces cannot tell.
@@ -429,10 +430,14 @@ def certify(caster, proj, subsets, weights, quadratic_vars, values, best, best_d
     row_bounds = np.zeros((index.shape[0], 2))
     paired = np.zeros((index.shape[0], 2), dtype=np.bool_)
     limiting = np.empty(3, dtype=np.int64)
-    per_surface = inside and index.shape[1] == 2  # m = n + 1: each row has one term of each sign
-    # outside a non-redundant spatial robot the cells stall at curves where several minors vanish
-    # together (measured on r7: no gain, 15 times the time), so they are not tried there
-    use_cells = not per_surface and (inside or index.shape[1] > 2 or best_dir.shape[0] == 2)
+    # cells where the subsets apply (no minor vanishes identically): inside a redundant robot, and
+    # outside a redundant or planar one; outside a non-redundant spatial robot (r7) they stall at
+    # curves where several minors vanish together (measured: no gain, 15 times the time), and
+    # without subsets (IPAnema 1) they gained little at 20 times the p99 time
+    redundant = index.shape[1] > 2
+    decomposable = subsets[0].shape[0] > 0
+    per_surface = inside and not (redundant and decomposable)
+    use_cells = decomposable and (inside or redundant or best_dir.shape[0] == 2) and not per_surface
     budget = CONE_BUDGET if per_surface else (CELL_BUDGET_INSIDE if inside else CELL_BUDGET_OUTSIDE)
     cells = 0.0
     while True:
