@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from .frozen import freeze_fields
-from .rays import first_crossing, ray_coefficients, ray_scratch, taylor_shift
+from .rays import first_crossing, ray_coefficients, ray_scratch, status_cache, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
 #: A ray first looks for its exit within this multiple of its neighbours' radii (see `hull_radii`).
@@ -39,6 +39,7 @@ def hull_radii(shifted, tree, degree_start, directions, neighbours, surface_inde
     only when nothing is found there is it solved to any range.  Same radii either way.
     """
     ray, mono, roots, owner, values = ray_scratch(shifted.shape[0], tree.shape[0])
+    cache = status_cache()
     for k in range(directions.shape[0]):
         ray_coefficients(shifted, tree, degree_start, directions[k], mono, ray)
         limit = np.inf
@@ -46,9 +47,9 @@ def hull_radii(shifted, tree, degree_start, directions, neighbours, surface_inde
         b = neighbours[k, 1]
         if a >= 0 and b >= 0:
             limit = NEIGHBOUR_SLACK * max(radii[a], radii[b])
-        t = first_crossing(ray, surface_index, sign, True, roots, owner, values, limit)[0]
+        t = first_crossing(ray, surface_index, sign, True, roots, owner, values, limit, cache)[0]
         if t == np.inf and limit < np.inf:
-            t = first_crossing(ray, surface_index, sign, True, roots, owner, values, np.inf)[0]
+            t = first_crossing(ray, surface_index, sign, True, roots, owner, values, np.inf, cache)[0]
         radii[k] = t
 
 

@@ -11,7 +11,9 @@ of the stencil's Vandermonde matrix.
 from __future__ import annotations
 
 import functools
+import weakref
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -29,10 +31,12 @@ from .monomials import (
 from .patterns import MotionPattern
 from .structure import (
     PATTERN_CODE,
+    MinorTables,
+    _orient,
+    _project,
     basis_tables_for,
     minor_subsets_for,
     minors_at_points,
-    oriented_columns,
 )
 
 #: Stencil step in scaled units (1 = half the anchors' extent): the paper's
@@ -159,15 +163,70 @@ class BoundaryPolynomials:
         return bool(np.all(self.structural_zero))
 
 
+class IdentifyTables(NamedTuple):
+    """What `identify_at` reads that depends on the robot only: built once per robot (`identify_tables`)."""
+
+    anchors: np.ndarray       # (m, d)
+    platform: np.ndarray      # (m, d)
+    center: np.ndarray        # (d,) origin of the scaled frame
+    scale: float              # frame scale s
+    rho: float                # moment scale
+    complement: np.ndarray    # 6 x 5 twist complement (2R3T), else 0 x 0
+    code: int                 # `structure.PATTERN_CODE`
+    dof: int
+    stencil: np.ndarray
+    subsets: np.ndarray
+    minors: MinorTables
+    vandermonde_inv: np.ndarray
+
+
+@njit(cache=True, nogil=True)
+def identify_at(tables, rot):
+    """(cs, bs, projection, coeffs, zero) at rotation `rot` (3 x 3): everything `identify` returns."""
+    m, d = tables.anchors.shape
+    cs = np.empty((m, d))
+    bs = np.empty((m, d))
+    projection = np.zeros((5, 6))
+    _orient(tables.anchors, tables.platform, rot, tables.center, tables.scale, tables.rho, cs, bs)
+    if tables.complement.shape[0] == 6:
+        _project(rot, tables.complement, projection)
+    nminors = tables.subsets.shape[0]
+    coeffs = np.empty((nminors, tables.vandermonde_inv.shape[0]))
+    zero = np.empty(nminors, dtype=np.bool_)
+    identify_kernel(cs, bs, projection, tables.code, tables.dof, tables.stencil, tables.subsets, tables.minors,
+                    tables.vandermonde_inv, coeffs, zero)
+    return cs, bs, projection, coeffs, zero
+
+
+_TABLES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+#: The twist complement of the patterns that have none (all but 2R3T).
+NO_COMPLEMENT = np.zeros((0, 0))
+NO_COMPLEMENT.setflags(write=False)
+
+
+def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray]:
+    """(kernel tables, basis, minor subsets) of a robot, built on its first identification and kept
+    as long as the robot lives: an orientation change then does no Python work but the call."""
+    entry = _TABLES.get(robot)
+    if entry is None:
+        pattern = robot.pattern
+        basis = basis_for(pattern)
+        subsets = minor_subsets_for(robot.num_cables, pattern.dof)
+        complement = robot.twist_complement if pattern is MotionPattern.R2T3 else NO_COMPLEMENT
+        tables = IdentifyTables(robot.anchors, robot.platform, robot.frame_center, float(robot.frame_scale),
+                                float(robot.moment_scale), complement, PATTERN_CODE[pattern], pattern.dof,
+                                basis.stencil, subsets, basis_tables_for(robot.num_cables, pattern.dof),
+                                basis.vandermonde_inv)
+        entry = _TABLES[robot] = (tables, basis, subsets)
+    return entry
+
+
 def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     """Identify the coefficients of every maximal minor at orientation `rotation` (3 x 3)."""
-    pattern = robot.pattern
-    basis = basis_for(pattern)
-    subsets = minor_subsets_for(robot.num_cables, pattern.dof)
-    cs, bs, projection = oriented_columns(robot, rotation)
-    coeffs = np.empty((subsets.shape[0], basis.size))
-    zero = np.empty(subsets.shape[0], dtype=np.bool_)
-    identify_kernel(cs, bs, projection, PATTERN_CODE[pattern], pattern.dof, basis.stencil, subsets,
-                    basis_tables_for(robot.num_cables, pattern.dof), basis.vandermonde_inv, coeffs, zero)
-    return BoundaryPolynomials(pattern, basis, subsets, coeffs, zero, cs, bs, projection)
-
+    tables, basis, subsets = identify_tables(robot)
+    rot = rotation if type(rotation) is np.ndarray and rotation.dtype == np.float64 else np.asarray(rotation, float)
+    out = identify_at(tables, np.ascontiguousarray(rot))
+    for arr in out:
+        arr.setflags(write=False)  # read-only already: the frozen dataclass keeps them without a copy
+    return BoundaryPolynomials(robot.pattern, basis, subsets, out[3], out[4], out[0], out[1], out[2])

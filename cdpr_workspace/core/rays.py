@@ -184,11 +184,54 @@ def real_roots(c0, c1, c2, c3, out):
     return 0
 
 
+#: Slots of a closure-status cache (`status_cache`; a power of two) and the probes of one look-up.
+STATUS_CACHE_SLOTS = 1024
+STATUS_CACHE_PROBES = 16
+
+#: Surfaces whose positive signs fit one int64 key (bit 63 stays clear: -1 marks an empty slot).
+STATUS_CACHE_SURFACES = 62
+
+
 @njit(cache=True, nogil=True)
-def status_at(ray, t, surface_index, sign, values):
-    """Closure status at parameter t along a ray with univariate coefficients `ray`."""
-    for s in range(ray.shape[0]):
-        values[s] = ((ray[s, 3] * t + ray[s, 2]) * t + ray[s, 1]) * t + ray[s, 0]
+def status_cache():
+    """An empty closure-status cache (keys, status) for one set of closure tables.
+
+    The closure status at a point is a function of the signs of the surfaces there alone; when no
+    surface is exactly zero, the set of positive ones is the key, so the many points of a cast or
+    a scan that lie in the same cell of the surfaces' arrangement need the closure test once.
+    """
+    return np.full(STATUS_CACHE_SLOTS, -1, dtype=np.int64), np.zeros(STATUS_CACHE_SLOTS, dtype=np.bool_)
+
+
+@njit(cache=True, nogil=True)
+def status_at(ray, t, surface_index, sign, values, cache=None):
+    """Closure status at parameter t along a ray with univariate coefficients `ray`.
+
+    With a `status_cache` (valid for these closure tables only) the same answer, the closure test
+    run once per sign pattern.
+    """
+    nsurf = ray.shape[0]
+    key = 0
+    keyed = nsurf <= STATUS_CACHE_SURFACES
+    for s in range(nsurf):
+        v = ((ray[s, 3] * t + ray[s, 2]) * t + ray[s, 1]) * t + ray[s, 0]
+        values[s] = v
+        if v > 0.0:
+            key |= 1 << s
+        elif not v < 0.0:
+            keyed = False  # a zero (or NaN) value is "on the plane": not a sign pattern
+    if cache is None or not keyed:
+        return is_closure(values, surface_index, sign)
+    keys, status = cache
+    slot = (key ^ (key >> 10) ^ (key >> 20) ^ (key >> 30) ^ (key >> 40) ^ (key >> 50)) & (STATUS_CACHE_SLOTS - 1)
+    for _ in range(STATUS_CACHE_PROBES):
+        if keys[slot] == key:
+            return status[slot]
+        if keys[slot] == -1:
+            keys[slot] = key
+            status[slot] = is_closure(values, surface_index, sign)
+            return status[slot]
+        slot = (slot + 1) & (STATUS_CACHE_SLOTS - 1)
     return is_closure(values, surface_index, sign)
 
 
@@ -227,7 +270,7 @@ def ray_scratch(nsurfaces, nmono):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def first_crossing(ray, surface_index, sign, status0, roots, owner, values, limit):
+def first_crossing(ray, surface_index, sign, status0, roots, owner, values, limit, cache=None):
     """First t in (0, limit) where the closure status leaves `status0`, and the surface whose root it is.
 
     Returns (inf, -1) when the status does not change before `limit` (np.inf: anywhere on the
@@ -236,7 +279,7 @@ def first_crossing(ray, surface_index, sign, status0, roots, owner, values, limi
     is then sampled before the limit, where the skipped surfaces keep their sign.  Scratch:
     `roots` (float) and `owner` (int) hold 3 * nsurfaces + 3 values (the last three
     are per-surface scratch), `values` nsurfaces.  `surface_index`, `sign`: the closure tables
-    over the surfaces (`surfaces.BoundarySurfaces`).
+    over the surfaces (`surfaces.BoundarySurfaces`); `cache`: an optional `status_cache` for them.
     """
     nsurfaces = ray.shape[0]
     count = 0
@@ -264,6 +307,6 @@ def first_crossing(ray, surface_index, sign, status0, roots, owner, values, limi
         step = min(0.5 * (nxt - t), 0.5 * (1.0 + t))
         if bounded:
             step = min(step, 0.5 * (limit - t))
-        if status_at(ray, t + step, surface_index, sign, values) != status0:
+        if status_at(ray, t + step, surface_index, sign, values, cache) != status0:
             return t, owner[k]
     return np.inf, -1

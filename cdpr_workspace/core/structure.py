@@ -15,11 +15,12 @@ from __future__ import annotations
 import functools
 import itertools
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .linalg import back_substitute, eliminate
+from .linalg import back_substitute, eliminate, swap_rows
 from .patterns import MotionPattern
 
 PATTERN_CODE = {
@@ -106,16 +107,14 @@ def minors_of(mat, subsets, work, out):
 def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, out):
     """Minors at many scaled positions: out[p, s] for point p and subset s.
 
-    `tables` = (ks, rows, cols, signs) from `basis_minor_tables`, or arrays of
-    length 0 to compute every minor by its own LU.  Returns the largest column
-    norm met (the scale of the Hadamard bound of every minor).
+    `tables`: the `MinorTables` of the matrix size (empty ones: every minor by its own LU).
+    Returns the largest column norm met (the scale of the Hadamard bound of every minor).
     """
     m = cs.shape[0]
     mat = np.empty((dof, m))
     work = np.empty((dof, dof))
-    lu = np.empty((dof, dof))
+    lu = np.empty((dof, m))
     rhs = np.empty((dof, max(m - dof, 1)))
-    ks, rows, cols, signs = tables
     largest = 0.0
     for p in range(points.shape[0]):
         fill_structure(cs, bs, projection, code, points[p], mat)
@@ -124,8 +123,8 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, out
             for i in range(dof):
                 norm += mat[i, j] * mat[i, j]
             largest = max(largest, norm)
-        if ks.shape[0] > 0:
-            minors_via_basis(mat, ks, rows, cols, signs, subsets, lu, rhs, work, out[p])
+        if tables.ks.shape[0] > 0:
+            minors_via_basis(mat, tables, subsets, lu, rhs, work, out[p])
         else:
             minors_of(mat, subsets, work, out[p])
     return math.sqrt(largest)
@@ -144,28 +143,39 @@ def _orient(anchors, platform, rot, center, scale, rho, cs, bs):
             bs[i, r] = rb / rho
 
 
+@njit(cache=True, nogil=True)
+def _project(rot, complement, projection):
+    """projection (5 x 6) = the rows of blockdiag(R, R) @ complement, i.e. [(R B_f)^T, (R B_m)^T]."""
+    for k in range(5):
+        for r in range(3):
+            f = 0.0
+            mo = 0.0
+            for c in range(3):
+                f += rot[r, c] * complement[c, k]
+                mo += rot[r, c] * complement[3 + c, k]
+            projection[k, r] = f
+            projection[k, 3 + r] = mo
+
+
 def oriented_columns(robot, rotation: np.ndarray, compiled: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Scaled per-cable data for one orientation: (cs, bs, projection).
 
     cs_i = (a_i - R b_i - c0) / s so that l_i / s = cs_i - u, bs_i = R b_i / rho,
     and for 2R3T the 5 x 6 projection onto the complement of the twist
     "rotation about the platform line" (it depends on R only, so the minors
-    stay polynomials in r).  `rotation` is 3 x 3; planar robots use its
-    upper-left 2 x 2 block.  `compiled=False` runs the kernel's Python source instead.
+    stay polynomials in r; the complement of the rotated twist is the rotated
+    complement, blockdiag(R, R) being orthogonal).  `rotation` is 3 x 3; planar
+    robots use its upper-left 2 x 2 block.  `compiled=False` runs the kernel's Python source instead.
     """
     d = robot.dim
     rot = np.ascontiguousarray(np.asarray(rotation, dtype=float)[:d, :d])
-    rho = robot.moment_scale
     cs = np.empty((robot.num_cables, d))
     bs = np.empty((robot.num_cables, d))
-    orient = _orient if compiled else _orient.py_func
-    orient(robot.anchors, robot.platform, rot, robot.frame_center, robot.frame_scale, rho, cs, bs)
     projection = np.zeros((5, 6))
+    orient, project = (_orient, _project) if compiled else (_orient.py_func, _project.py_func)
+    orient(robot.anchors, robot.platform, rot, robot.frame_center, robot.frame_scale, robot.moment_scale, cs, bs)
     if robot.pattern is MotionPattern.R2T3:
-        # the complement of the rotated twist is the rotated complement (blockdiag(R, R) is orthogonal)
-        basis = robot.twist_complement
-        projection[:, :3] = (rot @ basis[:3]).T
-        projection[:, 3:] = (rot @ basis[3:]).T
+        project(rot, robot.twist_complement, projection)
     return cs, bs, projection
 
 
@@ -180,62 +190,134 @@ def structure_matrix_uncompiled(robot, rotation: np.ndarray, u: np.ndarray) -> n
     return out
 
 
-def no_basis_tables():
-    """Empty tables: every minor gets its own LU."""
-    return (np.zeros(0, dtype=np.int64), np.zeros((0, 2), dtype=np.int64), np.zeros((0, 2), dtype=np.int64),
-            np.zeros(0))
+class MinorTables(NamedTuple):
+    """Every maximal minor of an n x m matrix (m - n <= 2) through one basis of n of its columns.
+
+    Basis b is the column subset `subsets[b]`; with A_B those columns (sorted), A_N the others
+    (sorted) and C = A_B^-1 A_N, the minor of subset s is det(A_B) * sign[b, s] * det(C[R, J]),
+    J the k = ks[b, s] columns of s outside the basis (positions in N, `cols`), R the k basis
+    positions not in s (`rows`).  Empty arrays when m - n > 2 (then every minor gets its own LU).
+    """
+
+    ks: np.ndarray        # (nbases, nminors) int64
+    rows: np.ndarray      # (nbases, nminors, 2) int64
+    cols: np.ndarray      # (nbases, nminors, 2) int64
+    signs: np.ndarray     # (nbases, nminors) float64
+    nonbasic: np.ndarray  # (nbases, m - n) int64, the columns outside basis b, sorted
 
 
-def basis_minor_tables(num_cables: int, dof: int):
-    """Tables expressing every maximal minor through one basis of the first n columns.
+def _parity(seq) -> int:
+    """+1 or -1: the sign of the permutation that sorts `seq` (distinct values)."""
+    inversions = sum(1 for i in range(len(seq)) for j in range(i + 1, len(seq)) if seq[i] > seq[j])
+    return -1 if inversions % 2 else 1
 
-    With A = [A1 A2] and C = A1^-1 A2, the minor of the sorted subset S equals
-    det(A1) * sign * det(C[R, J]), where J are the columns of S beyond n
-    (k = |J| <= 2 here), R the rows of the first n columns *not* in S.
-    Returns (k, rows, cols, sign) arrays; empty ones when m - n > 2 (then every
-    minor gets its own LU).
+
+def basis_minor_tables(num_cables: int, dof: int) -> MinorTables:
+    """The `MinorTables` of every basis choice (every n-subset of the m columns).
+
+    Relabel the basis columns 0..n-1 and the others n..m-1 (both in order): the columns of s
+    become the sequence T, and A_S = A_B [I C][:, T].  Sorting T costs its parity, and for sorted
+    T, det([I C][:, T]) = (-1)^(sum of (kept row - its place)) det(C[R, J]) (the kept unit rows
+    moved to the top, in order).
     """
     if num_cables - dof > 2:
-        return no_basis_tables()
+        empty = np.zeros((0, 0), dtype=np.int64)
+        return MinorTables(empty, np.zeros((0, 0, 2), dtype=np.int64), np.zeros((0, 0, 2), dtype=np.int64),
+                           np.zeros((0, 0)), empty)
     subsets = minor_subsets(num_cables, dof)
-    ks = np.zeros(len(subsets), dtype=np.int64)
-    rows = np.zeros((len(subsets), 2), dtype=np.int64)
-    cols = np.zeros((len(subsets), 2), dtype=np.int64)
-    signs = np.ones(len(subsets))
-    for s, sub in enumerate(subsets):
-        kept = [c for c in sub if c < dof]
-        extra = [c - dof for c in sub if c >= dof]
-        missing = [r for r in range(dof) if r not in kept]
-        k = len(extra)
-        ks[s] = k
-        rows[s, :k] = missing
-        cols[s, :k] = extra
-        # det([e_kept, C_extra]): move the kept rows to the top, in order
-        signs[s] = (-1.0) ** sum(kr - i for i, kr in enumerate(kept))
-    return ks, rows, cols, signs
+    nsub, extra = len(subsets), num_cables - dof
+    ks = np.zeros((nsub, nsub), dtype=np.int64)
+    rows = np.zeros((nsub, nsub, 2), dtype=np.int64)
+    cols = np.zeros((nsub, nsub, 2), dtype=np.int64)
+    signs = np.ones((nsub, nsub))
+    nonbasic = np.zeros((nsub, extra), dtype=np.int64)
+    for b, basis in enumerate(subsets.tolist()):
+        others = [c for c in range(num_cables) if c not in basis]
+        nonbasic[b] = others
+        label = {c: i for i, c in enumerate(basis)} | {c: dof + j for j, c in enumerate(others)}
+        for s, sub in enumerate(subsets.tolist()):
+            seq = [label[c] for c in sub]
+            kept = sorted(t for t in seq if t < dof)
+            outside = sorted(t - dof for t in seq if t >= dof)
+            missing = [r for r in range(dof) if r not in kept]
+            k = len(outside)
+            ks[b, s] = k
+            rows[b, s, :k] = missing
+            cols[b, s, :k] = outside
+            signs[b, s] = _parity(seq) * (-1.0) ** sum(kr - i for i, kr in enumerate(kept))
+    return MinorTables(ks, rows, cols, signs, nonbasic)
 
 
 @functools.lru_cache(maxsize=None)
-def basis_tables_for(num_cables: int, dof: int):
-    """Cached `basis_minor_tables`."""
-    return basis_minor_tables(num_cables, dof)
+def basis_tables_for(num_cables: int, dof: int) -> MinorTables:
+    """Cached `basis_minor_tables` (read-only)."""
+    tables = basis_minor_tables(num_cables, dof)
+    for arr in tables:
+        arr.setflags(write=False)
+    return tables
+
+
+#: A basis block whose determinant is below this fraction of its Hadamard bound (product of its
+#: column norms) is too ill-conditioned to give the other minors from its solve.
+BASIS_CONDITION_TOL = 1e-6
 
 
 @njit(cache=True, nogil=True)
-def minors_via_basis(mat, ks, rows, cols, signs, subsets, lu, rhs, work, out):
-    """All maximal minors of `mat` (n x m, m - n <= 2) from one LU of its first n columns.
-
-    Falls back to one LU per minor when that basis is (nearly) singular.
-    Returns True when the basis path was used.
-    """
+def _pivot_basis(mat, subsets, lu):
+    """Index (into `subsets`) of the n columns that Gaussian elimination with complete pivoting
+    picks from `mat` (n x m): a well-conditioned basis whenever `mat` has full rank.  `lu` (n x m)
+    is scratch."""
     n, m = mat.shape
-    extra = m - n
     for i in range(n):
-        for j in range(n):
+        for j in range(m):
             lu[i, j] = mat[i, j]
-        for j in range(extra):
-            rhs[i, j] = mat[i, n + j]
-    # Hadamard bound of the basis block, to judge its conditioning
+    chosen = np.zeros(m, dtype=np.bool_)
+    for k in range(n):
+        best = -1.0
+        pr = k
+        pc = 0
+        for j in range(m):
+            if chosen[j]:
+                continue
+            for i in range(k, n):
+                v = abs(lu[i, j])
+                if v > best:
+                    best = v
+                    pr = i
+                    pc = j
+        chosen[pc] = True
+        swap_rows(lu, k, pr, 0, m)
+        if best == 0.0:
+            continue
+        for i in range(k + 1, n):
+            f = lu[i, pc] / lu[k, pc]
+            for j in range(m):
+                lu[i, j] -= f * lu[k, j]
+    for b in range(subsets.shape[0]):
+        hit = True
+        for j in range(n):
+            if not chosen[subsets[b, j]]:
+                hit = False
+                break
+        if hit:
+            return b
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def _minors_from_basis(mat, tables, subsets, b, lu, rhs, out):
+    """All maximal minors of `mat` through basis `subsets[b]`; False (out untouched) when that
+    basis block is ill-conditioned (see `BASIS_CONDITION_TOL`)."""
+    n = mat.shape[0]
+    extra = tables.nonbasic.shape[1]
+    for j in range(n):
+        col = subsets[b, j]
+        for i in range(n):
+            lu[i, j] = mat[i, col]
+    for j in range(extra):
+        col = tables.nonbasic[b, j]
+        for i in range(n):
+            rhs[i, j] = mat[i, col]
     bound = 1.0
     for j in range(n):
         norm = 0.0
@@ -243,17 +325,35 @@ def minors_via_basis(mat, ks, rows, cols, signs, subsets, lu, rhs, work, out):
             norm += lu[i, j] * lu[i, j]
         bound *= math.sqrt(norm)
     det = eliminate(lu, n, rhs, extra)
-    if not (abs(det) > 1e-6 * bound):
-        minors_of(mat, subsets, work, out)
+    if not (abs(det) > BASIS_CONDITION_TOL * bound):
         return False
-    back_substitute(lu, n, rhs, extra)  # rhs <- C = A1^-1 A2
-    for s in range(ks.shape[0]):
-        k = ks[s]
+    back_substitute(lu, n, rhs, extra)  # rhs <- C = A_B^-1 A_N
+    ks, rows, cols, signs = tables.ks, tables.rows, tables.cols, tables.signs
+    for s in range(ks.shape[1]):
+        k = ks[b, s]
         if k == 0:
             out[s] = det
         elif k == 1:
-            out[s] = signs[s] * det * rhs[rows[s, 0], cols[s, 0]]
+            out[s] = signs[b, s] * det * rhs[rows[b, s, 0], cols[b, s, 0]]
         else:
-            out[s] = signs[s] * det * (rhs[rows[s, 0], cols[s, 0]] * rhs[rows[s, 1], cols[s, 1]]
-                                       - rhs[rows[s, 0], cols[s, 1]] * rhs[rows[s, 1], cols[s, 0]])
+            out[s] = signs[b, s] * det * (rhs[rows[b, s, 0], cols[b, s, 0]] * rhs[rows[b, s, 1], cols[b, s, 1]]
+                                          - rhs[rows[b, s, 0], cols[b, s, 1]] * rhs[rows[b, s, 1], cols[b, s, 0]])
     return True
+
+
+@njit(cache=True, nogil=True)
+def minors_via_basis(mat, tables, subsets, lu, rhs, work, out):
+    """All maximal minors of `mat` (n x m, m - n <= 2) from one solve with a basis of n columns.
+
+    The first n columns are tried first; when they are ill-conditioned, the basis that complete
+    pivoting picks; only when that one is too (a nearly rank-deficient matrix) does every minor get
+    its own LU.  `lu` is n x m scratch, `rhs` n x (m - n), `work` n x n.  Returns the index of the
+    basis used, -1 for one LU per minor.
+    """
+    if _minors_from_basis(mat, tables, subsets, 0, lu, rhs, out):
+        return 0
+    b = _pivot_basis(mat, subsets, lu)
+    if b != 0 and _minors_from_basis(mat, tables, subsets, b, lu, rhs, out):
+        return b
+    minors_of(mat, subsets, work, out)
+    return -1

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .frozen import freeze_fields
 
@@ -42,28 +43,48 @@ class BoundarySurfaces:
         return self.coeffs.shape[0]
 
 
+@njit(cache=True, nogil=True)
+def group_minors(unit, norms, reps, of_minor, factor_sign):
+    """Group the unit-normalised minors (rows of `unit`) into surfaces, first come first: fills
+    of_minor (-1 for a zero minor) and factor_sign, the representatives into reps; returns their count."""
+    count = 0
+    for s in range(unit.shape[0]):
+        of_minor[s] = -1
+        factor_sign[s] = 0.0
+        if norms[s] == 0.0:
+            continue
+        for k in range(count):
+            r = reps[k]
+            plus = 0.0
+            minus = 0.0
+            for a in range(unit.shape[1]):
+                plus = max(plus, abs(unit[s, a] - unit[r, a]))
+                minus = max(minus, abs(unit[s, a] + unit[r, a]))
+            if plus < SAME_SURFACE_TOL or minus < SAME_SURFACE_TOL:
+                of_minor[s] = k
+                factor_sign[s] = 1.0 if plus < SAME_SURFACE_TOL else -1.0
+                break
+        if of_minor[s] < 0:
+            of_minor[s] = count
+            factor_sign[s] = 1.0
+            reps[count] = s
+            count += 1
+    return count
+
+
 def distinct_surfaces(coeffs: np.ndarray, minor_index: np.ndarray, sign: np.ndarray) -> BoundarySurfaces:
     """Group the minors (rows of `coeffs`) into surfaces and rewrite the closure tables."""
     norms = np.linalg.norm(coeffs, axis=1)
     unit = coeffs / np.where(norms > 0.0, norms, 1.0)[:, None]
-    # same[s, r] (+1 or -1): minor s is minor r times a positive or negative factor; all pairs at once
-    plus = np.max(np.abs(unit[:, None, :] - unit[None, :, :]), axis=2) < SAME_SURFACE_TOL
-    minus = np.max(np.abs(unit[:, None, :] + unit[None, :, :]), axis=2) < SAME_SURFACE_TOL
-    reps: list[int] = []
-    of_minor = np.full(coeffs.shape[0], -1, dtype=np.int64)
-    factor_sign = np.zeros(coeffs.shape[0])
-    for s in range(coeffs.shape[0]):
-        if norms[s] == 0.0:
-            continue
-        for k, r in enumerate(reps):
-            if plus[s, r] or minus[s, r]:
-                of_minor[s], factor_sign[s] = k, 1.0 if plus[s, r] else -1.0
-                break
-        else:
-            of_minor[s], factor_sign[s] = len(reps), 1.0
-            reps.append(s)
-    if not reps:  # every minor vanishes: keep one zero surface so the tables stay well formed
-        reps = [0]
-    index = np.ascontiguousarray(np.maximum(of_minor[minor_index], 0))
-    new_sign = np.ascontiguousarray(sign * factor_sign[minor_index])
-    return BoundarySurfaces(np.ascontiguousarray(coeffs[reps]), index, new_sign, of_minor)
+    nminors = coeffs.shape[0]
+    reps = np.zeros(nminors, dtype=np.int64)
+    of_minor = np.empty(nminors, dtype=np.int64)
+    factor_sign = np.empty(nminors)
+    count = group_minors(unit, norms, reps, of_minor, factor_sign)
+    # every minor vanishes: keep one zero surface (reps[0] = 0) so the tables stay well formed
+    arrays = (np.ascontiguousarray(coeffs[reps[:max(count, 1)]]),
+              np.ascontiguousarray(np.maximum(of_minor[minor_index], 0)),
+              np.ascontiguousarray(sign * factor_sign[minor_index]), of_minor)
+    for arr in arrays:
+        arr.setflags(write=False)  # new arrays, read-only: the frozen dataclass keeps them without a copy
+    return BoundarySurfaces(*arrays)

@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from .monomials import ShiftPairs
-from .rays import ROOT_MERGE_TOL, real_roots, status_at, taylor_shift
+from .rays import ROOT_MERGE_TOL, real_roots, status_at, status_cache, taylor_shift
 
 #: Lines across the box: a Fibonacci number (spatial lattice), and planar lines.
 DEFAULT_LINES = 4181
@@ -71,10 +71,11 @@ def _axis_pairs(basis, axis: int) -> ShiftPairs:
 
 
 @njit(cache=True, nogil=True)
-def line_intervals(tables, origin, length, ray, roots, values, out):
+def line_intervals(tables, origin, length, ray, roots, values, cache, out):
     """Closure intervals of the segment origin + t e_axis, t in (0, length).
 
-    `ray` (nsurf x 4), `roots` (3 nsurf + 2) and `values` (nsurf) are scratch.  Fills
+    `ray` (nsurf x 4), `roots` (3 nsurf + 2) and `values` (nsurf) are scratch, `cache` a
+    `rays.status_cache` for these closure tables.  Fills
     out[0] = total closure length, out[1] = integral of t over it, out[2], out[3] = start
     and end of the longest closure interval (both 0 when there is none).
     """
@@ -102,7 +103,8 @@ def line_intervals(tables, origin, length, ray, roots, values, out):
     for k in range(count):
         t0 = roots[k]
         t1 = roots[k + 1] if k + 1 < count else length
-        inside = t1 - t0 > ROOT_MERGE_TOL and status_at(ray, 0.5 * (t0 + t1), tables.surface_index, tables.sign, values)
+        inside = t1 - t0 > ROOT_MERGE_TOL and status_at(ray, 0.5 * (t0 + t1), tables.surface_index, tables.sign, values,
+                                                   cache)
         if inside:
             total += t1 - t0
             moment += 0.5 * (t1 * t1 - t0 * t0)
@@ -127,8 +129,9 @@ def scan_lines_kernel(tables, origins, length, out):
     ray = np.empty((nsurf, 4))
     roots = np.empty(3 * nsurf + 4)
     values = np.empty(nsurf)
+    cache = status_cache()
     for line in range(origins.shape[0]):
-        line_intervals(tables, origins[line], length, ray, roots, values, out[line])
+        line_intervals(tables, origins[line], length, ray, roots, values, cache, out[line])
 
 
 @functools.lru_cache(maxsize=None)

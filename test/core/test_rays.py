@@ -87,3 +87,24 @@ def test_real_roots_find_every_real_root_of_random_cubics():
         found = np.sort(out[:n])
         for r in real:
             assert np.min(np.abs(found - r)) <= 1e-7 * (1.0 + abs(r)), (poly, real, found)
+
+
+def test_status_cache_gives_the_closure_test_of_every_sign_pattern():
+    """Many points with repeated sign patterns, exact zeros and more patterns than the cache holds:
+    the cached status is always the closure test run afresh on the values."""
+    from cdpr_workspace.core.closure import is_closure, side_tables
+    from cdpr_workspace.core.rays import STATUS_CACHE_SLOTS, status_at, status_cache
+
+    index, sign = side_tables(8, 6)
+    rng = np.random.default_rng(5)
+    cache = status_cache()
+    values = np.empty(28)
+    patterns = rng.choice([-1.0, 1.0], size=(40, 28))
+    for trial in range(3 * STATUS_CACHE_SLOTS):
+        ray = np.zeros((28, 4))
+        ray[:, 0] = patterns[trial % 40] * rng.uniform(0.5, 2.0, 28) if trial % 3 else rng.normal(size=28)
+        if trial % 7 == 0:
+            ray[rng.integers(28), 0] = 0.0  # on a surface: no sign pattern
+        got = status_at(ray, 0.0, index, sign, values, cache)
+        assert got == is_closure(ray[:, 0].copy(), index, sign), trial
+    assert np.sum(cache[0] >= 0) > 40  # random patterns filled it beyond the repeated ones

@@ -1,19 +1,34 @@
-"""Structure matrix minors (the shared-basis shortcut against one determinant per minor) and the 2R3T
-projection (an orthonormal basis of the wrenches orthogonal to the uncontrollable twist)."""
+"""Structure matrix minors (one solve with the first or a pivoted basis of columns, against one determinant
+per minor) and the 2R3T projection (an orthonormal basis of the wrenches orthogonal to the uncontrollable twist)."""
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from cdpr_workspace.core.polynomials import basis_for
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.structure import (
+    _minors_from_basis,
     basis_minor_tables,
     minor_subsets,
     minors_via_basis,
     oriented_columns,
+    structure_matrix_uncompiled,
 )
 
 from references import CONFIG
+
+
+def _direct(a, subsets):
+    return np.array([np.linalg.det(a[:, list(s)]) for s in subsets])
+
+
+def _via_basis(a, subsets):
+    n, m = a.shape
+    out = np.empty(len(subsets))
+    used = minors_via_basis(a, basis_minor_tables(m, n), subsets, np.empty((n, m)), np.empty((n, m - n)),
+                            np.empty((n, n)), out)
+    return out, used
 
 
 @pytest.mark.parametrize("n, m", [(2, 3), (3, 4), (3, 5), (5, 7), (6, 7), (6, 8)])
@@ -23,12 +38,47 @@ def test_shared_basis_minors_equal_one_lu_per_minor(n, m):
     for trial in range(20):
         a = rng.normal(size=(n, m))
         if trial == 0:
-            a[:, 1] = a[:, 0]  # singular basis block: must fall back, still right
-        direct = np.array([np.linalg.det(a[:, list(s)]) for s in subsets])
-        out = np.empty(len(subsets))
-        minors_via_basis(a, *basis_minor_tables(m, n), subsets, np.empty((n, n)), np.empty((n, m - n)),
-                         np.empty((n, n)), out)
+            a[:, 1] = a[:, 0]  # singular first block: another basis of columns gives the minors
+        direct = _direct(a, subsets)
+        out, used = _via_basis(a, subsets)
+        assert (used > 0) if trial == 0 else (used == 0)
         assert np.allclose(out, direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max())
+
+
+@pytest.mark.parametrize("n, m", [(2, 3), (3, 4), (3, 5), (5, 7), (6, 7), (6, 8)])
+def test_every_basis_choice_gives_every_minor(n, m):
+    """The sign and index tables of each of the C(m, n) bases, against one determinant per minor."""
+    rng = np.random.default_rng(100 + n * 10 + m)
+    subsets = minor_subsets(m, n)
+    tables = basis_minor_tables(m, n)
+    a = rng.normal(size=(n, m))
+    direct = _direct(a, subsets)
+    for b in range(len(subsets)):
+        out = np.full(len(subsets), np.nan)
+        assert _minors_from_basis(a, tables, subsets, b, np.empty((n, m)), np.empty((n, m - n)), out)
+        assert np.allclose(out, direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max()), b
+
+
+def test_rank_deficient_matrix_falls_back_to_one_lu_per_minor():
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(5, 4)) @ rng.normal(size=(4, 7))  # rank 4: every 5 x 5 minor vanishes
+    out, used = _via_basis(a, minor_subsets(7, 5))
+    assert used == -1 and np.all(np.abs(out) < 1e-12 * np.abs(a).max() ** 5)
+
+
+def test_seed_robot_stencil_takes_the_pivoted_basis_and_matches_determinants():
+    """IPAnema 1's first five columns are ill-conditioned at some stencil points: the minors there come
+    from the basis complete pivoting picks, and still equal one determinant per 5 x 5 block."""
+    robot = load_robot(CONFIG / "ipanema1.yaml")
+    subsets = minor_subsets(robot.num_cables, 5)
+    used = []
+    for u in basis_for(robot.pattern).stencil:
+        a = structure_matrix_uncompiled(robot, np.eye(3), u)
+        direct = _direct(a, subsets)
+        out, b = _via_basis(a, subsets)
+        used.append(b)
+        assert np.allclose(out, direct, rtol=1e-9, atol=1e-11 * np.abs(direct).max()), u
+    assert any(b > 0 for b in used) and all(b >= 0 for b in used), used
 
 
 @pytest.mark.parametrize("seed", range(5))
