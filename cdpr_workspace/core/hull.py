@@ -168,6 +168,7 @@ def measure_spatial(center, directions, radii, mesh, bounded: bool, message: str
     volume and a note on it (see `hull_volume`), when first asked for."""
     verts = np.empty((directions.shape[0], 3))
     volume_poly, surface = _spatial_measures(center, directions, radii, mesh.triangles, mesh.triple, verts)
+    verts.setflags(write=False)  # new and read-only: the frozen Hull keeps it without a copy
     return Hull(center, True, directions, radii, verts, mesh.triangles, volume, volume_poly, surface, bounded,
                 message)
 

@@ -187,6 +187,7 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
     bounded = bool(np.all(finite))
     s = robot.frame_scale
     radii = np.where(finite, radii_scaled, UNBOUNDED_RADIUS) * s  # finite radii are boundary points: never capped
+    radii.setflags(write=False)  # new and read-only: the frozen Hull keeps it without a copy
     message = f"{how}; hull is the part of the workspace star-shaped from the centre"
     if not bounded:
         message += f"; some rays never left the workspace and were capped at {UNBOUNDED_RADIUS * s:.3g} m"
@@ -219,11 +220,8 @@ def _choose_center(model: WorkspaceModel) -> tuple[np.ndarray | None, str]:
     as candidates, the midpoints of each line's longest interval.  The centroid is taken when
     it is inside, else the candidate nearest to it.  A candidate on (or within rounding of)
     the zero set of a surface is skipped: its closure status would be decided by rounding
-    noise.  Returns (None, where it looked) when no line meets the workspace.
+    noise.  Returns (None, where it looked) when no line meets the workspace, else (centre, "").
     """
-    lo, hi = (v * model.robot.frame_scale + model.robot.frame_center for v in closure_box(model.polys.cs))
-    where = (f"lines parallel to every axis through the box {np.round(lo, 3).tolist()} to {np.round(hi, 3).tolist()} m "
-             "around the points a_i - R b_i, which holds the whole workspace")
     for lines, every_axis in CENTER_PASSES:
         axes = range(model.dim) if every_axis else [model.dim - 1]
         scans = [scan_lines(model, axis, lines) for axis in axes]
@@ -240,5 +238,7 @@ def _choose_center(model: WorkspaceModel) -> tuple[np.ndarray | None, str]:
             margin = np.min(np.abs(model._scaled_values(batch, surfaces)[1]) / scale, axis=1)
             ok = (margin > CENTER_MARGIN) & model.contains(batch)
             if np.any(ok):
-                return batch[int(np.argmax(ok))], where
-    return None, where
+                return batch[int(np.argmax(ok))], ""
+    lo, hi = (v * model.robot.frame_scale + model.robot.frame_center for v in closure_box(model.polys.cs))
+    return None, (f"lines parallel to every axis through the box {np.round(lo, 3).tolist()} to "
+                  f"{np.round(hi, 3).tolist()} m around the points a_i - R b_i, which holds the whole workspace")

@@ -98,22 +98,25 @@ def basis_for(pattern: MotionPattern) -> PolynomialBasis:
 
 
 @njit(cache=True, nogil=True)
-def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, vinv, out, zero):
+def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, vinv_t, out, zero):
     """Coefficients out (nminors x nmono) = (V^-1 H)^T with H the minors at the stencil.
 
+    `vinv_t` is (V^-1)^T (stencil points x monomials): each coefficient is summed over the stencil
+    points in order, with the monomials innermost so that all of a minor's sums advance together.
     zero[s] marks minors that vanish identically (their coefficients are set to exactly 0).
     """
     ns = stencil.shape[0]
     nminors = subsets.shape[0]
     values = np.empty((ns, nminors))
     largest_column = minors_at_points(cs, bs, projection, code, dof, stencil, subsets, tables, values)
-    nmono = vinv.shape[0]
+    nmono = vinv_t.shape[1]
     for s in range(nminors):
         for a in range(nmono):
-            acc = 0.0
-            for k in range(ns):
-                acc += vinv[a, k] * values[k, s]
-            out[s, a] = acc
+            out[s, a] = 0.0
+        for k in range(ns):
+            v = values[k, s]
+            for a in range(nmono):
+                out[s, a] += vinv_t[k, a] * v
     # identically zero minors: every sample value is negligible against the Hadamard bound
     # (product of column norms, which are O(1) in the scaled frame)
     bound = largest_column ** dof
@@ -177,25 +180,20 @@ class IdentifyTables(NamedTuple):
     stencil: np.ndarray
     subsets: np.ndarray
     minors: MinorTables
-    vandermonde_inv: np.ndarray
+    vandermonde_inv_t: np.ndarray  # (V^-1)^T, stencil points x monomials
 
 
 @njit(cache=True, nogil=True)
-def identify_at(tables, rot):
-    """(cs, bs, projection, coeffs, zero) at rotation `rot` (3 x 3): everything `identify` returns."""
-    m, d = tables.anchors.shape
-    cs = np.empty((m, d))
-    bs = np.empty((m, d))
-    projection = np.zeros((5, 6))
+def identify_at(tables, rot, cs, bs, projection, coeffs, zero):
+    """Fill what `identify` returns at rotation `rot` (3 x 3): cs, bs, projection (zero but for
+    2R3T), the coefficients and the structural zeros."""
     _orient(tables.anchors, tables.platform, rot, tables.center, tables.scale, tables.rho, cs, bs)
     if tables.complement.shape[0] == 6:
         _project(rot, tables.complement, projection)
-    nminors = tables.subsets.shape[0]
-    coeffs = np.empty((nminors, tables.vandermonde_inv.shape[0]))
-    zero = np.empty(nminors, dtype=np.bool_)
+    else:
+        projection[:, :] = 0.0
     identify_kernel(cs, bs, projection, tables.code, tables.dof, tables.stencil, tables.subsets, tables.minors,
-                    tables.vandermonde_inv, coeffs, zero)
-    return cs, bs, projection, coeffs, zero
+                    tables.vandermonde_inv_t, coeffs, zero)
 
 
 _TABLES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -217,7 +215,7 @@ def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray]
         tables = IdentifyTables(robot.anchors, robot.platform, robot.frame_center, float(robot.frame_scale),
                                 float(robot.moment_scale), complement, PATTERN_CODE[pattern], pattern.dof,
                                 basis.stencil, subsets, basis_tables_for(robot.num_cables, pattern.dof),
-                                basis.vandermonde_inv)
+                                np.ascontiguousarray(basis.vandermonde_inv.T))
         entry = _TABLES[robot] = (tables, basis, subsets)
     return entry
 
@@ -225,8 +223,10 @@ def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray]
 def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     """Identify the coefficients of every maximal minor at orientation `rotation` (3 x 3)."""
     tables, basis, subsets = identify_tables(robot)
-    rot = rotation if type(rotation) is np.ndarray and rotation.dtype == np.float64 else np.asarray(rotation, float)
-    out = identify_at(tables, np.ascontiguousarray(rot))
+    m, d = robot.anchors.shape
+    out = (np.empty((m, d)), np.empty((m, d)), np.empty((5, 6)), np.empty((tables.subsets.shape[0], basis.size)),
+           np.empty(tables.subsets.shape[0], dtype=np.bool_))
+    identify_at(tables, np.ascontiguousarray(rotation, dtype=np.float64), *out)
     for arr in out:
-        arr.setflags(write=False)  # read-only already: the frozen dataclass keeps them without a copy
+        arr.setflags(write=False)  # new and read-only: the frozen dataclass keeps them without a copy
     return BoundaryPolynomials(robot.pattern, basis, subsets, out[3], out[4], out[0], out[1], out[2])

@@ -57,16 +57,20 @@ def ray_coefficients(shifted, tree, degree_start, direction, mono, out):
     """out[s, j]: coefficient of t^j of polynomial s along the ray with this direction.
 
     `tree` is the basis' monomial tree (see `monomials.monomial_tree`), `mono` scratch.  The
-    basis is graded (`monomials.degree_starts`), so each coefficient is one contiguous dot
-    product accumulated in a register.
+    basis is graded (`monomials.degree_starts`), so each coefficient is a sum over one contiguous
+    range of monomials; it is accumulated in monomial order with the surfaces innermost, so the
+    sums of all surfaces advance together instead of one dependent chain after another.
     """
     monomial_values(tree, direction, mono)
-    for s in range(shifted.shape[0]):
+    nsurf = shifted.shape[0]
+    for s in range(nsurf):
         for j in range(4):
-            acc = 0.0
-            for k in range(degree_start[j], degree_start[j + 1]):
-                acc += shifted[s, k] * mono[k]
-            out[s, j] = acc
+            out[s, j] = 0.0
+    for j in range(4):
+        for k in range(degree_start[j], degree_start[j + 1]):
+            w = mono[k]
+            for s in range(nsurf):
+                out[s, j] += shifted[s, k] * w
 
 
 @njit(cache=True, nogil=True)
@@ -203,7 +207,7 @@ def status_cache():
     return np.full(STATUS_CACHE_SLOTS, -1, dtype=np.int64), np.zeros(STATUS_CACHE_SLOTS, dtype=np.bool_)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def status_at(ray, t, surface_index, sign, values, cache=None):
     """Closure status at parameter t along a ray with univariate coefficients `ray`.
 
