@@ -2,7 +2,8 @@
 
     .venv/bin/python bench/run.py [--json FILE] [--quick] [--no-node]
 
-Medians unless named p99.  Every case is warmed up first; the node cases start
+Medians unless named p99 (the coefficient, hull and recompute cases: the smallest of several
+medians, see `CORE_RUNS`).  Every case is warmed up first; the node cases start
 the real node as a separate process and talk to it over DDS.
 """
 
@@ -53,6 +54,18 @@ def med(xs) -> float:
     return float(statistics.median(xs))
 
 
+#: The core speed cases (coefficients, hulls, recompute) report the smallest of this many medians,
+#: each over one run of calls: on a machine shared with other work, a run that another process
+#: interrupts has a higher median, and the smallest median is the code's own figure.  Every call
+#: goes through the public Python function, wrapper included.
+CORE_RUNS = 5
+
+
+def min_of_medians(fn, repeat: int, runs: int = CORE_RUNS) -> float:
+    """Seconds: the smallest of `runs` medians of `repeat` calls each (see `CORE_RUNS`)."""
+    return min(med(timed(fn, repeat)) for _ in range(runs))
+
+
 def core_cases(quick: bool) -> dict:
     rep = 50 if quick else 300
     res: dict = {}
@@ -60,14 +73,14 @@ def core_cases(quick: bool) -> dict:
               "3r3t_m8": load_robot(CONFIG / "spatial8.yaml"), "2r3t_m7": load_robot(CONFIG / "ipanema1.yaml")}
     eye = np.eye(3)
     for key, robot in robots.items():
-        res[f"coeff_us_{key}"] = med(timed(lambda: identify(robot, eye), rep * 4)) * 1e6
+        res[f"coeff_us_{key}"] = min_of_medians(lambda: identify(robot, eye), rep * 4) * 1e6
     models = {k: build_model(r) for k, r in robots.items()}
     m = models["1r2t_m4"]
-    res["hull_ms_1r2t_m4_n360"] = med(timed(lambda: hull_at(m, m.hull.center, planar_rays=360), rep)) * 1e3
+    res["hull_ms_1r2t_m4_n360"] = min_of_medians(lambda: hull_at(m, m.hull.center, planar_rays=360), rep) * 1e3
     for key, level in (("3r3t_m7", 4), ("3r3t_m7", 5), ("3r3t_m8", 4), ("2r3t_m7", 4)):
         m = models[key]
-        res[f"hull_ms_{key}_k{level}"] = med(timed(lambda: hull_at(m, m.hull.center, subdivisions=level),
-                                                   rep // (4 if level == 5 else 1))) * 1e3
+        res[f"hull_ms_{key}_k{level}"] = min_of_medians(lambda: hull_at(m, m.hull.center, subdivisions=level),
+                                                        rep // (4 if level == 5 else 1)) * 1e3
     r7 = robots["3r3t_m7"]
     r7_model = build_model(r7, center=(2, 1.5, 1))
     for level in (3, 4, 5):
@@ -128,7 +141,9 @@ def core_cases(quick: bool) -> dict:
     ip = robots["2r3t_m7"]
     rots = [rpy_to_matrix(0.0, 0.0, 0.001 * k) for k in range(20)]
     it = iter(range(10 ** 9))
-    res["recompute_ms"] = med(timed(lambda: build_model(ip, rots[next(it) % 20]), rep // 2)) * 1e3
+    res["recompute_ms"] = min_of_medians(lambda: build_model(ip, rots[next(it) % 20]), rep // 2) * 1e3
+    res["core_timing_method"] = (f"coeff_us_*, hull_ms_* (but hull_ms_r7_*), recompute_ms: smallest of {CORE_RUNS} "
+                                 "medians, each of one run of calls through the public function; others: one median")
     return res
 
 

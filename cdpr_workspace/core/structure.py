@@ -45,7 +45,7 @@ def minor_subsets_for(num_cables: int, dof: int) -> np.ndarray:
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def fill_structure(cs, bs, projection, code, u, out):
     """Fill `out` (n x m) with the scaled structure matrix at scaled position u."""
     m = cs.shape[0]
@@ -123,10 +123,11 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, out
             for i in range(dof):
                 norm += mat[i, j] * mat[i, j]
             largest = max(largest, norm)
-        if tables.ks.shape[0] > 0:
-            minors_via_basis(mat, tables, subsets, lu, rhs, work, out[p])
-        else:
+        # `minors_via_basis` spelt out: the first basis inlined, the rare pivoted path a call
+        if tables.ks.shape[0] == 0:
             minors_of(mat, subsets, work, out[p])
+        elif not _minors_from_basis(mat, tables, subsets, 0, lu, rhs, out[p]):
+            _minors_pivoted(mat, tables, subsets, lu, rhs, work, out[p])
     return math.sqrt(largest)
 
 
@@ -304,7 +305,7 @@ def _pivot_basis(mat, subsets, lu):
     return 0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _minors_from_basis(mat, tables, subsets, b, lu, rhs, out):
     """All maximal minors of `mat` through basis `subsets[b]`; False (out untouched) when that
     basis block is ill-conditioned (see `BASIS_CONDITION_TOL`)."""
@@ -342,18 +343,24 @@ def _minors_from_basis(mat, tables, subsets, b, lu, rhs, out):
 
 
 @njit(cache=True, nogil=True)
-def minors_via_basis(mat, tables, subsets, lu, rhs, work, out):
-    """All maximal minors of `mat` (n x m, m - n <= 2) from one solve with a basis of n columns.
-
-    The first n columns are tried first; when they are ill-conditioned, the basis that complete
-    pivoting picks; only when that one is too (a nearly rank-deficient matrix) does every minor get
-    its own LU.  `lu` is n x m scratch, `rhs` n x (m - n), `work` n x n.  Returns the index of the
-    basis used, -1 for one LU per minor.
-    """
-    if _minors_from_basis(mat, tables, subsets, 0, lu, rhs, out):
-        return 0
+def _minors_pivoted(mat, tables, subsets, lu, rhs, work, out):
+    """The minors when the first n columns are ill-conditioned: through the basis that complete
+    pivoting picks, or, when that one is too (a nearly rank-deficient matrix), one LU per minor.
+    Returns the index of the basis used, -1 for one LU per minor."""
     b = _pivot_basis(mat, subsets, lu)
     if b != 0 and _minors_from_basis(mat, tables, subsets, b, lu, rhs, out):
         return b
     minors_of(mat, subsets, work, out)
     return -1
+
+
+@njit(cache=True, nogil=True)
+def minors_via_basis(mat, tables, subsets, lu, rhs, work, out):
+    """All maximal minors of `mat` (n x m, m - n <= 2) from one solve with a basis of n columns.
+
+    The first n columns are tried first, then `_minors_pivoted`.  `lu` is n x m scratch, `rhs`
+    n x (m - n), `work` n x n.  Returns the index of the basis used, -1 for one LU per minor.
+    """
+    if _minors_from_basis(mat, tables, subsets, 0, lu, rhs, out):
+        return 0
+    return _minors_pivoted(mat, tables, subsets, lu, rhs, work, out)
