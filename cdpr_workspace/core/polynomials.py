@@ -35,6 +35,7 @@ from .structure import (
     _orient,
     _project,
     basis_tables_for,
+    first_basis,
     minor_subsets_for,
     minors_at_points,
 )
@@ -98,17 +99,17 @@ def basis_for(pattern: MotionPattern) -> PolynomialBasis:
 
 
 @njit(cache=True, nogil=True)
-def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, vinv_t, out, zero):
+def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, first, vinv_t, out, zero):
     """Coefficients out (nminors x nmono) = (V^-1 H)^T with H the minors at the stencil.
 
-    `vinv_t` is (V^-1)^T (stencil points x monomials): each coefficient is summed over the stencil
+    `tables`, `first`: see `structure.minors_at_points`; `vinv_t` is (V^-1)^T (stencil points x monomials): each coefficient is summed over the stencil
     points in order, with the monomials innermost so that all of a minor's sums advance together.
     zero[s] marks minors that vanish identically (their coefficients are set to exactly 0).
     """
     ns = stencil.shape[0]
     nminors = subsets.shape[0]
     values = np.empty((ns, nminors))
-    largest_column = minors_at_points(cs, bs, projection, code, dof, stencil, subsets, tables, values)
+    largest_column = minors_at_points(cs, bs, projection, code, dof, stencil, subsets, tables, first, values)
     nmono = vinv_t.shape[1]
     for s in range(nminors):
         for a in range(nmono):
@@ -180,6 +181,7 @@ class IdentifyTables(NamedTuple):
     stencil: np.ndarray
     subsets: np.ndarray
     minors: MinorTables
+    first_basis: int          # see `structure.first_basis`
     vandermonde_inv_t: np.ndarray  # (V^-1)^T, stencil points x monomials
 
 
@@ -193,7 +195,7 @@ def identify_at(tables, rot, cs, bs, projection, coeffs, zero):
     else:
         projection[:, :] = 0.0
     identify_kernel(cs, bs, projection, tables.code, tables.dof, tables.stencil, tables.subsets, tables.minors,
-                    tables.vandermonde_inv_t, coeffs, zero)
+                    tables.first_basis, tables.vandermonde_inv_t, coeffs, zero)
 
 
 _TABLES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -215,7 +217,7 @@ def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray]
         tables = IdentifyTables(robot.anchors, robot.platform, robot.frame_center, float(robot.frame_scale),
                                 float(robot.moment_scale), complement, PATTERN_CODE[pattern], pattern.dof,
                                 basis.stencil, subsets, basis_tables_for(robot.num_cables, pattern.dof),
-                                np.ascontiguousarray(basis.vandermonde_inv.T))
+                                first_basis(robot, basis.stencil), np.ascontiguousarray(basis.vandermonde_inv.T))
         entry = _TABLES[robot] = (tables, basis, subsets)
     return entry
 

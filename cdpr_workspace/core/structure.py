@@ -104,11 +104,11 @@ def minors_of(mat, subsets, work, out):
 
 
 @njit(cache=True, nogil=True)
-def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, out):
+def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, first, out):
     """Minors at many scaled positions: out[p, s] for point p and subset s.
 
-    `tables`: the `MinorTables` of the matrix size (empty ones: every minor by its own LU).
-    Returns the largest column norm met (the scale of the Hadamard bound of every minor).
+    `tables`: the `MinorTables` of the matrix size (empty ones: every minor by its own LU), `first`
+    the basis tried first (see `first_basis`).  Returns the largest column norm met (the scale of the Hadamard bound of every minor).
     """
     m = cs.shape[0]
     mat = np.empty((dof, m))
@@ -126,8 +126,8 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, out
         # `minors_via_basis` spelt out: the first basis inlined, the rare pivoted path a call
         if tables.ks.shape[0] == 0:
             minors_of(mat, subsets, work, out[p])
-        elif not _minors_from_basis(mat, tables, subsets, 0, lu, rhs, out[p]):
-            _minors_pivoted(mat, tables, subsets, lu, rhs, work, out[p])
+        elif not _minors_from_basis(mat, tables, subsets, first, lu, rhs, out[p]):
+            _minors_pivoted(mat, tables, subsets, first, lu, rhs, work, out[p])
     return math.sqrt(largest)
 
 
@@ -343,24 +343,44 @@ def _minors_from_basis(mat, tables, subsets, b, lu, rhs, out):
 
 
 @njit(cache=True, nogil=True)
-def _minors_pivoted(mat, tables, subsets, lu, rhs, work, out):
-    """The minors when the first n columns are ill-conditioned: through the basis that complete
+def _minors_pivoted(mat, tables, subsets, first, lu, rhs, work, out):
+    """The minors when the basis tried first is ill-conditioned: through the basis that complete
     pivoting picks, or, when that one is too (a nearly rank-deficient matrix), one LU per minor.
     Returns the index of the basis used, -1 for one LU per minor."""
     b = _pivot_basis(mat, subsets, lu)
-    if b != 0 and _minors_from_basis(mat, tables, subsets, b, lu, rhs, out):
+    if b != first and _minors_from_basis(mat, tables, subsets, b, lu, rhs, out):
         return b
     minors_of(mat, subsets, work, out)
     return -1
 
 
 @njit(cache=True, nogil=True)
-def minors_via_basis(mat, tables, subsets, lu, rhs, work, out):
+def minors_via_basis(mat, tables, subsets, first, lu, rhs, work, out):
     """All maximal minors of `mat` (n x m, m - n <= 2) from one solve with a basis of n columns.
 
-    The first n columns are tried first, then `_minors_pivoted`.  `lu` is n x m scratch, `rhs`
+    Basis `first` (an index into `subsets`) is tried first, then `_minors_pivoted`.  `lu` is n x m scratch, `rhs`
     n x (m - n), `work` n x n.  Returns the index of the basis used, -1 for one LU per minor.
     """
-    if _minors_from_basis(mat, tables, subsets, 0, lu, rhs, out):
+    if _minors_from_basis(mat, tables, subsets, first, lu, rhs, out):
+        return first
+    return _minors_pivoted(mat, tables, subsets, first, lu, rhs, work, out)
+
+
+def first_basis(robot, stencil: np.ndarray) -> int:
+    """The basis (index into the minor subsets) to try first at every stencil point: the first n
+    columns when they are well-conditioned at every point of `stencil` at the home orientation,
+    else the basis whose worst conditioning there is best (IPAnema 1: its first five columns are
+    nearly dependent at a quarter of the stencil).  Other orientations fall back as needed."""
+    n, m = robot.pattern.dof, robot.num_cables
+    if m - n > 2:
         return 0
-    return _minors_pivoted(mat, tables, subsets, lu, rhs, work, out)
+    cs, bs, projection = oriented_columns(robot, np.eye(3))
+    mats = np.empty((stencil.shape[0], n, m))
+    for p in range(stencil.shape[0]):
+        fill_structure(cs, bs, projection, PATTERN_CODE[robot.pattern], np.ascontiguousarray(stencil[p]), mats[p])
+    worst = []
+    for sub in minor_subsets_for(m, n):
+        block = mats[:, :, sub]
+        ratio = np.abs(np.linalg.det(block)) / np.prod(np.linalg.norm(block, axis=1), axis=1)
+        worst.append(float(ratio.min()))
+    return 0 if worst[0] > BASIS_CONDITION_TOL else int(np.argmax(worst))

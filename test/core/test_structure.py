@@ -5,11 +5,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from cdpr_workspace.core.patterns import MotionPattern
 from cdpr_workspace.core.polynomials import basis_for
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.structure import (
     _minors_from_basis,
     basis_minor_tables,
+    first_basis,
     minor_subsets,
     minors_via_basis,
     oriented_columns,
@@ -23,10 +25,10 @@ def _direct(a, subsets):
     return np.array([np.linalg.det(a[:, list(s)]) for s in subsets])
 
 
-def _via_basis(a, subsets):
+def _via_basis(a, subsets, first=0):
     n, m = a.shape
     out = np.empty(len(subsets))
-    used = minors_via_basis(a, basis_minor_tables(m, n), subsets, np.empty((n, m)), np.empty((n, m - n)),
+    used = minors_via_basis(a, basis_minor_tables(m, n), subsets, first, np.empty((n, m)), np.empty((n, m - n)),
                             np.empty((n, n)), out)
     return out, used
 
@@ -68,17 +70,23 @@ def test_rank_deficient_matrix_falls_back_to_one_lu_per_minor():
 
 def test_seed_robot_stencil_takes_the_pivoted_basis_and_matches_determinants():
     """IPAnema 1's first five columns are ill-conditioned at some stencil points: the minors there come
-    from the basis complete pivoting picks, and still equal one determinant per 5 x 5 block."""
+    from the basis complete pivoting picks, and still equal one determinant per 5 x 5 block.  The basis
+    chosen once for the robot is well-conditioned at every stencil point (no pivoting per call)."""
     robot = load_robot(CONFIG / "ipanema1.yaml")
     subsets = minor_subsets(robot.num_cables, 5)
-    used = []
-    for u in basis_for(robot.pattern).stencil:
+    stencil = basis_for(robot.pattern).stencil
+    chosen = first_basis(robot, stencil)
+    used, used_chosen = [], []
+    for u in stencil:
         a = structure_matrix_uncompiled(robot, np.eye(3), u)
         direct = _direct(a, subsets)
-        out, b = _via_basis(a, subsets)
-        used.append(b)
-        assert np.allclose(out, direct, rtol=1e-9, atol=1e-11 * np.abs(direct).max()), u
+        for first, log in ((0, used), (chosen, used_chosen)):
+            out, b = _via_basis(a, subsets, first)
+            log.append(b)
+            assert np.allclose(out, direct, rtol=1e-9, atol=1e-11 * np.abs(direct).max()), (u, first)
     assert any(b > 0 for b in used) and all(b >= 0 for b in used), used
+    assert chosen > 0 and all(b == chosen for b in used_chosen), used_chosen
+    assert first_basis(load_robot(CONFIG / "../test/data/robots/r7.yaml"), basis_for(MotionPattern.R3T3).stencil) == 0
 
 
 @pytest.mark.parametrize("seed", range(5))
