@@ -102,8 +102,9 @@ def basis_for(pattern: MotionPattern) -> PolynomialBasis:
 def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, first, vinv_t, out, zero):
     """Coefficients out (nminors x nmono) = (V^-1 H)^T with H the minors at the stencil.
 
-    `tables`, `first`: see `structure.minors_at_points`; `vinv_t` is (V^-1)^T (stencil points x monomials): each coefficient is summed over the stencil
-    points in order, with the monomials innermost so that all of a minor's sums advance together.
+    `tables`, `first`: see `structure.minors_at_points`; `vinv_t` is (V^-1)^T (stencil points x
+    monomials): each coefficient is summed over the stencil points in order, with the monomials
+    innermost so that all of a minor's sums advance together.
     zero[s] marks minors that vanish identically (their coefficients are set to exactly 0).
     """
     ns = stencil.shape[0]

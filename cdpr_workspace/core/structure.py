@@ -108,7 +108,8 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, fir
     """Minors at many scaled positions: out[p, s] for point p and subset s.
 
     `tables`: the `MinorTables` of the matrix size (empty ones: every minor by its own LU), `first`
-    the basis tried first (see `first_basis`).  Returns the largest column norm met (the scale of the Hadamard bound of every minor).
+    the basis tried first (see `first_basis`).  Returns the largest column norm met (the scale of
+    the Hadamard bound of every minor).
     """
     m = cs.shape[0]
     mat = np.empty((dof, m))
