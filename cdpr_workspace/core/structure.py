@@ -382,6 +382,7 @@ def first_basis(robot, stencil: np.ndarray) -> int:
     worst = []
     for sub in minor_subsets_for(m, n):
         block = mats[:, :, sub]
-        ratio = np.abs(np.linalg.det(block)) / np.prod(np.linalg.norm(block, axis=1), axis=1)
-        worst.append(float(ratio.min()))
+        with np.errstate(invalid="ignore", divide="ignore"):  # a zero column: no basis (ratio 0)
+            ratio = np.abs(np.linalg.det(block)) / np.prod(np.linalg.norm(block, axis=1), axis=1)
+        worst.append(float(np.where(np.isfinite(ratio), ratio, 0.0).min()))
     return 0 if worst[0] > BASIS_CONDITION_TOL else int(np.argmax(worst))

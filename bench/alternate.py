@@ -1,0 +1,92 @@
+"""Before/after figures of the core speed cases: two checkouts timed alternately, in one session.
+
+    .venv/bin/python bench/alternate.py BASE_TREE NEW_TREE [--rounds 6] [--json FILE]
+
+A checkout is a folder holding `cdpr_workspace/` (for the base: `git worktree add /tmp/base <commit>`;
+its kernels compile once into its own cache).  Each round runs each checkout in a fresh process
+(base first, then new), which times the keys `coeff_us_2r3t_m7`, `coeff_us_3r3t_m7`,
+`hull_ms_3r3t_m8_k4` and `recompute_ms` as `bench/run.py` does (through the public functions, the
+median of one run of calls); the figure of a key is its smallest median over the rounds, so both
+checkouts meet the same load on a shared machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import statistics
+import subprocess
+import sys
+import time
+
+KEYS = ("coeff_us_2r3t_m7", "coeff_us_3r3t_m7", "hull_ms_3r3t_m8_k4", "recompute_ms")
+
+
+def one_run(tree: pathlib.Path) -> dict:
+    """The medians of the four cases, timed with the code of `tree` (imported from PYTHONPATH)."""
+    import numpy as np
+
+    import cdpr_workspace
+    from cdpr_workspace.core.model import build_model, hull_at
+    from cdpr_workspace.core.polynomials import identify
+    from cdpr_workspace.core.robot import load_robot
+    from cdpr_workspace.core.rotation import rpy_to_matrix
+
+    if not pathlib.Path(cdpr_workspace.__file__).resolve().is_relative_to(tree.resolve()):
+        raise SystemExit(f"imported {cdpr_workspace.__file__}, not the code of {tree}")
+
+    def median(fn, repeat: int, warm: int = 3) -> float:
+        for _ in range(warm):
+            fn()
+        times = []
+        for _ in range(repeat):
+            start = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - start)
+        return float(statistics.median(times))
+
+    r7 = load_robot(tree / "test" / "data" / "robots" / "r7.yaml")
+    ipanema = load_robot(tree / "config" / "ipanema1.yaml")
+    spatial8 = build_model(load_robot(tree / "config" / "spatial8.yaml"))
+    eye = np.eye(3)
+    rots = [rpy_to_matrix(0.0, 0.0, 0.001 * k) for k in range(20)]
+    turn = iter(range(10 ** 9))
+    return {"coeff_us_2r3t_m7": median(lambda: identify(ipanema, eye), 200) * 1e6,
+            "coeff_us_3r3t_m7": median(lambda: identify(r7, eye), 200) * 1e6,
+            "hull_ms_3r3t_m8_k4": median(lambda: hull_at(spatial8, spatial8.hull.center, subdivisions=4), 50) * 1e3,
+            "recompute_ms": median(lambda: build_model(ipanema, rots[next(turn) % 20]), 25) * 1e3}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("base", type=pathlib.Path)
+    parser.add_argument("new", type=pathlib.Path)
+    parser.add_argument("--rounds", type=int, default=6)
+    parser.add_argument("--json", help="write {base, new, runs, method} to this file")
+    parser.add_argument("--one-run", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.one_run:  # child: args.base is the tree to time
+        print(json.dumps(one_run(args.base)))
+        return 0
+    runs: dict[str, list[dict]] = {"base": [], "new": []}
+    for _ in range(args.rounds):
+        for name, tree in (("base", args.base), ("new", args.new)):
+            env = dict(os.environ, PYTHONPATH=str(tree.resolve()))
+            out = subprocess.run([sys.executable, __file__, str(tree.resolve()), str(tree.resolve()), "--one-run"],
+                                 env=env, cwd="/", check=True, capture_output=True, text=True).stdout
+            runs[name].append(json.loads(out.strip().splitlines()[-1]))
+    best = {name: {k: min(r[k] for r in rs) for k in KEYS} for name, rs in runs.items()}
+    for k in KEYS:
+        base, new = best["base"][k], best["new"][k]
+        print(f"{k:<22} base {base:9.4g}   new {new:9.4g}   ratio {base / new:.2f}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({**best, "runs": runs, "method": f"smallest median over {args.rounds} alternating rounds, "
+                       "each a fresh process per checkout (base first)"}, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
