@@ -11,7 +11,9 @@ of the stencil's Vandermonde matrix.
 from __future__ import annotations
 
 import functools
+import weakref
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -29,10 +31,13 @@ from .monomials import (
 from .patterns import MotionPattern
 from .structure import (
     PATTERN_CODE,
+    MinorTables,
+    _orient,
+    _project,
     basis_tables_for,
+    first_basis,
     minor_subsets_for,
     minors_at_points,
-    oriented_columns,
 )
 
 #: Stencil step in scaled units (1 = half the anchors' extent): the paper's
@@ -94,22 +99,26 @@ def basis_for(pattern: MotionPattern) -> PolynomialBasis:
 
 
 @njit(cache=True, nogil=True)
-def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, vinv, out, zero):
+def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, first, vinv_t, out, zero):
     """Coefficients out (nminors x nmono) = (V^-1 H)^T with H the minors at the stencil.
 
+    `tables`, `first`: see `structure.minors_at_points`; `vinv_t` is (V^-1)^T (stencil points x
+    monomials): each coefficient is summed over the stencil points in order, with the monomials
+    innermost so that all of a minor's sums advance together.
     zero[s] marks minors that vanish identically (their coefficients are set to exactly 0).
     """
     ns = stencil.shape[0]
     nminors = subsets.shape[0]
     values = np.empty((ns, nminors))
-    largest_column = minors_at_points(cs, bs, projection, code, dof, stencil, subsets, tables, values)
-    nmono = vinv.shape[0]
+    largest_column = minors_at_points(cs, bs, projection, code, dof, stencil, subsets, tables, first, values)
+    nmono = vinv_t.shape[1]
     for s in range(nminors):
         for a in range(nmono):
-            acc = 0.0
-            for k in range(ns):
-                acc += vinv[a, k] * values[k, s]
-            out[s, a] = acc
+            out[s, a] = 0.0
+        for k in range(ns):
+            v = values[k, s]
+            for a in range(nmono):
+                out[s, a] += vinv_t[k, a] * v
     # identically zero minors: every sample value is negligible against the Hadamard bound
     # (product of column norms, which are O(1) in the scaled frame)
     bound = largest_column ** dof
@@ -159,15 +168,68 @@ class BoundaryPolynomials:
         return bool(np.all(self.structural_zero))
 
 
+class IdentifyTables(NamedTuple):
+    """What `identify_at` reads that depends on the robot only: built once per robot (`identify_tables`)."""
+
+    anchors: np.ndarray       # (m, d)
+    platform: np.ndarray      # (m, d)
+    center: np.ndarray        # (d,) origin of the scaled frame
+    scale: float              # frame scale s
+    rho: float                # moment scale
+    complement: np.ndarray    # 6 x 5 twist complement (2R3T), else 0 x 0
+    code: int                 # `structure.PATTERN_CODE`
+    dof: int
+    stencil: np.ndarray
+    subsets: np.ndarray
+    minors: MinorTables
+    first_basis: int          # see `structure.first_basis`
+    vandermonde_inv_t: np.ndarray  # (V^-1)^T, stencil points x monomials
+
+
+@njit(cache=True, nogil=True)
+def identify_at(tables, rot, cs, bs, projection, coeffs, zero):
+    """Fill what `identify` returns at rotation `rot` (3 x 3): cs, bs, projection (zero but for
+    2R3T), the coefficients and the structural zeros."""
+    _orient(tables.anchors, tables.platform, rot, tables.center, tables.scale, tables.rho, cs, bs)
+    if tables.complement.shape[0] == 6:
+        _project(rot, tables.complement, projection)
+    else:
+        projection[:, :] = 0.0
+    identify_kernel(cs, bs, projection, tables.code, tables.dof, tables.stencil, tables.subsets, tables.minors,
+                    tables.first_basis, tables.vandermonde_inv_t, coeffs, zero)
+
+
+_TABLES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+#: The twist complement of the patterns that have none (all but 2R3T).
+NO_COMPLEMENT = np.zeros((0, 0))
+NO_COMPLEMENT.setflags(write=False)
+
+
+def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray]:
+    """(kernel tables, basis, minor subsets) of a robot, built on its first identification and kept
+    as long as the robot lives: an orientation change then does no Python work but the call."""
+    entry = _TABLES.get(robot)
+    if entry is None:
+        pattern = robot.pattern
+        basis = basis_for(pattern)
+        subsets = minor_subsets_for(robot.num_cables, pattern.dof)
+        complement = robot.twist_complement if pattern is MotionPattern.R2T3 else NO_COMPLEMENT
+        tables = IdentifyTables(robot.anchors, robot.platform, robot.frame_center, float(robot.frame_scale),
+                                float(robot.moment_scale), complement, PATTERN_CODE[pattern], pattern.dof,
+                                basis.stencil, subsets, basis_tables_for(robot.num_cables, pattern.dof),
+                                first_basis(robot, basis.stencil), np.ascontiguousarray(basis.vandermonde_inv.T))
+        entry = _TABLES[robot] = (tables, basis, subsets)
+    return entry
+
+
 def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     """Identify the coefficients of every maximal minor at orientation `rotation` (3 x 3)."""
-    pattern = robot.pattern
-    basis = basis_for(pattern)
-    subsets = minor_subsets_for(robot.num_cables, pattern.dof)
-    cs, bs, projection = oriented_columns(robot, rotation)
-    coeffs = np.empty((subsets.shape[0], basis.size))
-    zero = np.empty(subsets.shape[0], dtype=np.bool_)
-    identify_kernel(cs, bs, projection, PATTERN_CODE[pattern], pattern.dof, basis.stencil, subsets,
-                    basis_tables_for(robot.num_cables, pattern.dof), basis.vandermonde_inv, coeffs, zero)
-    return BoundaryPolynomials(pattern, basis, subsets, coeffs, zero, cs, bs, projection)
-
+    tables, basis, subsets = identify_tables(robot)
+    m, d = robot.anchors.shape
+    out = (np.empty((m, d)), np.empty((m, d)), np.empty((5, 6)), np.empty((tables.subsets.shape[0], basis.size)),
+           np.empty(tables.subsets.shape[0], dtype=np.bool_))
+    identify_at(tables, np.ascontiguousarray(rotation, dtype=np.float64), *out)
+    for arr in out:
+        arr.setflags(write=False)  # new and read-only: the frozen dataclass keeps them without a copy
+    return BoundaryPolynomials(robot.pattern, basis, subsets, out[3], out[4], out[0], out[1], out[2])

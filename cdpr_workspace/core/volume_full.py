@@ -30,6 +30,7 @@ from .rays import (
     ray_scratch,
     real_roots,
     status_at,
+    status_cache,
     taylor_shift,
 )
 
@@ -110,13 +111,14 @@ def line_roots(tables, origin, length, ray, roots):
 
 
 @njit(cache=True, nogil=True)
-def next_run(tables, ray, roots, count, length, start, values, run):
+def next_run(tables, ray, roots, count, length, start, values, cache, run):
     """The next closure interval (run[0], run[1]) of a line whose roots were found by `line_roots`,
     from root number `start` on; returns the root number to continue from (count when done).
 
     Consecutive closure pieces merge into one interval (a root where the status does not change), and
     a piece shorter than ROOT_MERGE_TOL (two surfaces' equal roots, or a double root split by rounding)
     carries no status and separates nothing.  run[0] = run[1] = -1 when no interval is left.
+    `cache`: a `rays.status_cache` for these closure tables.
     """
     run[0] = -1.0
     run[1] = -1.0
@@ -125,7 +127,7 @@ def next_run(tables, ray, roots, count, length, start, values, run):
         t1 = roots[k + 1] if k + 1 < count else length
         if t1 - t0 <= ROOT_MERGE_TOL:
             continue
-        inside = status_at(ray, 0.5 * (t0 + t1), tables.surface_index, tables.sign, values)
+        inside = status_at(ray, 0.5 * (t0 + t1), tables.surface_index, tables.sign, values, cache)
         if inside:
             if run[0] < 0.0:
                 run[0] = t0
@@ -136,10 +138,11 @@ def next_run(tables, ray, roots, count, length, start, values, run):
 
 
 @njit(cache=True, nogil=True)
-def line_intervals(tables, origin, length, ray, roots, values, out):
+def line_intervals(tables, origin, length, ray, roots, values, cache, out):
     """Closure intervals of the segment origin + t e_axis, t in (0, length).
 
-    `ray` (nsurf x 4), `roots` (3 nsurf + 4) and `values` (nsurf) are scratch.  Fills
+    `ray` (nsurf x 4), `roots` (3 nsurf + 4) and `values` (nsurf) are scratch, `cache` a
+    `rays.status_cache` for these closure tables.  Fills
     out[0] = total closure length, out[1] = integral of t over it, out[2], out[3] = start
     and end of the longest closure interval (both 0 when there is none).
     """
@@ -151,7 +154,7 @@ def line_intervals(tables, origin, length, ray, roots, values, out):
     out[3] = 0.0
     k = 0
     while k < count:
-        k = next_run(tables, ray, roots, count, length, k, values, run)
+        k = next_run(tables, ray, roots, count, length, k, values, cache, run)
         if run[0] < 0.0:
             break
         total += run[1] - run[0]
@@ -170,8 +173,9 @@ def scan_lines_kernel(tables, origins, length, out):
     ray = np.empty((nsurf, 4))
     roots = np.empty(3 * nsurf + 4)
     values = np.empty(nsurf)
+    cache = status_cache()
     for line in range(origins.shape[0]):
-        line_intervals(tables, origins[line], length, ray, roots, values, out[line])
+        line_intervals(tables, origins[line], length, ray, roots, values, cache, out[line])
 
 
 class Sight(NamedTuple):
@@ -187,7 +191,7 @@ class Sight(NamedTuple):
 
 
 @njit(cache=True, nogil=True)
-def _seen(sight, q, e, ray, mono, roots, owner, values):
+def _seen(sight, q, e, ray, mono, roots, owner, values, cache):
     """True when the segment from the centre to q lies in the workspace (up to SEEN_TOL before q)."""
     d = 0.0
     for j in range(q.shape[0]):
@@ -199,7 +203,8 @@ def _seen(sight, q, e, ray, mono, roots, owner, values):
     for j in range(q.shape[0]):
         e[j] /= d
     ray_coefficients(sight.shifted, sight.tree, sight.degree_start, e, mono, ray)
-    t = first_crossing(ray, sight.surface_index, sight.sign, True, roots, owner, values, d * (1.0 + SEEN_TOL))[0]
+    t = first_crossing(ray, sight.surface_index, sight.sign, True, roots, owner, values, d * (1.0 + SEEN_TOL),
+                       cache)[0]
     return t >= d * (1.0 - SEEN_TOL)
 
 
@@ -213,6 +218,7 @@ def seen_lines_kernel(tables, sight, origins, axis, length, out):
     line_values = np.empty(nsurf)
     ray, mono, roots, owner, values = ray_scratch(sight.shifted.shape[0], sight.tree.shape[0])
     run = np.empty(2)
+    cache = status_cache()  # the lines and the casts share the closure tables
     q = np.empty(origins.shape[1])
     e = np.empty(origins.shape[1])
     for i in range(origins.shape[0]):
@@ -221,7 +227,7 @@ def seen_lines_kernel(tables, sight, origins, axis, length, out):
         seen = True
         k = 0
         while k < count and seen:
-            k = next_run(tables, line, line_roots_, count, length, k, line_values, run)
+            k = next_run(tables, line, line_roots_, count, length, k, line_values, cache, run)
             if run[0] < 0.0:
                 break
             total += run[1] - run[0]
@@ -229,7 +235,7 @@ def seen_lines_kernel(tables, sight, origins, axis, length, out):
                 for j in range(q.shape[0]):
                     q[j] = origins[i, j]
                 q[axis] += t
-                if not _seen(sight, q, e, ray, mono, roots, owner, values):
+                if not _seen(sight, q, e, ray, mono, roots, owner, values, cache):
                     seen = False
                     break
         out[i, 0] = total
