@@ -199,6 +199,8 @@ def node_cases(seconds: float) -> dict:
     ex.shutdown()
     client.destroy_node()
     rclpy.shutdown()
+    # `_feasible`: the wrench-feasible workspace of spatial8 (8 cables, 10 kg) instead of IPAnema 1's closure
+    feasible = (f"robot_file:={CONFIG / 'spatial8.yaml'}", "workspace:=feasible")
     # poses at 1 kHz from a second process into the node at 500 Hz (timer) or answering each pose (on_pose);
     # real conditions: one core kept busy by a CPU-bound process (a controller beside the node), the orientation
     # changing every 100 ms (a recompute each time) with the recompute in the background and, to compare,
@@ -208,7 +210,9 @@ def node_cases(seconds: float) -> dict:
              ("_recompute_inline", dict(orientation_step_s=0.1, node_params=("recompute:=inline",))),
              ("_on_pose_rt", dict(publish_mode="on_pose", realtime=20)),
              ("_loaded_rt", dict(busy_core=True, realtime=20)), ("_recompute_rt", dict(orientation_step_s=0.1,
-                                                                                       realtime=20)))
+                                                                                       realtime=20)),
+             ("_feasible", dict(node_params=feasible)), ("_feasible_recompute", dict(orientation_step_s=0.1,
+                                                                                     node_params=feasible)))
     for key, kwargs in cases:
         kwargs = {"publish_mode": "timer", **kwargs}
         fig = flood(seconds=seconds, rate_hz=1000.0, control_rate_hz=500.0, **kwargs)

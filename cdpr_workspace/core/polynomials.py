@@ -229,7 +229,8 @@ def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     m, d = robot.anchors.shape
     out = (np.empty((m, d)), np.empty((m, d)), np.empty((5, 6)), np.empty((tables.subsets.shape[0], basis.size)),
            np.empty(tables.subsets.shape[0], dtype=np.bool_))
-    identify_at(tables, np.ascontiguousarray(rotation, dtype=np.float64), *out)
+    rot = np.array(rotation, dtype=np.float64)  # a writable copy: a read-only pose rotation would compile anew
+    identify_at(tables, rot, *out)
     for arr in out:
         arr.setflags(write=False)  # new and read-only: the frozen dataclass keeps them without a copy
     return BoundaryPolynomials(robot.pattern, basis, subsets, out[3], out[4], out[0], out[1], out[2])

@@ -1,6 +1,7 @@
 """Warm-up compiles everything the node needs: no kernel is compiled while serving."""
 
 import importlib
+import math
 import pkgutil
 
 import numpy as np
@@ -38,4 +39,6 @@ def test_serving_after_warm_up_compiles_nothing():
                 pose = tracker.validate(float(len(xyz)), xyz, (0.0, 0.0, 0.0, 1.0))
                 tracker.answer(pose)
             tracker.model.contains(np.array([[1.8, 1.5, 0.8][:tracker.robot.dim]]))
+        # a pose of a new orientation: the recompute takes the pose's rotation, a read-only array
+        tracker.answer(tracker.validate(9.0, (1.8, 1.5, 0.8), (0.0, 0.0, math.sin(0.06), math.cos(0.06))))
     assert _signature_counts() == before
