@@ -43,3 +43,11 @@ def freeze_fields(instance) -> None:
         value = getattr(instance, name)
         if isinstance(value, (np.ndarray, tuple)):
             object.__setattr__(instance, name, read_only(value))
+
+
+def restore_frozen(self, state: dict) -> None:
+    """`__setstate__` of the frozen dataclasses: pickle restores the fields without `__post_init__`, and
+    arrays come back writable; a model built in a worker process must arrive as read-only (and so with the
+    same kernel signatures, compiled by the warm-up) as one built here."""
+    self.__dict__.update({key: read_only(value) for key, value in state.items()})  # cached properties too
+    freeze_fields(self)

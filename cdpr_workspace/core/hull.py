@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 from numba import njit
 
-from .frozen import freeze_fields
+from .frozen import freeze_fields, restore_frozen
 from .rays import first_crossing, ray_coefficients, ray_scratch, status_cache, taylor_shift
 from .sphere import circle_directions, octahedron_sphere
 
@@ -94,6 +94,8 @@ class Hull:
 
     def __post_init__(self) -> None:
         freeze_fields(self)
+
+    __setstate__ = restore_frozen
 
     @property
     def planar(self) -> bool:

@@ -15,7 +15,7 @@ import numpy as np
 
 from .closure import clear_slack, closure_of_values, side_tables
 from .errors import PoseError
-from .frozen import freeze_fields
+from .frozen import freeze_fields, restore_frozen
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
 from .hull_volume import mesh_volume, star_volume, volume_note
 from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
@@ -57,6 +57,8 @@ class WorkspaceModel:
 
     def __post_init__(self) -> None:
         freeze_fields(self)
+
+    __setstate__ = restore_frozen
 
     @property
     def dim(self) -> int:

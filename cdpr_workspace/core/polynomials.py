@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .frozen import freeze_fields
+from .frozen import freeze_fields, read_only, restore_frozen
 from .monomials import (
     degree_starts,
     derivative_tables,
@@ -73,6 +73,8 @@ class PolynomialBasis:
 
     def __post_init__(self) -> None:
         freeze_fields(self)
+
+    __setstate__ = restore_frozen
 
     @property
     def size(self) -> int:
@@ -162,6 +164,8 @@ class BoundaryPolynomials:
     def __post_init__(self) -> None:
         freeze_fields(self)
 
+    __setstate__ = restore_frozen
+
     @property
     def rank_deficient(self) -> bool:
         """True when every minor vanishes identically (no pose can be wrench-closure)."""
@@ -215,10 +219,11 @@ def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray]
         basis = basis_for(pattern)
         subsets = minor_subsets_for(robot.num_cables, pattern.dof)
         complement = robot.twist_complement if pattern is MotionPattern.R2T3 else NO_COMPLEMENT
-        tables = IdentifyTables(robot.anchors, robot.platform, robot.frame_center, float(robot.frame_scale),
+        # read-only throughout, whichever process built the robot: one kernel signature, the warm-up's
+        tables = read_only(IdentifyTables(robot.anchors, robot.platform, robot.frame_center, float(robot.frame_scale),
                                 float(robot.moment_scale), complement, PATTERN_CODE[pattern], pattern.dof,
                                 basis.stencil, subsets, basis_tables_for(robot.num_cables, pattern.dof),
-                                first_basis(robot, basis.stencil), np.ascontiguousarray(basis.vandermonde_inv.T))
+                                first_basis(robot, basis.stencil), np.ascontiguousarray(basis.vandermonde_inv.T)))
         entry = _TABLES[robot] = (tables, basis, subsets)
     return entry
 

@@ -29,7 +29,7 @@ import numpy as np
 import yaml
 
 from .errors import RobotFileError
-from .frozen import freeze_fields
+from .frozen import freeze_fields, read_only, restore_frozen
 from .patterns import MotionPattern
 from .rotation import quaternion_to_matrix
 from .structure import structure_matrix_uncompiled
@@ -54,6 +54,8 @@ class Robot:
     def __post_init__(self) -> None:
         freeze_fields(self)
 
+    __setstate__ = restore_frozen
+
     @property
     def num_cables(self) -> int:
         return self.anchors.shape[0]
@@ -65,7 +67,7 @@ class Robot:
     @functools.cached_property
     def frame_center(self) -> np.ndarray:
         """Centre of the anchors' bounding box: origin of the scaled frame."""
-        return 0.5 * (self.anchors.min(axis=0) + self.anchors.max(axis=0))
+        return read_only(0.5 * (self.anchors.min(axis=0) + self.anchors.max(axis=0)))
 
     @functools.cached_property
     def frame_scale(self) -> float:
@@ -85,7 +87,7 @@ class Robot:
         offsets = self.platform - point
         far = int(np.argmax(np.linalg.norm(offsets, axis=1)))
         direction = offsets[far] / np.linalg.norm(offsets[far])
-        return point, direction
+        return read_only(point), read_only(direction)
 
     @functools.cached_property
     def twist_complement(self) -> np.ndarray:

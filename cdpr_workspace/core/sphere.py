@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .frozen import freeze_fields
+from .frozen import freeze_fields, restore_frozen
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,6 +29,8 @@ class SphereMesh:
 
     def __post_init__(self) -> None:
         freeze_fields(self)
+
+    __setstate__ = restore_frozen
 
 
 _OCTA_VERTICES = np.array([[1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)

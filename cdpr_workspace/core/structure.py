@@ -170,7 +170,7 @@ def oriented_columns(robot, rotation: np.ndarray, compiled: bool = True) -> tupl
     robots use its upper-left 2 x 2 block.  `compiled=False` runs the kernel's Python source instead.
     """
     d = robot.dim
-    rot = np.ascontiguousarray(np.asarray(rotation, dtype=float)[:d, :d])
+    rot = np.array(np.asarray(rotation, dtype=float)[:d, :d])  # a writable copy: one kernel signature for any pose
     cs = np.empty((robot.num_cables, d))
     bs = np.empty((robot.num_cables, d))
     projection = np.zeros((5, 6))

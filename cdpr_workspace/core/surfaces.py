@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .frozen import freeze_fields
+from .frozen import freeze_fields, restore_frozen
 
 #: Two minors are one surface when their unit-normalised coefficient rows differ by less
 #: than this (up to sign): far below the identification error of a genuinely different minor.
@@ -37,6 +37,8 @@ class BoundarySurfaces:
 
     def __post_init__(self) -> None:
         freeze_fields(self)
+
+    __setstate__ = restore_frozen
 
     @property
     def count(self) -> int:

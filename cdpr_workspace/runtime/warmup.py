@@ -11,10 +11,12 @@ from ..core.feasible.distance import feasible_distance
 from ..core.feasible.model import build_feasible_model
 from ..core.hull_volume import star_volume
 from ..core.model import build_model
-from ..core.robot import Feasibility, make_robot
+from ..core.robot import Feasibility, load_robot, make_robot
+from ..core.rotation import rpy_to_matrix
 from ..core.sphere import octahedron_sphere
 from ..core.volume_full import closure_box, full_volume
 from ..core.workspaces import build_workspace_model, signed_distance_of
+from .resources import bundled_robot
 
 
 def warm_up() -> float:
@@ -39,6 +41,12 @@ def warm_up() -> float:
         if robot.dim == 3:  # tolerance 0: the refinement casts rays, and then the lines, whatever the estimates
             star_volume(model.surfaces, model.polys.basis, model.to_scaled(center), octahedron_sphere(1),
                         model.hull.radii / robot.frame_scale, closure_box(model.polys.cs), tolerance=0.0)
+    seed = load_robot(bundled_robot())  # the node's default, a 2R3T robot: its projection kernels too
+    turned = rpy_to_matrix(0.0, 0.0, 0.03)
+    turned.setflags(write=False)  # as a pose's rotation arrives
+    for rotation in (np.eye(3), turned):
+        model = build_model(seed, rotation, subdivisions=1)
+        signed_distance(model, model.hull.center)
     for robot in (planar, spatial):  # clipped to a box (`bounds`) that cuts the workspace
         lo, hi = robot.anchors.min(axis=0), robot.anchors.max(axis=0)
         box = np.array([lo + 0.45 * (hi - lo), hi])

@@ -42,3 +42,34 @@ def test_serving_after_warm_up_compiles_nothing():
         # a pose of a new orientation: the recompute takes the pose's rotation, a read-only array
         tracker.answer(tracker.validate(9.0, (1.8, 1.5, 0.8), (0.0, 0.0, math.sin(0.06), math.cos(0.06))))
     assert _signature_counts() == before
+
+
+def _build_in_a_fresh_process(args):
+    """In a spawned worker: warm up, build a model from pickled arguments, and say what that compiled."""
+    from cdpr_workspace.runtime.background import build_timed
+
+    warm_up()
+    before = _signature_counts()
+    model, _ = build_timed(args)
+    return model, sorted(k for k, v in _signature_counts().items() if before.get(k) != v)
+
+
+def test_a_worker_process_compiles_nothing_and_its_model_answers_here_without_compiling():
+    """The process recompute: its robot and the model it returns cross a pickle, which gives arrays back
+    writable; they must arrive as read-only as built here, or the kernels compile for the new types."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    warm_up()
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        for name in ("ipanema1.yaml", "spatial8.yaml"):
+            tracker = WorkspaceTracker(load_robot(CONFIG / name))
+            pose = tracker.validate(1.0, (1.8, 1.5, 0.8), (0.0, 0.0, math.sin(0.03), math.cos(0.03)))
+            model, compiled = pool.submit(_build_in_a_fresh_process, tracker.build_args(pose.rotation)).result()
+            assert compiled == [], f"{name}: the worker compiled {compiled}"
+            assert not model.hull.radii.flags.writeable
+            before = _signature_counts()
+            tracker.swap(model)
+            tracker.answer(tracker.validate(2.0, (1.8, 1.5, 0.8), (0.0, 0.0, math.sin(0.03), math.cos(0.03))),
+                           recompute=False)
+            assert _signature_counts() == before, f"{name}: answering from the worker's model compiled"

@@ -35,23 +35,32 @@ def axis_jet(tree, e, e1, e2, mono, dmono, de1, de2):
 
 @njit(cache=True, nogil=True)
 def tangents(e, e1, e2):
-    """Orthonormal e1, e2 perpendicular to unit e (e2 zero in the plane)."""
-    if e.shape[0] == 2:
-        e1[0] = -e[1]
-        e1[1] = e[0]
+    """Orthonormal e1, e2 perpendicular to unit e (e2 zero in the plane), e1 from the axis least along e."""
+    if e.shape[0] == 3:
+        e1[:] = 0.0
+        e1[0 if abs(e[0]) < 0.6 else 1] = 1.0
+    tangent_basis(e, e1, e2)
+
+
+@njit(cache=True, nogil=True)
+def tangent_basis(d, e1, e2):
+    """Orthonormal tangent vectors of unit d: e1 from its old value by Gram-Schmidt, e2 = d x e1.
+
+    In the plane e1 is d turned by 90 degrees and e2 stays zero.
+    """
+    if d.shape[0] == 2:
+        e1[0] = -d[1]
+        e1[1] = d[0]
         return
-    a = 0 if abs(e[0]) < 0.6 else 1
-    e1[:] = 0.0
-    e1[a] = 1.0
-    dot = e[a]
+    dot = e1[0] * d[0] + e1[1] * d[1] + e1[2] * d[2]
     for j in range(3):
-        e1[j] -= dot * e[j]
-    n = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+        e1[j] -= dot * d[j]
+    n1 = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
     for j in range(3):
-        e1[j] /= n
-    e2[0] = e[1] * e1[2] - e[2] * e1[1]
-    e2[1] = e[2] * e1[0] - e[0] * e1[2]
-    e2[2] = e[0] * e1[1] - e[1] * e1[0]
+        e1[j] /= n1
+    e2[0] = d[1] * e1[2] - d[2] * e1[1]
+    e2[1] = d[2] * e1[0] - d[0] * e1[2]
+    e2[2] = d[0] * e1[1] - d[1] * e1[0]
 
 
 @njit(cache=True, nogil=True)

@@ -12,6 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .cones import tangent_basis
 from .scan import cast
 
 #: First angular step (radians, about 3 degrees): the scan's hit is within a few of the minimum.
@@ -27,27 +28,6 @@ POLL_BUDGET = 400
 POLL_OFFSET = 0.5
 #: A direction component above this is "along" that axis: the first tangent starts from another one.
 ALONG_AXIS = 0.9
-
-
-@njit(cache=True, nogil=True)
-def tangent_basis(d, e1, e2):
-    """Orthonormal tangent vectors of unit d: e1 from its old value by Gram-Schmidt, e2 = d x e1.
-
-    In the plane e1 is d turned by 90 degrees and e2 stays zero.
-    """
-    if d.shape[0] == 2:
-        e1[0] = -d[1]
-        e1[1] = d[0]
-        return
-    dot = e1[0] * d[0] + e1[1] * d[1] + e1[2] * d[2]
-    for j in range(3):
-        e1[j] -= dot * d[j]
-    n1 = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
-    for j in range(3):
-        e1[j] /= n1
-    e2[0] = d[1] * e1[2] - d[2] * e1[1]
-    e2[1] = d[2] * e1[0] - d[0] * e1[2]
-    e2[2] = d[0] * e1[1] - d[1] * e1[0]
 
 
 @njit(cache=True, nogil=True)
