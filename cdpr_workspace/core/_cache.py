@@ -17,7 +17,7 @@ import os
 import pathlib
 
 import numba
-from numba.core.caching import UserProvidedCacheLocator
+from numba.core.caching import CacheImpl, UserProvidedCacheLocator
 
 CORE = pathlib.Path(__file__).resolve().parent
 
@@ -48,14 +48,9 @@ def configure_cache() -> str | None:
         return None
     folder = os.fspath(cache_root() / f"numba-{source_hash()}")
     numba.config.CACHE_DIR = folder
-    others = numba.config.CACHE_LOCATOR_CLASSES or ",".join(NUMBA_LOCATORS)
-    numba.config.CACHE_LOCATOR_CLASSES = f"{__name__}.CoreCacheLocator,{others}"
+    others = numba.config.CACHE_LOCATOR_CLASSES or ",".join(c.__name__ for c in CacheImpl._locator_classes)
+    numba.config.CACHE_LOCATOR_CLASSES = f"{__name__}.CoreCacheLocator,{others}"  # Numba's own after ours
     return folder
-
-
-#: Numba's own locators, tried after ours for functions outside the core (numba.core.caching).
-NUMBA_LOCATORS = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator", "IPythonCacheLocator",
-                  "ZipCacheLocator")
 
 
 class CoreCacheLocator(UserProvidedCacheLocator):

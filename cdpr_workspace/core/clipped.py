@@ -19,49 +19,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .boxes import box_distance, exits_from, in_box
 from .distance import DistanceResult, signed_distance
 from .errors import CdprError
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
-from .hull_volume import star_volume, volume_note
 from .model import (
     DEFAULT_PLANAR_RAYS,
     DEFAULT_SUBDIVISIONS,
     UNBOUNDED_RADIUS,
     WorkspaceModel,
     build_model,
+    choose_center,
     hull_at,
+    hull_volume,
+    scan_box,
 )
-from .volume_full import FullVolume, closure_box, full_volume, scan_lines
-
-#: Candidate centres tried per batch when the closure model's centre lies outside the box.
-CENTER_BATCH = 64
-
-
-def in_box(points: np.ndarray, box: np.ndarray) -> np.ndarray:
-    """Rows of points strictly inside box = [lower, upper]."""
-    pts = np.atleast_2d(points)
-    return np.all((pts > box[0]) & (pts < box[1]), axis=1)
-
-
-def box_exits(center: np.ndarray, directions: np.ndarray, box: np.ndarray) -> np.ndarray:
-    """Distance from `center` (inside the box) along each unit direction to the box's faces."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ahead = np.where(directions > 0.0, (box[1] - center) / directions,
-                         np.where(directions < 0.0, (box[0] - center) / directions, np.inf))
-    return ahead.min(axis=1)
-
-
-def box_distance(position: np.ndarray, box: np.ndarray) -> tuple[float, np.ndarray]:
-    """(signed distance to the box's boundary, > 0 inside; the nearest boundary point)."""
-    lower, upper = box
-    if np.all(position > lower) and np.all(position < upper):
-        gaps = np.concatenate([position - lower, upper - position])
-        k = int(np.argmin(gaps))
-        nearest = position.copy()
-        nearest[k % position.size] = (lower if k < position.size else upper)[k % position.size]
-        return float(gaps[k]), nearest
-    nearest = np.clip(position, lower, upper)
-    return -float(np.linalg.norm(position - nearest)), nearest
+from .volume_full import FullVolume, full_volume
 
 
 def bounds_of(robot) -> np.ndarray:
@@ -117,58 +90,24 @@ def build_clipped_model(robot, rotation=None, center=None, subdivisions: int = D
             raise CdprError(f"the given centre {center.tolist()} is outside the robot's bounds "
                             f"{box[0].tolist()} to {box[1].tolist()} m; give one inside, or omit it")
     base = build_model(robot, rotation, center=center, subdivisions=subdivisions, planar_rays=planar_rays)
-    if not base.valid and center is None:
+    if not base.valid:  # empty at this orientation, or the given centre is outside W: the base hull says which
         return ClippedModel(base, base.hull)
+    how = "given centre"
     if center is None:
-        center, how = _center_in_box(base)
+        center, how = base.hull.center, "automatic centre"
+        if not in_box(center, box)[0]:
+            center, _ = choose_center(base, box)
+            how = "automatic centre inside the bounds"
         if center is None:
-            empty = _empty(base.hull, f"no wrench-closure position inside the bounds "
-                                                           f"{box[0].tolist()} to {box[1].tolist()} m: the clipped "
-                                                           "workspace is empty")
-            return ClippedModel(base, empty)
-    else:
-        how = "given centre"
-    if not base.valid:  # the given centre is outside W: build_model said so
-        return ClippedModel(base, base.hull)
+            return ClippedModel(base, _empty(base.hull, f"no wrench-closure position inside the bounds "
+                                                        f"{box[0].tolist()} to {box[1].tolist()} m: the clipped "
+                                                        "workspace is empty"))
     return ClippedModel(base, clipped_hull(base, center, how, subdivisions, planar_rays))
 
 
 def _empty(hull: Hull, summary: str) -> Hull:
     """An empty hull (no centre inside) saying why."""
     return empty_hull(hull.center, hull.directions, hull.triangles, summary)
-
-
-def _center_in_box(base: WorkspaceModel) -> tuple[np.ndarray | None, str]:
-    """The closure model's centre when it is inside the box, else the midpoint of the longest closure interval
-    nearest the clipped set's centroid, along lines across the box of the c_i clipped to the bounds."""
-    box = bounds_of(base.robot)
-    if in_box(base.hull.center, box)[0]:
-        return base.hull.center, "automatic centre"
-    scan_box = _scan_box(base)
-    if scan_box is None:
-        return None, ""
-    scans = [scan_lines(base, axis, 1597, scan_box) for axis in range(base.dim)]
-    points = np.vstack([scan.interval_midpoints() for scan in scans])
-    if points.shape[0] == 0:
-        return None, ""
-    centroid = next((c for c in (scan.centroid() for scan in scans) if c is not None), points[0])
-    points = points[np.argsort(np.linalg.norm(points - centroid, axis=1), kind="stable")]
-    cand = base.robot.frame_center + base.robot.frame_scale * points
-    for start in range(0, cand.shape[0], CENTER_BATCH):
-        batch = cand[start:start + CENTER_BATCH]
-        ok = base.contains(batch) & in_box(batch, box)
-        if np.any(ok):
-            return batch[int(np.argmax(ok))], "automatic centre inside the bounds"
-    return None, ""
-
-
-def _scan_box(base: WorkspaceModel) -> tuple[np.ndarray, np.ndarray] | None:
-    """The box of the c_i clipped to the bounds, scaled; None when they do not overlap."""
-    lo, hi = closure_box(base.polys.cs)
-    robot = base.robot
-    blo, bhi = ((v - robot.frame_center) / robot.frame_scale for v in bounds_of(robot))
-    lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
-    return (lo, hi) if np.all(hi > lo) else None
 
 
 def clipped_hull(base: WorkspaceModel, center: np.ndarray, how: str, subdivisions: int = DEFAULT_SUBDIVISIONS,
@@ -179,7 +118,7 @@ def clipped_hull(base: WorkspaceModel, center: np.ndarray, how: str, subdivision
     same = base.hull.center_inside and np.array_equal(center, base.hull.center)
     full = base.hull if same else hull_at(base, center, how, subdivisions, planar_rays)
     box = bounds_of(robot)
-    exits = box_exits(center, full.directions, box)
+    exits = exits_from(center, full.directions, box)
     radii = np.minimum(full.radii, exits)
     capped = full.radii >= UNBOUNDED_RADIUS * robot.frame_scale * (1.0 - 1e-12)
     bounded = bool(np.all(~capped | (exits <= full.radii)))
@@ -188,24 +127,19 @@ def clipped_hull(base: WorkspaceModel, center: np.ndarray, how: str, subdivision
     if mesh is None:
         return measure_planar(center, directions, radii, bounded, message)
     s = robot.frame_scale
-    scan_box = _scan_box(base)
+    lines_box = scan_box(base, box)
     clip = tuple((v - robot.frame_center) / s for v in box)
-    volume = functools.partial(_clipped_volume, base.surfaces, base.polys.basis, base.to_scaled(center), mesh,
-                               radii / s, s, subdivisions, scan_box, clip)
+    volume = functools.partial(hull_volume, base.surfaces, base.polys.basis, base.to_scaled(center), mesh,
+                               radii / s, s, bounded, subdivisions, lines_box, clip)
     return measure_spatial(center, directions, radii, mesh, bounded, message, volume)
-
-
-def _clipped_volume(surfaces, basis, u0, mesh, radii_scaled, scale, subdivisions, scan_box, clip):
-    vol = star_volume(surfaces, basis, u0, mesh, radii_scaled, scan_box, clip=clip)
-    return vol.volume * scale ** 3, volume_note(vol, subdivisions, scale ** 3)
 
 
 def clipped_full_volume(model: ClippedModel, lines: int | None = None) -> FullVolume:
     """The whole clipped workspace's measure: the lines of `volume_full` across the box clipped to the bounds."""
-    scan_box = _scan_box(model.base)
-    if scan_box is None:
+    lines_box = scan_box(model.base, model.box)
+    if lines_box is None:
         return FullVolume(0.0, 0.0, True, 0, "the bounds do not meet the box around the points a_i - R b_i: empty")
-    full = full_volume(model.base, lines, scan_box)
+    full = full_volume(model.base, lines, lines_box)
     return FullVolume(full.volume, full.error, full.converged, full.lines, full.message + ", clipped to the bounds")
 
 
@@ -247,7 +181,7 @@ def _seen_from_center(model: ClippedModel, target: np.ndarray) -> np.ndarray:
     u0 = np.ascontiguousarray(base.to_scaled(center))
     r_w = cast_hull(base.surfaces, base.polys.basis, u0, np.ascontiguousarray(e[None, :]),
                     np.full((1, 2), -1, dtype=np.int64))[0] * base.robot.frame_scale
-    reach = min(r_w, float(box_exits(center, e[None, :], model.box)[0]))
+    reach = min(r_w, float(exits_from(center, e[None, :], model.box)[0]))
     return center + reach * e
 
 

@@ -50,4 +50,3 @@ def restore_frozen(self, state: dict) -> None:
     arrays come back writable; a model built in a worker process must arrive as read-only (and so with the
     same kernel signatures, compiled by the warm-up) as one built here."""
     self.__dict__.update({key: read_only(value) for key, value in state.items()})  # cached properties too
-    freeze_fields(self)

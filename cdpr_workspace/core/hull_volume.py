@@ -26,8 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .boxes import box_exit
 from .hull import NEIGHBOUR_SLACK
-from .rays import first_crossing, ray_coefficients, ray_scratch, taylor_shift
+from .rays import first_crossing, ray_coefficients, ray_scratch, status_cache, taylor_shift
 from .volume_full import seen_volume
 
 #: Refinement stops when the estimated error of the plain sum of the finest cones is below this
@@ -69,18 +70,14 @@ def cast_rays(shifted, tree, degree_start, directions, limits, surface_index, si
     see `rays.first_crossing`).
     """
     ray, mono, roots, owner, values = ray_scratch(shifted.shape[0], tree.shape[0])
+    cache = status_cache()
+    origin = np.zeros(directions.shape[1])
     for k in range(directions.shape[0]):
         ray_coefficients(shifted, tree, degree_start, directions[k], mono, ray)
-        t = first_crossing(ray, surface_index, sign, True, roots, owner, values, limits[k])[0]
+        t = first_crossing(ray, surface_index, sign, True, roots, owner, values, limits[k], cache)[0]
         if t == np.inf and limits[k] < np.inf:
-            t = first_crossing(ray, surface_index, sign, True, roots, owner, values, np.inf)[0]
-        for j in range(directions.shape[1]):
-            e = directions[k, j]
-            if e > 0.0:
-                t = min(t, upper[j] / e)
-            elif e < 0.0:
-                t = min(t, lower[j] / e)
-        radii[k] = t
+            t = first_crossing(ray, surface_index, sign, True, roots, owner, values, np.inf, cache)[0]
+        radii[k] = min(t, box_exit(lower, upper, origin, directions[k]))
 
 
 @njit(cache=True, nogil=True)

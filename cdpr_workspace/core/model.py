@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .boxes import in_box
 from .closure import clear_slack, closure_of_values, side_tables
 from .errors import PoseError
 from .frozen import freeze_fields, restore_frozen
@@ -160,7 +161,7 @@ def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DE
                           "structure matrix is rank-deficient at this orientation: the workspace is empty")
         return _with_hull(partial, hull)
     if center is None:
-        chosen, where = _choose_center(partial)
+        chosen, where = choose_center(partial)
         if chosen is None:
             hull = empty_hull(c0, directions, triangles,
                               f"no wrench-closure position found on {where}: the workspace is empty or too thin "
@@ -195,15 +196,17 @@ def hull_at(model: WorkspaceModel, center_m: np.ndarray, how: str = "given centr
         message += f"; some rays never left the workspace and were capped at {UNBOUNDED_RADIUS * s:.3g} m"
     if mesh is None:
         return measure_planar(center_m, directions, radii, bounded, message)
-    volume = functools.partial(_hull_volume, model.surfaces, polys.basis, u0, mesh, radii_scaled, s, bounded,
+    volume = functools.partial(hull_volume, model.surfaces, polys.basis, u0, mesh, radii_scaled, s, bounded,
                                subdivisions, closure_box(polys.cs))  # a partial, not a closure: a model must pickle (worker process)
     return measure_spatial(center_m, directions, radii, mesh, bounded, message, volume)
 
 
-def _hull_volume(surfaces, basis, u0, mesh, radii_scaled, scale, bounded, subdivisions, box) -> tuple[float, str]:
-    """Converged volume (m^3) of a spatial hull and a note on it; run on first use of `Hull.volume`."""
+def hull_volume(surfaces, basis, u0, mesh, radii_scaled, scale, bounded, subdivisions, box,
+                clip=None) -> tuple[float, str]:
+    """Converged volume (m^3) of a spatial hull and a note on it; run on first use of `Hull.volume`.
+    `clip` (scaled): the box the workspace is clipped to (`clipped`)."""
     if bounded:
-        vol = star_volume(surfaces, basis, u0, mesh, radii_scaled, box)
+        vol = star_volume(surfaces, basis, u0, mesh, radii_scaled, box, clip=clip)
     else:
         vol = mesh_volume(mesh, np.where(np.isfinite(radii_scaled), radii_scaled, UNBOUNDED_RADIUS))
     return vol.volume * scale ** 3, volume_note(vol, subdivisions, scale ** 3)
@@ -213,7 +216,19 @@ def _with_hull(model: WorkspaceModel, hull: Hull) -> WorkspaceModel:
     return dataclasses.replace(model, hull=hull)
 
 
-def _choose_center(model: WorkspaceModel) -> tuple[np.ndarray | None, str]:
+def scan_box(model: WorkspaceModel, bounds: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The box (scaled) of the points c_i, which holds the whole workspace, clipped to `bounds` (metres) when
+    given; None when the two do not overlap."""
+    lo, hi = closure_box(model.polys.cs)
+    if bounds is None:
+        return lo, hi
+    robot = model.robot
+    blo, bhi = ((v - robot.frame_center) / robot.frame_scale for v in bounds)
+    lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
+    return (lo, hi) if np.all(hi > lo) else None
+
+
+def choose_center(model: WorkspaceModel, bounds: np.ndarray | None = None) -> tuple[np.ndarray | None, str]:
     """A point well inside the workspace, away from every boundary surface, and where it was sought.
 
     The workspace lies inside the convex hull of the points c_i = a_i - R b_i (see
@@ -223,10 +238,14 @@ def _choose_center(model: WorkspaceModel) -> tuple[np.ndarray | None, str]:
     it is inside, else the candidate nearest to it.  A candidate on (or within rounding of)
     the zero set of a surface is skipped: its closure status would be decided by rounding
     noise.  Returns (None, where it looked) when no line meets the workspace, else (centre, "").
+    With `bounds` (2 x dim, metres) only the part of the workspace inside that box is looked at.
     """
+    box = scan_box(model, bounds)
     for lines, every_axis in CENTER_PASSES:
+        if box is None:
+            break
         axes = range(model.dim) if every_axis else [model.dim - 1]
-        scans = [scan_lines(model, axis, lines) for axis in axes]
+        scans = [scan_lines(model, axis, lines, box) for axis in axes]
         points = np.vstack([scan.interval_midpoints() for scan in scans])
         if points.shape[0] == 0:
             continue
@@ -239,6 +258,8 @@ def _choose_center(model: WorkspaceModel) -> tuple[np.ndarray | None, str]:
             batch = cand[start:start + CENTER_BATCH]
             margin = np.min(np.abs(model._scaled_values(batch, surfaces)[1]) / scale, axis=1)
             ok = (margin > CENTER_MARGIN) & model.contains(batch)
+            if bounds is not None:
+                ok &= in_box(batch, bounds)
             if np.any(ok):
                 return batch[int(np.argmax(ok))], ""
     lo, hi = (v * model.robot.frame_scale + model.robot.frame_center for v in closure_box(model.polys.cs))

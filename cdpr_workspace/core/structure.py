@@ -46,43 +46,46 @@ def minor_subsets_for(num_cables: int, dof: int) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True, inline="always")
+def wrench_rows(code, projection, bx, by, bz, vx, vy, vz, out, k):
+    """out[:, k] = the wrench [v; b x v] of a cable vector v at scaled platform point b, reduced to the rows
+    of the pattern (`PATTERN_CODE`; planar: z zero).  Linear in v: the structure matrix's columns, the unit
+    wrenches of the feasible kind and their rates alike."""
+    mx = by * vz - bz * vy
+    my = bz * vx - bx * vz
+    mz = bx * vy - by * vx
+    if code == 0:  # 2T
+        out[0, k] = vx
+        out[1, k] = vy
+    elif code == 1:  # 1R2T
+        out[0, k] = vx
+        out[1, k] = vy
+        out[2, k] = mz
+    elif code == 2:  # 3T
+        out[0, k] = vx
+        out[1, k] = vy
+        out[2, k] = vz
+    elif code == 4:  # 3R3T
+        out[0, k] = vx
+        out[1, k] = vy
+        out[2, k] = vz
+        out[3, k] = mx
+        out[4, k] = my
+        out[5, k] = mz
+    else:  # 2R3T: projected onto the complement of the platform-line twist (5 orthonormal rows)
+        for r in range(5):
+            out[r, k] = (projection[r, 0] * vx + projection[r, 1] * vy + projection[r, 2] * vz
+                         + projection[r, 3] * mx + projection[r, 4] * my + projection[r, 5] * mz)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def fill_structure(cs, bs, projection, code, u, out):
     """Fill `out` (n x m) with the scaled structure matrix at scaled position u."""
-    m = cs.shape[0]
-    for i in range(m):
-        if code == 0:  # 2T
-            out[0, i] = cs[i, 0] - u[0]
-            out[1, i] = cs[i, 1] - u[1]
-        elif code == 1:  # 1R2T
-            lx = cs[i, 0] - u[0]
-            ly = cs[i, 1] - u[1]
-            out[0, i] = lx
-            out[1, i] = ly
-            out[2, i] = bs[i, 0] * ly - bs[i, 1] * lx
+    for i in range(cs.shape[0]):
+        if code <= 1:  # planar
+            wrench_rows(code, projection, bs[i, 0], bs[i, 1], 0.0, cs[i, 0] - u[0], cs[i, 1] - u[1], 0.0, out, i)
         else:
-            lx = cs[i, 0] - u[0]
-            ly = cs[i, 1] - u[1]
-            lz = cs[i, 2] - u[2]
-            if code == 2:  # 3T
-                out[0, i] = lx
-                out[1, i] = ly
-                out[2, i] = lz
-            else:
-                mx = bs[i, 1] * lz - bs[i, 2] * ly
-                my = bs[i, 2] * lx - bs[i, 0] * lz
-                mz = bs[i, 0] * ly - bs[i, 1] * lx
-                if code == 4:  # 3R3T
-                    out[0, i] = lx
-                    out[1, i] = ly
-                    out[2, i] = lz
-                    out[3, i] = mx
-                    out[4, i] = my
-                    out[5, i] = mz
-                else:  # 2R3T: 5 rows, projected
-                    for k in range(5):
-                        out[k, i] = (projection[k, 0] * lx + projection[k, 1] * ly
-                                     + projection[k, 2] * lz + projection[k, 3] * mx
-                                     + projection[k, 4] * my + projection[k, 5] * mz)
+            wrench_rows(code, projection, bs[i, 0], bs[i, 1], bs[i, 2], cs[i, 0] - u[0], cs[i, 1] - u[1],
+                        cs[i, 2] - u[2], out, i)
 
 
 @njit(cache=True, nogil=True)
@@ -124,11 +127,10 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, fir
             for i in range(dof):
                 norm += mat[i, j] * mat[i, j]
             largest = max(largest, norm)
-        # `minors_via_basis` spelt out: the first basis inlined, the rare pivoted path a call
         if tables.ks.shape[0] == 0:
             minors_of(mat, subsets, work, out[p])
-        elif not _minors_from_basis(mat, tables, subsets, first, lu, rhs, out[p]):
-            _minors_pivoted(mat, tables, subsets, first, lu, rhs, work, out[p])
+        else:
+            minors_via_basis(mat, tables, subsets, first, lu, rhs, work, out[p])
     return math.sqrt(largest)
 
 
@@ -188,7 +190,10 @@ def structure_matrix_uncompiled(robot, rotation: np.ndarray, u: np.ndarray) -> n
     """
     cs, bs, projection = oriented_columns(robot, rotation, compiled=False)
     out = np.empty((robot.pattern.dof, robot.num_cables))
-    fill_structure.py_func(cs, bs, projection, PATTERN_CODE[robot.pattern], np.asarray(u, dtype=float), out)
+    b, v = np.zeros((robot.num_cables, 3)), np.zeros((robot.num_cables, 3))  # planar: z zero
+    b[:, :robot.dim], v[:, :robot.dim] = bs, cs - np.asarray(u, dtype=float)
+    for i in range(robot.num_cables):  # `fill_structure`'s loop, on `wrench_rows`'s Python source
+        wrench_rows.py_func(PATTERN_CODE[robot.pattern], projection, *b[i], *v[i], out, i)
     return out
 
 
@@ -355,7 +360,7 @@ def _minors_pivoted(mat, tables, subsets, first, lu, rhs, work, out):
     return -1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")  # inlined in `minors_at_points`; the pivoted path stays a call
 def minors_via_basis(mat, tables, subsets, first, lu, rhs, work, out):
     """All maximal minors of `mat` (n x m, m - n <= 2) from one solve with a basis of n columns.
 

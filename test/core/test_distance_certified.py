@@ -175,7 +175,6 @@ def test_random_points_never_overstate(name):
 
 #: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): outside r7, IPAnema 1,
 #: suspended8 and the turned spatial8, at points far out, where several minors vanish together.
-MISSED_INSIDE: dict[str, str] = {}
 MISSED_OUTSIDE = {"ipanema1": "1.6 m", "r7": "1.4 m", "spatial8": "1.1 m", "suspended8": "1.8 m"}
 
 
@@ -184,7 +183,7 @@ def _marked(missed):
             if n in missed else n for n in ROBOTS]
 
 
-@pytest.mark.parametrize("name", _marked(MISSED_INSIDE))
+@pytest.mark.parametrize("name", list(ROBOTS))
 def test_inside_gap_is_at_most_1_mm_at_p99(name):
     gaps_in, _ = _random_points(name)
     assert np.percentile(gaps_in, 99) <= 1e-3, np.percentile(gaps_in, 99)

@@ -1,11 +1,14 @@
 """The per-facet certificates of the capacity margin: certified segments and balls against the LP."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from feasible_references import lp_force_margin
 from test_feasible import CASES
 
 from cdpr_workspace.core.feasible.margin import (
+    _remainder,
     ball_margin,
     ball_radius,
     new_scratch,
@@ -72,8 +75,10 @@ def test_certified_balls_keep_the_sign(case):
 
 
 def test_unit_vector_remainder_bound():
-    """|u(s) - u(0) - s u'(0)| <= 3 s^2 / (2 (l - s)^2) for u(s) the unit vector from p + s e to q (the kernels'
-    second-order bound), on random and nearly worst-case geometry."""
+    """|u(s) - u(0) - s u'(0)| <= 3 s^2 / (2 (l - s)^2) for u(s) the unit vector from p + s e to q: the bound
+    the kernels use (`margin._remainder`, one cable of unit force and stretch), on random and nearly worst-case
+    geometry."""
+    one_cable = SimpleNamespace(f_max=np.ones(1), stretch=np.ones(1))
     rng = np.random.default_rng(3)
     worst = 0.0
     for _ in range(4000):
@@ -88,7 +93,7 @@ def test_unit_vector_remainder_bound():
         du = -(e - (e @ u0) * u0) / length
         w = v - s * e
         rem = np.linalg.norm(w / np.linalg.norm(w) - u0 - s * du)
-        bound = 1.5 * (s / (length - s)) ** 2
+        bound = _remainder.py_func(one_cable, s, np.array([length]))
         assert rem <= bound + 1e-12
         worst = max(worst, rem / max(bound, 1e-300))
     assert worst > 0.2  # the bound is not vacuous either

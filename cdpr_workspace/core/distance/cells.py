@@ -49,7 +49,6 @@ from .cones import (
     tangents,
 )
 from .scan import cast
-from .union import union_certain
 
 #: The bisection of a cone's certain radius stops at shells this thin (times the tolerance), or
 #: BRACKET times the cone's width there (its children start there and get nearer).
@@ -112,11 +111,11 @@ def _combination_sign(values, terms, rem, tau, s0, s1, wa, a, wb, b):
 
 
 @njit(cache=True, nogil=True)
-def _cell_signs(values, radii, terms, rem, tau, s0, s1, t1, signs):
+def _cell_signs(values, radii, terms, rem, tau, s0, s1, signs):
     """signs[s] = the sign surface s certainly has over the cell, 0 when it may vanish there."""
     for s in range(values.shape[0]):
         c0 = values[s]
-        if radii[s] >= t1:
+        if radii[s] >= s1:
             signs[s] = 1.0 if c0 > 0.0 else (-1.0 if c0 < 0.0 else 0.0)
         else:
             signs[s] = _combination_sign(values, terms, rem, tau, s0, s1, 1.0, s, 0.0, s)
@@ -138,12 +137,12 @@ def _kernel_term(subset_surface, subset_sign, omit, i):
 
 
 @njit(cache=True, nogil=True)
-def kernel_certain(values, terms, rem, tau, s0, s1, subset_surface, subset_sign):
+def kernel_certain(values, terms, rem, tau, s0, s1, subset_surface, subset_sign, angles):
     """Inside, for m = n + 2: whether one fixed kernel vector lam_a x^(a) + lam_b x^(b) (two Cramer
     vectors, `_kernel_term`) is certainly positive over the cell, which proves closure there even
     where Gale vectors coincide (ties, where every subset fails).  The pair (a, b) is the one
     whose shared minor is largest at the middle of the cell, lam the bisector of the Gale
-    vectors' angular range there."""
+    vectors' angular range there.  `angles`: scratch, one per subset."""
     m = subset_surface.shape[0]
     if m == 0 or subset_surface.shape[1] != m - 1:
         return False
@@ -156,7 +155,6 @@ def kernel_certain(values, terms, rem, tau, s0, s1, subset_surface, subset_sign)
             v = abs(_axis_value(values, terms, _kernel_term(subset_surface, subset_sign, a, b)[1], mid))
             if v > big:
                 big, pa, pb = v, a, b
-    angles = np.empty(m)
     for i in range(m):
         xa = 0.0
         xb = 0.0
@@ -193,14 +191,19 @@ def kernel_certain(values, terms, rem, tau, s0, s1, subset_surface, subset_sign)
 
 
 @njit(cache=True, nogil=True)
-def _cell_certain(caster, subsets, values, radii, terms, rem, tau, s0, t1, inside, signs, stats):
+def _cell_certain(caster, subsets, values, radii, terms, rem, tau, s0, t1, inside, signs, angles, stats):
     """Whether the closure status is certain over the cell of the current cone, s in [s0, t1]: by
-    the rows of the closure tables, or by the (n + 1)-cable subsets (`union`)."""
+    the rows of the closure tables, or by the (n + 1)-cable subsets (`union`).
+
+    The closure set is the union of the subsets' ones, and a subset is in closure when its one
+    row, its Cramer values, has one strict sign: the row test with inside and outside exchanged
+    (one subset certainly in closure settles inside; every subset certainly out settles outside).
+    """
     stats[4] += 1
-    _cell_signs(values, radii, terms, rem, tau, s0, t1, t1, signs)
+    _cell_signs(values, radii, terms, rem, tau, s0, t1, signs)
     return (status_certain(signs, caster.surface_index, caster.side_sign, inside)
-            or union_certain(signs, subsets[0], subsets[1], inside)
-            or (inside and kernel_certain(values, terms, rem, tau, s0, t1, subsets[0], subsets[1])))
+            or (subsets[0].shape[0] > 0 and status_certain(signs, subsets[0], subsets[1], not inside))
+            or (inside and kernel_certain(values, terms, rem, tau, s0, t1, subsets[0], subsets[1], angles)))
 
 
 @njit(cache=True, nogil=True)
@@ -251,6 +254,7 @@ def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_d
     terms = np.zeros((nsurf, 3, 3))
     rem = np.zeros((nsurf, 2))
     signs = np.empty(nsurf)
+    angles = np.empty(subsets[0].shape[0])
     stack = np.empty((STACK_SIZE, 4, 3))
     n = first_cover(dim, stack)
     stack[:n, 3, 1] = start  # the radius each cone is certified to already
@@ -275,7 +279,8 @@ def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_d
         while t < best_t - tol and budget > 0:
             t1 = min(t + h, best_t - tol)
             budget -= 1
-            if _cell_certain(caster, subsets, values, radii, terms, rem, tau, t * shrink, t1, inside, signs, stats):
+            if _cell_certain(caster, subsets, values, radii, terms, rem, tau, t * shrink, t1, inside, signs, angles,
+                             stats):
                 t = t1
                 h *= 2.0
                 continue
@@ -284,7 +289,7 @@ def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_d
                 mid = 0.5 * (t + t1)
                 budget -= 1
                 if _cell_certain(caster, subsets, values, radii, terms, rem, tau, t * shrink, mid, inside, signs,
-                                 stats):
+                                 angles, stats):
                     t = mid
                 else:
                     t1 = mid

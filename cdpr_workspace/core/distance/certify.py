@@ -59,8 +59,7 @@ GAP_TARGET = 0.5e-3
 #: Cones of single surfaces, or cells of the status (`cells`, inside on a redundant robot, or
 #: outside), evaluated at most per query (a bound on the cost; the bound stays safe when it stops).
 CONE_BUDGET = 48
-CELL_BUDGET_INSIDE = 3000
-CELL_BUDGET_OUTSIDE = 3000
+CELL_BUDGET = 3000
 #: The published bound is lowered by this (relative) for the rounding of the shifted coefficients.
 ROUNDING_MARGIN = 1e-9
 #: Golden-section steps over the combinations of two terms of a row side (`pair_radius`).
@@ -437,8 +436,8 @@ def certify(caster, proj, subsets, weights, quadratic_vars, values, best, best_d
     redundant = index.shape[1] > 2
     decomposable = subsets[0].shape[0] > 0
     per_surface = inside and not (redundant and decomposable)
-    use_cells = decomposable and (inside or redundant or best_dir.shape[0] == 2) and not per_surface
-    budget = CONE_BUDGET if per_surface else (CELL_BUDGET_INSIDE if inside else CELL_BUDGET_OUTSIDE)
+    use_cells = decomposable and (redundant or (not inside and best_dir.shape[0] == 2))
+    budget = CONE_BUDGET if per_surface else CELL_BUDGET
     cells = 0.0
     while True:
         r = status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting)

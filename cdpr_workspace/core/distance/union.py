@@ -27,7 +27,6 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from numba import njit
 
 
 def subset_tables(surfaces, minor_index: np.ndarray, side_sign: np.ndarray, num_cables: int,
@@ -53,30 +52,3 @@ def subset_tables(surfaces, minor_index: np.ndarray, side_sign: np.ndarray, num_
         surf.append([of_minor[q] for q in rows])
         sign.append([(-1.0) ** i * factor[q] for i, q in enumerate(rows)])
     return np.array(surf, dtype=np.int64), np.array(sign)
-
-
-@njit(cache=True, nogil=True)
-def union_certain(signs, subset_surface, subset_sign, inside):
-    """Whether surface signs (+-1, or 0 for unknown) settle the status through the subsets:
-    inside, one subset's Cramer values share one certain sign; outside, every subset has a
-    certain value of each sign.  False without subsets."""
-    nsub, k = subset_surface.shape
-    if nsub == 0:
-        return False
-    for j in range(nsub):
-        pos = False
-        neg = False
-        for i in range(k):
-            v = subset_sign[j, i] * signs[subset_surface[j, i]]
-            if v > 0.0:
-                pos = True
-            elif v < 0.0:
-                neg = True
-            elif inside:
-                pos = neg = True  # unknown: this subset cannot settle it
-                break
-        if inside and pos != neg:
-            return True
-        if not inside and not (pos and neg):
-            return False
-    return not inside

@@ -21,11 +21,13 @@ import math
 import numpy as np
 from numba import njit
 
+from ..boxes import box_margin
 from ..distance import DistanceResult
 from ..model import check_position
 from ..ordering import insert_sorted
-from .margin import ball_margin, ball_radius, box_margin, capacity_margin, new_scratch
-from .rays import ROOT_TOL, illinois_point, illinois_update
+from .illinois import illinois_point, illinois_update
+from .margin import MIN_CABLE, ball_margin, ball_radius, capacity_margin, new_scratch
+from .rays import ROOT_TOL
 
 #: Normal refinements of the boundary point.
 REFINEMENTS = 8
@@ -49,7 +51,7 @@ GROWTH = 1.6
 @njit(cache=True, nogil=True)
 def _level(t, p, scale, scratch):
     """min(capacity margin / scale, signed distance to the `bounds` faces): > 0 exactly where feasible (m)."""
-    return min(capacity_margin(t, p, scratch) / scale, box_margin(t, p))
+    return min(capacity_margin(t, p, scratch) / scale, box_margin(t.lower, t.upper, p))
 
 
 @njit(cache=True, nogil=True)
@@ -90,7 +92,7 @@ def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
         return np.inf
     side = 0
     while hi - lo > ROOT_TOL:
-        x = illinois_point(lo, v_lo, hi, v_hi)
+        x = illinois_point(lo, v_lo, hi, v_hi, ROOT_TOL)
         for j in range(p.shape[0]):
             probe[j] = p[j] + x * e[j]
         v = _level(t, probe, scale, scratch)
@@ -188,11 +190,10 @@ def distance_kernel(t, position, seeds, reach, out):
     grad = np.empty(d)
     e = np.empty(d)
     margin = ball_margin(t, position, scratch)
-    lengths = scratch[1].copy()
     rate = 0.0
-    for i in range(t.exits.shape[0]):
-        rate += t.f_max[i] * t.stretch[i] / max(lengths[i], 1e-9)
-    box = box_margin(t, position)
+    for i in range(t.exits.shape[0]):  # scratch[1]: the cable lengths at the position
+        rate += t.f_max[i] * t.stretch[i] / max(scratch[1][i], MIN_CABLE)
+    box = box_margin(t.lower, t.upper, position)
     value = min(margin / rate, box)
     inside = value > 0.0
     certified = ball_radius(t, scratch, margin) if (margin > 0.0) == inside else 0.0

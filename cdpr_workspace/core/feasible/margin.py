@@ -31,7 +31,10 @@ import math
 import numpy as np
 from numba import njit
 
+from ..boxes import box_margin
 from ..linalg import swap_rows
+from ..structure import wrench_rows
+from .illinois import illinois_update
 
 #: A cable subset whose elimination meets a pivot below this spans no facet (columns are unit wrenches).
 PIVOT_TOL = 1e-10
@@ -46,38 +49,9 @@ MAX_ITERATIONS_LENGTH = 12
 
 @njit(cache=True, nogil=True, inline="always")
 def place_column(t, i, ux, uy, uz, out, k):
-    """out[:, k] = the scaled wrench [u; (R b_i / rho) x u] of cable i for the vector u, reduced to the pattern's rows.
-
-    Linear in u: it places unit directions (the columns) and their derivatives (the rates) alike.
-    """
-    bx = t.rb[i, 0] / t.rho
-    by = t.rb[i, 1] / t.rho
-    bz = t.rb[i, 2] / t.rho
-    mx = by * uz - bz * uy
-    my = bz * ux - bx * uz
-    mz = bx * uy - by * ux
-    if t.code == 0:  # 2T
-        out[0, k] = ux
-        out[1, k] = uy
-    elif t.code == 1:  # 1R2T
-        out[0, k] = ux
-        out[1, k] = uy
-        out[2, k] = mz
-    elif t.code == 2:  # 3T
-        out[0, k] = ux
-        out[1, k] = uy
-        out[2, k] = uz
-    elif t.code == 4:  # 3R3T
-        out[0, k] = ux
-        out[1, k] = uy
-        out[2, k] = uz
-        out[3, k] = mx
-        out[4, k] = my
-        out[5, k] = mz
-    else:  # 2R3T: projected onto the complement of the platform-line twist (orthonormal rows)
-        for r in range(5):
-            pr = t.projection[r]
-            out[r, k] = pr[0] * ux + pr[1] * uy + pr[2] * uz + pr[3] * mx + pr[4] * my + pr[5] * mz
+    """out[:, k] = the scaled wrench [u; (R b_i / rho) x u] of cable i for the vector u, reduced to the pattern's rows
+    (`structure.wrench_rows`): unit directions (the columns) and their derivatives (the rates) alike."""
+    wrench_rows(t.code, t.projection, t.rb[i, 0] / t.rho, t.rb[i, 1] / t.rho, t.rb[i, 2] / t.rho, ux, uy, uz, out, k)
 
 
 @njit(cache=True, nogil=True)
@@ -400,21 +374,12 @@ def ball_margin(t, p, scratch):
 
 
 @njit(cache=True, nogil=True)
-def box_margin(t, p):
-    """Signed distance (m) from p to the faces of the `bounds` box: > 0 inside (inf without a box)."""
-    best = np.inf
-    for j in range(p.shape[0]):
-        best = min(best, p[j] - t.lower[j], t.upper[j] - p[j])
-    return best
-
-
-@njit(cache=True, nogil=True)
 def margins_at(t, points, margins, inside):
     """Capacity margin of each position (rows of points, m) and feasibility including `bounds`."""
     scratch = new_scratch(t)
     for k in range(points.shape[0]):
         margins[k] = capacity_margin(t, points[k], scratch)
-        inside[k] = margins[k] > 0.0 and box_margin(t, points[k]) > 0.0
+        inside[k] = margins[k] > 0.0 and box_margin(t.lower, t.upper, points[k]) > 0.0
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -463,16 +428,7 @@ def certified_length(t, pairs, count, lengths):
         if not (lo < x < hi):
             x = 0.5 * (lo + hi)
         v = _lowest(t, pairs, count, x, lengths)
-        if v > 0.0:
-            lo, v_lo = x, v
-            if side == 1:
-                v_hi *= 0.5
-            side = 1
-        else:
-            hi, v_hi = x, v
-            if side == -1:
-                v_lo *= 0.5
-            side = -1
+        lo, v_lo, hi, v_hi, side = illinois_update(x, v, v > 0.0, lo, v_lo, hi, v_hi, side)
         if hi - lo <= LENGTH_TOL * hi:
             break
     return lo

@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..boxes import box_exit
+from .illinois import illinois_point, illinois_update
 from .margin import ball_margin, ball_radius, capacity_margin, new_scratch, ray_length, ray_margin
 
 #: Roots are solved, and thin regions resolved, to this length (m).
@@ -34,41 +36,6 @@ OVERSHOOT = 1.1
 LEAP = 1.8
 #: Evaluations one ray may spend before it reports what it has (the front, a lower bound).
 MAX_EVALUATIONS = 400
-
-
-@njit(cache=True, nogil=True)
-def box_exit(t, origin, e):
-    """Distance along unit e from origin to the `bounds` box's faces (inf without a box)."""
-    best = np.inf
-    for j in range(origin.shape[0]):
-        if e[j] > 0.0:
-            best = min(best, (t.upper[j] - origin[j]) / e[j])
-        elif e[j] < 0.0:
-            best = min(best, (t.lower[j] - origin[j]) / e[j])
-    return best
-
-
-@njit(cache=True, nogil=True)
-def illinois_point(lo, v_lo, hi, v_hi):
-    """Next point of the Illinois (modified regula falsi) method in the bracket (lo, hi); the midpoint when the
-    secant leaves the bracket or the bracket is down to a few ROOT_TOL."""
-    x = hi - v_hi * (hi - lo) / (v_hi - v_lo)
-    if not (lo < x < hi) or hi - lo < 4.0 * ROOT_TOL:
-        x = 0.5 * (lo + hi)
-    return x
-
-
-@njit(cache=True, nogil=True)
-def illinois_update(x, v, keeps_low, lo, v_lo, hi, v_hi, side):
-    """The bracket after evaluating v at x (`keeps_low`: x is on the low end's side); an end kept twice in a row
-    has the other end's value halved (Illinois), so the secant cannot stall. Returns (lo, v_lo, hi, v_hi, side)."""
-    if keeps_low:
-        if side == 1:
-            v_hi *= 0.5
-        return x, v, hi, v_hi, 1
-    if side == -1:
-        v_lo *= 0.5
-    return lo, v_lo, x, v, -1
 
 
 @njit(cache=True, nogil=True)
@@ -170,7 +137,7 @@ def first_exit(t, origin, e, start, limit, hint, resolution, scratch, point, cou
             continue
         side = 0
         while hi - lo > ROOT_TOL:
-            x = illinois_point(lo, m_lo, hi, m_hi)
+            x = illinois_point(lo, m_lo, hi, m_hi, ROOT_TOL)
             m_x = capacity_margin(t, _at(origin, e, x, point), scratch)
             spent += 1
             lo, m_lo, hi, m_hi, side = illinois_update(x, m_x, m_x > 0.0, lo, m_lo, hi, m_hi, side)
@@ -193,7 +160,7 @@ def hull_radii(t, center, directions, neighbours, cap, resolution, radii, counts
     for k in range(directions.shape[0]):
         for j in range(d):
             e[j] = directions[k, j]
-        limit = min(cap, box_exit(t, center, e))
+        limit = min(cap, box_exit(t.lower, t.upper, center, e))
         if start >= limit:
             radii[k] = limit
             continue
