@@ -60,17 +60,14 @@ def wrench_rows(code, projection, bx, by, bz, vx, vy, vz, out, k):
         out[0, k] = vx
         out[1, k] = vy
         out[2, k] = mz
-    elif code == 2:  # 3T
+    elif code == 2 or code == 4:  # 3T, and 3R3T with its moments
         out[0, k] = vx
         out[1, k] = vy
         out[2, k] = vz
-    elif code == 4:  # 3R3T
-        out[0, k] = vx
-        out[1, k] = vy
-        out[2, k] = vz
-        out[3, k] = mx
-        out[4, k] = my
-        out[5, k] = mz
+        if code == 4:
+            out[3, k] = mx
+            out[4, k] = my
+            out[5, k] = mz
     else:  # 2R3T: projected onto the complement of the platform-line twist (5 orthonormal rows)
         for r in range(5):
             out[r, k] = (projection[r, 0] * vx + projection[r, 1] * vy + projection[r, 2] * vz
