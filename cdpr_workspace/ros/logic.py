@@ -181,6 +181,7 @@ class WorkspaceLogic:
                 kind = check_kind(changes.get("workspace", self.p["workspace"]))
                 model = build_workspace_model(kind, robot, self.tracker.model.rotation, center=center,
                                               subdivisions=level)
+                model.hull.volume  # measured now, not at the diagnostics' first use in the control loop
                 if "center" in changes and center is not None and not model.hull.center_inside:
                     raise CdprError(f"center {list(center)} refused: {model.hull.message}")
                 self._pending = (robot, model, center, level, kind)

@@ -12,6 +12,7 @@ robot and rotation pickled (under 1 kB) and returns the model pickled (about 130
 from __future__ import annotations
 
 import multiprocessing
+import os
 import time
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 
@@ -26,13 +27,26 @@ WORKERS = ("thread", "process")
 
 
 def build_timed(args: dict) -> tuple[WorkspaceModel, float]:
-    """build_workspace_model(**args) and the seconds it took (run in the worker)."""
+    """build_workspace_model(**args), its volume measured, and the seconds it took (run in the worker)."""
     start = time.perf_counter()
     model = build_workspace_model(**args)
+    # the converged volume (the diagnostics report it) is refined here, not later on the answering thread,
+    # where its first use would hold up the control loop for about 10 ms
+    model.hull.volume
     return model, time.perf_counter() - start
 
 
+def background_policy() -> None:
+    """Schedule every thread of this process SCHED_OTHER: a worker spawned by a node under SCHED_FIFO inherits
+    FIFO, and would then hold a CPU for a whole build at the answering thread's priority (FIFO threads of one
+    priority take no turns)."""
+    for tid in (int(t) for t in os.listdir("/proc/self/task")):
+        if os.sched_getscheduler(tid) != os.SCHED_OTHER:
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+
+
 def _warm_worker() -> None:
+    background_policy()
     warm_up()  # the worker process loads the compiled kernels once, before its first build
 
 

@@ -1,6 +1,7 @@
 """A recompute in the background never holds back an answer: counted, not timed."""
 
 import math
+import os
 import time
 
 import numpy as np
@@ -46,8 +47,12 @@ def test_old_model_answers_until_the_swap_and_the_swapped_model_is_the_inline_on
         tracker.swap(model)
         after = tracker.answer(pose, recompute=False)
         assert not after.model_behind and after.generation == 2
+        # the worker measured the converged volume (the node's diagnostics report it): the answering thread
+        # never pays for that refinement (about 10 ms, five control periods at 500 Hz)
+        assert "_measured" in vars(model.hull)
         inline = build_workspace_model("closure", robot, pose.rotation, subdivisions=5)  # as the tracker builds
         assert np.array_equal(model.hull.radii, inline.hull.radii)
+        assert model.hull.volume == inline.hull.volume
         assert after.result.distance == signed_distance_of(inline, p).distance
         assert after.result.inside == closure_reference(structure_matrix_metres(robot, pose.rotation, p), 6)
         # a build for settings no longer in force is dropped
@@ -58,6 +63,30 @@ def test_old_model_answers_until_the_swap_and_the_swapped_model_is_the_inline_on
             assert worker.take() is None
             time.sleep(0.001)
         assert not worker.busy
+    finally:
+        worker.close()
+
+
+@pytest.mark.parametrize("parent", ["fifo", "other"])
+def test_the_worker_process_runs_below_the_answering_process(parent):
+    """A node under SCHED_FIFO spawns its worker with that policy; the worker drops to SCHED_OTHER, so a build
+    never holds a CPU at the answering thread's priority."""
+    tracker = WorkspaceTracker(load_robot(CONFIG / "planar4.yaml"))
+    tracker.recompute(np.eye(3))
+    if parent == "fifo":
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))  # this thread only, while it spawns
+        except PermissionError:
+            pytest.skip("SCHED_FIFO not permitted here")
+    try:
+        worker = BackgroundRecompute(tracker, "process")
+    finally:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    try:
+        (pid,) = worker._pool._processes
+        for tid in os.listdir(f"/proc/{pid}/task"):
+            fields = open(f"/proc/{pid}/task/{tid}/stat").read().rsplit(")", 1)[1].split()
+            assert int(fields[38]) == os.SCHED_OTHER  # stat field 41: the scheduling policy
     finally:
         worker.close()
 
