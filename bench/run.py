@@ -213,6 +213,14 @@ def node_cases(seconds: float) -> dict:
                                                                                        realtime=20)),
              ("_feasible", dict(node_params=feasible)), ("_feasible_recompute", dict(orientation_step_s=0.1,
                                                                                      node_params=feasible)))
+    # `_events_rt`: the configuration the README gives for control, EventsExecutor (half the CPU per message)
+    # under SCHED_FIFO
+    events_rt = dict(executor="events", realtime=20)
+    cases += (("_on_pose_events_rt", dict(publish_mode="on_pose", **events_rt)),
+              ("_loaded_events_rt", dict(busy_core=True, **events_rt)),
+              ("_recompute_events_rt", dict(orientation_step_s=0.1, **events_rt)),
+              ("_feasible_events_rt", dict(node_params=feasible, **events_rt)),
+              ("_feasible_recompute_events_rt", dict(orientation_step_s=0.1, node_params=feasible, **events_rt)))
     for key, kwargs in cases:
         kwargs = {"publish_mode": "timer", **kwargs}
         fig = flood(seconds=seconds, rate_hz=1000.0, control_rate_hz=500.0, **kwargs)
