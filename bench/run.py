@@ -255,6 +255,7 @@ def machine() -> dict:
 def feasible_cases(quick: bool) -> dict:
     """The wrench-feasible workspace (issue 13): membership, hull, distance, recompute; spatial8 (8 cables)."""
     from cdpr_workspace.core.feasible.distance import feasible_distance
+    from cdpr_workspace.core.feasible.lines import feasible_full_volume
     from cdpr_workspace.core.feasible.margin import margins_at
     from cdpr_workspace.core.feasible.model import build_feasible_model
     from cdpr_workspace.core.rotation import rpy_to_matrix
@@ -285,6 +286,10 @@ def feasible_cases(quick: bool) -> dict:
     rots = [rpy_to_matrix(0.0, 0.0, 0.001 * k) for k in range(20)]
     it = iter(range(10 ** 9))
     res["wfw_recompute_ms"] = med(timed(lambda: build_feasible_model(robot, rots[next(it) % 20]), rep)) * 1e3
+    full = feasible_full_volume(model)  # the whole WFW along the default lines (4181)
+    res["wfw_volume_full_ms_m8"] = med(timed(lambda: feasible_full_volume(model), 1 if quick else 3, warm=0)) * 1e3
+    res["wfw_volume_full_m8"] = full.volume
+    res["wfw_volume_full_error_m8"] = full.error
     wirex = load_robot(CONFIG / "ipanema1_wirex8.yaml")
     res["wfw_volume_ipanema1_wirex8_k3"] = build_feasible_model(wirex, center=(0.0, 0.0, 1.0),
                                                                 subdivisions=3).hull.volume

@@ -105,3 +105,40 @@ def lp_feasible(robot, rotation, positions, chunk: int = 500) -> np.ndarray:
     if robot.bounds is not None:
         inside &= np.all((positions > robot.bounds[0]) & (positions < robot.bounds[1]), axis=1)
     return inside
+
+
+def validated_feasible_contains(model, rng, lo, hi, count: int = 200):
+    """The model's `contains`, after it agrees with the LP on random points of the box [lo, hi] and on some
+    it calls feasible (a disagreement only within 1e-6 m of the boundary, at most two)."""
+    pts = rng.uniform(lo, hi, size=(count, model.dim))
+    many = rng.uniform(lo, hi, size=(50 * count, model.dim))
+    pts = np.vstack([pts, many[model.contains(many)][: count // 2]])
+    ours = model.contains(pts)
+    ref = lp_feasible(model.robot, model.rotation, pts, chunk=100)
+    assert ref.any(), "no validation point is feasible: the box or the robot is wrong"
+    wrong = np.flatnonzero(ours != ref)
+    for k in wrong:
+        near = pts[k] + 1e-6 * np.vstack([np.eye(model.dim), -np.eye(model.dim)])
+        assert np.any(lp_feasible(model.robot, model.rotation, near) != ref[k]), f"{pts[k]} misclassified"
+    assert len(wrong) <= 2
+    return model.contains
+
+
+def monte_carlo_feasible_volume(model, lo, hi, samples: int = 1 << 19, replicates: int = 8, seed: int = 0):
+    """(measure, standard error) of the wrench-feasible set inside the box [lo, hi] (which must hold it):
+    randomised quasi-Monte Carlo (independently scrambled Sobol sets; their spread gives the error) with the
+    LP-validated membership test, over the box shrunk to the feasible points of a coarse pass (with a margin
+    of a tenth of the box)."""
+    from scipy.stats import qmc
+
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    contains = validated_feasible_contains(model, np.random.default_rng(seed), lo, hi)
+    coarse = qmc.Sobol(model.dim, scramble=True, seed=seed + 1).random(1 << 14) * (hi - lo) + lo
+    inside = coarse[contains(coarse)]
+    if inside.shape[0] > 100:
+        pad = 0.1 * (hi - lo)
+        lo, hi = np.maximum(lo, inside.min(axis=0) - pad), np.minimum(hi, inside.max(axis=0) + pad)
+    box = float(np.prod(hi - lo))
+    fracs = [contains(qmc.Sobol(model.dim, scramble=True, seed=seed + 10 + r).random(samples // replicates)
+                      * (hi - lo) + lo).mean() for r in range(replicates)]
+    return float(np.mean(fracs)) * box, float(np.std(fracs, ddof=1)) * box / np.sqrt(replicates)

@@ -278,11 +278,6 @@ class LineScan:
         """Measure of the closure set (scaled units)."""
         return float(self.result[:, 0].sum() * self.cell)
 
-    def half_measures(self) -> tuple[float, float]:
-        """The same rule on the even-numbered and on the odd-numbered lines alone."""
-        length = self.result[:, 0]
-        return float(length[0::2].mean()), float(length[1::2].mean())
-
     def centroid(self) -> np.ndarray | None:
         """Centroid of the closure set, None when no line meets it."""
         length = self.result[:, 0]
@@ -366,7 +361,7 @@ def seen_volume(surfaces, basis, box: tuple[np.ndarray, np.ndarray], u0: np.ndar
     seen_lines_kernel(line_tables(surfaces, basis, axis), sight, origins, axis, float(hi[axis] - lo[axis]), out)
     cell_area = float(np.prod(np.delete(hi - lo, axis)))
     length = out[:, 0]
-    error = 0.5 * abs(float(length[0::2].mean()) - float(length[1::2].mean())) * cell_area
+    error = lattice_error(length, cell_area)
     return SeenVolume(float(length.mean()) * cell_area, error, bool(np.all(out[:, 1] > 0.0)), origins.shape[0])
 
 
@@ -394,15 +389,25 @@ def full_volume(model, lines: int | None = None, box: tuple[np.ndarray, np.ndarr
     s = model.robot.frame_scale ** dim
     volume = scan.measure() * s
     area = float(np.prod(np.delete(scan.hi - scan.lo, scan.axis))) * s
-    even, odd = scan.half_measures()
-    error = 0.5 * abs(even - odd) * area
-    converged = error <= FULL_TOLERANCE * volume or volume == 0.0
+    error = lattice_error(scan.result[:, 0], area)
+    converged, note = convergence(volume, error)
     count = scan.result.shape[0]
-    message = f"whole workspace from exact closure intervals on {count} lines"
-    if not converged:
-        message += (f"; NOT converged: the even and odd lines differ by {2 * error:.3g}, an estimated error of "
-                    f"{100 * error / volume:.2g} %")
-    return FullVolume(volume, error, converged, count, message)
+    return FullVolume(volume, error, converged, count, f"whole workspace from exact closure intervals on {count} lines"
+                      + note)
+
+
+def lattice_error(length: np.ndarray, area: float) -> float:
+    """The error estimate of a lattice of lines: half the gap between the measures of the even- and of the
+    odd-numbered lines alone (`length`: what each line measured; `area`: the cross-section they cover)."""
+    return 0.5 * abs(float(length[0::2].mean()) - float(length[1::2].mean())) * area
+
+
+def convergence(volume: float, error: float) -> tuple[bool, str]:
+    """(error within FULL_TOLERANCE of the volume, the note to add to the message when it is not)."""
+    if error <= FULL_TOLERANCE * volume or volume == 0.0:
+        return True, ""
+    return False, (f"; NOT converged: the even and odd lines differ by {2 * error:.3g}, an estimated error of "
+                   f"{100 * error / volume:.2g} %")
 
 
 def star_fraction(volume: float, full: FullVolume) -> float:

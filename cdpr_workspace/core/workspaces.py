@@ -64,11 +64,13 @@ def signed_distance_of(model, position, stats=None):
     return signed_distance(model, position, stats)
 
 
-def full_volume_of(model, lines: int | None = None) -> FullVolume | None:
-    """The whole workspace's measure (`volume_full`) of a closure model, clipped to its bounds when it has
-    them; None for the feasible kind (not measured)."""
+def full_volume_of(model, lines: int | None = None) -> FullVolume:
+    """The whole workspace's measure (`volume_full`) of either kind of model, clipped to the bounds when the
+    robot has them (`volume_full`, `clipped`, `feasible.lines`)."""
     if getattr(model, "kind", "closure") == "feasible":
-        return None
+        from .feasible.lines import feasible_full_volume
+
+        return feasible_full_volume(model, lines)
     if isinstance(model, ClippedModel):
         return clipped_full_volume(model, lines)
     return full_volume(model, lines)

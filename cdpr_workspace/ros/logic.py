@@ -353,13 +353,9 @@ class WorkspaceLogic:
         response.success = True
         response.workspace = KINDS[kind]
         full = full_volume_of(model)
-        if full is not None:
-            response.message = hull.message if full.converged else f"{hull.message}; {full.message}"
-            response.volume_full = float(full.volume)
-            response.star_fraction = star_fraction(hull.volume, full)
-        else:  # not measured for this kind: NaN, and the message says so
-            response.message = f"{hull.message}; volume_full is measured for the closure kind only"
-            response.volume_full = response.star_fraction = math.nan
+        response.message = hull.message if full.converged else f"{hull.message}; {full.message}"
+        response.volume_full = float(full.volume)
+        response.star_fraction = star_fraction(hull.volume, full)
         response.volume = float(hull.volume)
         response.volume_polyhedron = float(hull.volume_polyhedron)
         response.surface = float(hull.surface)

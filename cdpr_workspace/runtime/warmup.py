@@ -8,6 +8,7 @@ import numpy as np
 
 from ..core.distance import signed_distance
 from ..core.feasible.distance import feasible_distance
+from ..core.feasible.lines import feasible_full_volume
 from ..core.feasible.model import build_feasible_model
 from ..core.hull_volume import star_volume
 from ..core.model import build_model
@@ -70,6 +71,7 @@ def warm_up() -> float:
             feasible_distance(model, model.hull.center)
             feasible_distance(model, model.hull.center + 5.0)
             model.contains(np.atleast_2d(model.hull.center))
+            feasible_full_volume(model, 16)  # the volume service's volume_full
     return time.perf_counter() - start
 
 

@@ -182,15 +182,10 @@ def _volume(robot, rotation, args, kind: str) -> dict:
     if not hull.volume_converged:
         notes.append("volume: " + hull.volume_note)
     full = full_volume_of(model, args.lines)
-    if full is not None:
-        whole = {"volume_full": full.volume, "volume_full_error": full.error,
-                 "star_fraction": star_fraction(hull.volume, full), "volume_full_message": full.message}
-        if not full.converged:
-            notes.append("volume_full: " + full.message)
-    else:
-        whole = {"volume_full": None, "volume_full_error": None, "star_fraction": None,
-                 "volume_full_message": "the whole-workspace volume is measured for the closure kind only"}
-        notes.append("volume_full: " + whole["volume_full_message"])
+    whole = {"volume_full": full.volume, "volume_full_error": full.error,
+             "star_fraction": star_fraction(hull.volume, full), "volume_full_message": full.message}
+    if not full.converged:
+        notes.append("volume_full: " + full.message)
     return {
         "robot": robot.name, "workspace": kind, "motion_pattern": robot.pattern.value,
         "motion_pattern_inferred": robot.pattern_inferred,

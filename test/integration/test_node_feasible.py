@@ -83,4 +83,7 @@ def test_volume_service_takes_the_kind(harness):
     feasible = _volume(harness, GetWorkspaceVolume.Request.WORKSPACE_FEASIBLE)
     assert feasible.success and feasible.workspace == GetWorkspaceVolume.Request.WORKSPACE_FEASIBLE
     assert feasible.volume != pytest.approx(closure.volume) and feasible.volume > 1.0
+    # the whole wrench-feasible set of spatial8 (20.3975 m^3 by Monte Carlo, test_feasible_volume_full)
+    assert feasible.volume_full == pytest.approx(20.3975, rel=0.005)
+    assert feasible.star_fraction == pytest.approx(feasible.volume / feasible.volume_full, rel=1e-12)
     assert not _volume(harness, 7).success

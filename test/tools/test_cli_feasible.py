@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 from feasible_references import lp_feasible
 
 from cdpr_workspace.core.robot import load_robot
@@ -31,6 +32,11 @@ def test_volume_and_distance_name_the_kind(capsys):
     out = _json(capsys, "volume", "--robot", str(CONFIG / "ipanema1_wirex8.yaml"), "--workspace", "feasible",
                 "--center", "0", "0", "1", "--subdivisions", "2")
     assert out["workspace"] == "feasible" and out["center_inside"] and out["volume"] > 5.7314
+    # the whole workspace too: 9.7773 m^3 by Monte Carlo with the LP-checked test (8 x 2^16 Sobol points, standard
+    # error 0.0014 m^3; `feasible_references.monte_carlo_feasible_volume` over the box of the a_i - R b_i)
+    assert out["volume_full"] == pytest.approx(9.7773, rel=0.005) and out["volume_full_error"] < 0.01
+    assert out["star_fraction"] == out["volume"] / out["volume_full"]
+    assert "certified feasible intervals" in out["volume_full_message"]
     closure = _json(capsys, "volume", "--robot", str(CONFIG / "ipanema1_wirex8.yaml"), "--subdivisions", "2")
     assert closure["workspace"] == "closure"
     out = _json(capsys, "distance", "--robot", str(CONFIG / "spatial8.yaml"), "--workspace", "feasible",

@@ -452,6 +452,39 @@ def ray_length(t, scratch, sign):
 
 
 @njit(cache=True, nogil=True)
+def negative_ray_length(t, scratch, sign):
+    """A length r with the margin negative on [p, p + r sign e], from the facet rates `ray_margin` left at p
+    along e (0 unless some facet's slack there is negative).
+
+    The mirrored bound keeps a negative slack negative: slack(r) <= slack + r (spread +- drift) + the
+    remainder, and for r <= q l_min each r / (l_i - r) <= r / ((1 - q) l_i), so the remainder is at most
+    K_q r^2 with K_q = sum 1.5 f_max stretch / ((1 - q) l_i)^2.  The quadratic is solved in closed form for
+    q = 1/2, 1/4, 1/10 and every facet side with a negative slack; the longest valid r is kept.
+    """
+    _, lengths, _, _, facets, _ = scratch
+    shortest = np.inf
+    k = 0.0
+    for i in range(lengths.shape[0]):
+        length = max(lengths[i], MIN_CABLE)
+        shortest = min(shortest, length)
+        k += 1.5 * t.f_max[i] * t.stretch[i] / (length * length)
+    best = 0.0
+    for s in range(facets.shape[0]):
+        if facets[s, 0] == np.inf:
+            continue
+        for side in range(2):
+            if facets[s, side] < 0.0:
+                depth = -facets[s, side]
+                rate = facets[s, 2] + (sign if side == 0 else -sign) * facets[s, 3]
+                for q in (0.5, 0.25, 0.1):
+                    kq = k / ((1.0 - q) * (1.0 - q))
+                    den = rate + math.sqrt(rate * rate + 4.0 * kq * depth)
+                    r = q * shortest if den <= 0.0 else min(2.0 * depth / den, q * shortest)
+                    best = max(best, r)
+    return best
+
+
+@njit(cache=True, nogil=True)
 def ball_radius(t, scratch, margin):
     """Radius of a ball around p where the margin keeps the sign of `margin`, from the facet Jacobians
     `ball_margin` left at p.
