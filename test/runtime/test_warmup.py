@@ -44,6 +44,19 @@ def test_serving_after_warm_up_compiles_nothing():
     assert _signature_counts() == before
 
 
+def test_the_volume_service_compiles_nothing_after_warm_up():
+    """`get_workspace_volume` measures volume_full of either kind: the warm-up covers its line kernels."""
+    from cdpr_workspace.core.workspaces import build_workspace_model, full_volume_of
+
+    warm_up()
+    before = _signature_counts()
+    for name in ("spatial8.yaml", "planar4.yaml", "suspended8.yaml"):
+        robot = load_robot(CONFIG / name)
+        for kind in ("closure", "feasible"):
+            full_volume_of(build_workspace_model(kind, robot, subdivisions=1), 16)
+    assert _signature_counts() == before
+
+
 def _build_in_a_fresh_process(args):
     """In a spawned worker: warm up, build a model from pickled arguments, and say what that compiled."""
     from cdpr_workspace.runtime.background import build_timed
