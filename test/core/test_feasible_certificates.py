@@ -11,6 +11,7 @@ from cdpr_workspace.core.feasible.margin import (
     _remainder,
     ball_margin,
     ball_radius,
+    negative_ray_length,
     new_scratch,
     ray_length,
     ray_margin,
@@ -50,6 +51,30 @@ def test_certified_segments_stay_feasible(case):
     assert len(lengths) == 40 and min(lengths) > 0.0
     margins = lp_force_margin(robot, rotation, np.array(samples))
     assert np.all(margins > 0.0), np.array(samples)[margins <= 0.0][:3]
+
+
+@pytest.mark.parametrize("case", ["spatial8", "spatial8_turned_loaded", "planar4", "ipanema1_2r3t",
+                                  "point_3t_wrench_box"])
+def test_certified_infeasible_segments_stay_infeasible(case):
+    """`negative_ray_length` (the lines of volume_full) forwards and backwards from infeasible points along random
+    rays: the LP finds no sampled point feasible, and the lengths are not all tiny."""
+    robot, rotation = CASES[case]()
+    t = build_tables(robot, rotation)
+    scratch = new_scratch(t)
+    rng = np.random.default_rng(12)
+    samples, lengths = [], []
+    for p, e in zip(_positions(robot, 2000, 6), _unit(rng, 2000, robot.dim)):
+        if ray_margin(t, p, e, scratch) >= 0.0:
+            continue
+        forward, backward = negative_ray_length(t, scratch, 1.0), negative_ray_length(t, scratch, -1.0)
+        lengths += [forward, backward]
+        for s in np.linspace(0.0, 1.0, 9)[1:]:
+            samples += [p + s * forward * e, p - s * backward * e]
+        if len(lengths) == 80:
+            break
+    assert len(lengths) == 80 and min(lengths) > 0.0 and np.median(lengths) > 1e-3
+    margins = lp_force_margin(robot, rotation, np.array(samples))
+    assert np.all(margins <= 0.0), np.array(samples)[margins > 0.0][:3]
 
 
 @pytest.mark.parametrize("case", ["spatial8", "spatial8_turned_loaded", "planar4", "ipanema1_2r3t"])
