@@ -109,3 +109,19 @@ def test_nothing_is_feasible_beyond_the_box_of_the_lines():
     assert not lp_feasible(robot, rotation, outside).any()
     below = pts[(pts[:, 2] < c_lo[2]) & np.all((pts[:, :2] > lo[:2]) & (pts[:, :2] < hi[:2]), axis=1)][:300]
     assert lp_feasible(robot, rotation, below).any()  # and the open side is open: the platform hangs below
+
+
+def test_a_side_nothing_bounds_is_reported_as_a_lower_bound():
+    """planar4 without its frame and with 20 kg: it hangs below its anchors down to the hull's cap, so the
+    measure stops there, and says so."""
+    data = _file("planar4.yaml")
+    data.pop("bounds")
+    data["platform"]["mass"] = 20.0
+    model = build_feasible_model(robot_from_dict(data), planar_rays=64)
+    lo, hi, sides = line_box(model)
+    assert sides == ["y-"]
+    full = full_volume_of(model)
+    assert not full.converged
+    assert "bounded neither" in full.message and "a lower bound" in full.message
+    deep = np.column_stack([np.linspace(1.0, 2.0, 50), np.full(50, lo[1] + 0.01)])
+    assert lp_feasible(model.robot, model.rotation, deep).any()  # feasible at the cap indeed
