@@ -20,6 +20,7 @@ from cdpr_workspace_msgs.srv import GetWorkspaceVolume
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
@@ -39,6 +40,7 @@ from ..wire.markers import build_marker_array
 from ..wire.pose import unpack_pose
 from . import diagnostics, parameters
 from .messages import distance_message
+from .offload import Offload
 from .parameters import Effect
 
 NODE_NAME = "cdpr_workspace_node"
@@ -71,6 +73,7 @@ class WorkspaceLogic:
         self.background: BackgroundRecompute | None = None
         self.counters = diagnostics.Counters()
         self.distance_pub = self.hull_pub = self.diagnostics_pub = self.pose_sub = self.volume_srv = None
+        self._offload: Offload | None = None  # the volume service's worker thread, while active
         self._own_timers: dict[str, object] = {}
         self._pending = None  # (robot, model, center, subdivisions, kind) checked by the on-set callback
         self._warn_times: dict[str, float] = {}
@@ -110,7 +113,15 @@ class WorkspaceLogic:
         self.hull_pub = self.create_publisher(MarkerArray, "workspace_hull", HULL_QOS)
         self.distance_pub = self.create_publisher(WorkspaceDistance, "workspace_distance", 10)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.volume_srv = self.create_service(GetWorkspaceVolume, "get_workspace_volume", self._on_volume)
+        # rclpy 7.1's EventsExecutor supports no guard conditions ("Guard conditions not supported"), which wake
+        # the executor when the worker is done: with it the volume is computed in the callback
+        if self.p["executor"] == "events":
+            self.volume_srv = self.create_service(GetWorkspaceVolume, "get_workspace_volume", self._on_volume)
+        else:
+            # its own callback group: while a request awaits its volume, the default group (poses, timers) runs
+            self._offload = Offload(self, "cdpr_volume")
+            self.volume_srv = self.create_service(GetWorkspaceVolume, "get_workspace_volume", self._on_volume_offloaded,
+                                                  callback_group=MutuallyExclusiveCallbackGroup())
         self._publish_hull(force=True)
         self._make_timers()
         self._own_timers["diagnostics"] = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics,
@@ -126,7 +137,8 @@ class WorkspaceLogic:
             f"recompute {self.p['recompute']}")
 
     def _deactivate(self) -> None:
-        """Stop answering: every publisher, subscription, service and timer is destroyed."""
+        """Stop answering: every publisher, subscription, service and timer is destroyed (a volume in hand is
+        finished first)."""
         for name in list(self._own_timers):
             self.destroy_timer(self._own_timers.pop(name))
         for attr, destroy in (("pose_sub", self.destroy_subscription), ("volume_srv", self.destroy_service),
@@ -136,6 +148,9 @@ class WorkspaceLogic:
             if entity is not None:
                 destroy(entity)
                 setattr(self, attr, None)
+        if self._offload is not None:
+            self._offload.close()
+            self._offload = None
 
     def _cleanup(self) -> None:
         """Release the robot, its model and the worker thread."""
@@ -323,48 +338,74 @@ class WorkspaceLogic:
                                     self.tracker.robot.name, missed)
         self.diagnostics_pub.publish(diagnostics.array(status, self.get_clock().now().to_msg()))
 
+    async def _on_volume_offloaded(self, request, response):
+        """The volume service, computed by the offload worker while the node keeps answering poses."""
+        try:
+            args = self._volume_arguments(request)
+        except CdprError as exc:
+            return _refused(request, response, exc)
+        return await self._offload.run(_fill_volume, response, *args)
+
     def _on_volume(self, request, response):
+        """The volume service, computed in the executor's thread (EventsExecutor)."""
+        try:
+            args = self._volume_arguments(request)
+        except CdprError as exc:
+            return _refused(request, response, exc)
+        return _fill_volume(response, *args)
+
+    def _volume_arguments(self, request) -> tuple:
+        """(kind, robot, rotation, centre, level) of a volume request, read now on the executor's thread."""
         kinds = GetWorkspaceVolume.Request
         names = {code: name for name, code in KINDS.items()}
-        try:
-            if request.workspace == kinds.WORKSPACE_NODE:
-                kind = self.tracker.workspace
-            elif request.workspace in names:
-                kind = names[request.workspace]
-            else:
-                raise CdprError(f"workspace {request.workspace} is unknown; use WORKSPACE_NODE "
-                                f"({kinds.WORKSPACE_NODE}), WORKSPACE_CLOSURE ({kinds.WORKSPACE_CLOSURE}) or "
-                                f"WORKSPACE_FEASIBLE ({kinds.WORKSPACE_FEASIBLE})")
-            if request.use_current_orientation:
-                rotation = self.tracker.model.rotation
-            else:
-                o = request.orientation
-                rotation = quaternion_to_matrix(o.x, o.y, o.z, o.w)
-            level = int(request.subdivisions) or int(self.p["subdivisions"])
-            if level > 6:
-                raise CdprError(f"subdivisions {level} is above the maximum 6")
-            model = build_workspace_model(kind, self.tracker.robot, rotation, center=self.tracker.center,
-                                          subdivisions=level)
-        except CdprError as exc:
-            response.success = False
-            response.workspace = request.workspace
-            response.message = str(exc)
-            return response
-        hull = model.hull
-        response.success = True
-        response.workspace = KINDS[kind]
-        full = full_volume_of(model)
-        response.message = hull.message if full.converged else f"{hull.message}; {full.message}"
-        response.volume_full = float(full.volume)
-        response.star_fraction = star_fraction(hull.volume, full)
-        response.volume = float(hull.volume)
-        response.volume_polyhedron = float(hull.volume_polyhedron)
-        response.surface = float(hull.surface)
-        c = np.zeros(3)
-        c[: hull.center.size] = hull.center
-        response.center.x, response.center.y, response.center.z = (float(v) for v in c)
-        response.center_inside = bool(hull.center_inside)
-        response.triangle_count = int(hull.triangles.shape[0]) if not hull.planar else int(hull.vertices.shape[0])
+        if request.workspace == kinds.WORKSPACE_NODE:
+            kind = self.tracker.workspace
+        elif request.workspace in names:
+            kind = names[request.workspace]
+        else:
+            raise CdprError(f"workspace {request.workspace} is unknown; use WORKSPACE_NODE "
+                            f"({kinds.WORKSPACE_NODE}), WORKSPACE_CLOSURE ({kinds.WORKSPACE_CLOSURE}) or "
+                            f"WORKSPACE_FEASIBLE ({kinds.WORKSPACE_FEASIBLE})")
+        if request.use_current_orientation:
+            rotation = self.tracker.model.rotation
+        else:
+            o = request.orientation
+            rotation = quaternion_to_matrix(o.x, o.y, o.z, o.w)
+        level = int(request.subdivisions) or int(self.p["subdivisions"])
+        if level > 6:
+            raise CdprError(f"subdivisions {level} is above the maximum 6")
+        return kind, self.tracker.robot, rotation, self.tracker.center, level
+
+
+def _refused(request, response, exc: CdprError):
+    response.success = False
+    response.workspace = request.workspace
+    response.message = str(exc)
+    return response
+
+
+def _fill_volume(response, kind: str, robot, rotation, center, level: int):
+    """The volume service's response: hull, volumes, surface and centre of `kind` at `rotation`."""
+    try:
+        model = build_workspace_model(kind, robot, rotation, center=center, subdivisions=level)
+    except CdprError as exc:
+        response.success = False
+        response.workspace = KINDS.get(kind, 0)
+        response.message = str(exc)
         return response
-
-
+    hull = model.hull
+    response.success = True
+    response.workspace = KINDS[kind]
+    full = full_volume_of(model)
+    response.message = hull.message if full.converged else f"{hull.message}; {full.message}"
+    response.volume_full = float(full.volume)
+    response.star_fraction = star_fraction(hull.volume, full)
+    response.volume = float(hull.volume)
+    response.volume_polyhedron = float(hull.volume_polyhedron)
+    response.surface = float(hull.surface)
+    c = np.zeros(3)
+    c[: hull.center.size] = hull.center
+    response.center.x, response.center.y, response.center.z = (float(v) for v in c)
+    response.center_inside = bool(hull.center_inside)
+    response.triangle_count = int(hull.triangles.shape[0]) if not hull.planar else int(hull.vertices.shape[0])
+    return response

@@ -44,6 +44,9 @@ class WorkspaceNode(WorkspaceLogic, Node):
     def destroy_node(self):
         if getattr(self, "background", None) is not None:
             self.background.close()
+        if getattr(self, "_offload", None) is not None:
+            self._offload.close()
+            self._offload = None
         return super().destroy_node()
 
 

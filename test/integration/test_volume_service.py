@@ -1,14 +1,19 @@
 """The volume service over real DDS: whole-workspace volume, star fraction, workspace kind."""
 
+import time
+
 import pytest
 import rclpy
+from cdpr_workspace_msgs.msg import WorkspaceDistance
 from cdpr_workspace_msgs.srv import GetWorkspaceVolume
+from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
 from volume_refs import monte_carlo_volume
 
 from cdpr_workspace.ros.node import WorkspaceNode
 
-from references import ROOT
+from references import CONFIG, ROOT
 from rosutil import Harness
 
 R7 = ROOT / "test/data/robots/r7.yaml"
@@ -50,3 +55,44 @@ def test_feasible_workspace_of_a_robot_without_forces_is_refused_with_a_reason(h
     req.workspace = GetWorkspaceVolume.Request.WORKSPACE_FEASIBLE
     res = _call(harness, req)
     assert not res.success and "forces" in res.message, res.message
+
+
+def test_the_node_answers_every_pose_while_a_slow_volume_is_computed():
+    """The volume service computes in a worker thread: a feasible-kind request (hull and whole-workspace measure
+    on 8 cables, seconds) leaves the poses sent meanwhile answered meanwhile (counted, not timed)."""
+    rclpy.init()
+    try:
+        node = WorkspaceNode(parameter_overrides=[Parameter("robot_file", value=str(CONFIG / "spatial8.yaml")),
+                                                  Parameter("publish_mode", value="on_pose")])
+        h = Harness(node)
+        got = []
+        h.client.create_subscription(WorkspaceDistance, "workspace_distance", got.append, 1000)
+        pub = h.client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
+        assert h.wait_for(lambda: pub.get_subscription_count() > 0 and node.distance_pub.get_subscription_count())
+        cli = h.client.create_client(GetWorkspaceVolume, "get_workspace_volume")
+        assert cli.wait_for_service(timeout_sec=5.0)
+        req = GetWorkspaceVolume.Request()
+        req.orientation.w = 1.0
+        req.workspace = GetWorkspaceVolume.Request.WORKSPACE_FEASIBLE
+        msg = PoseStamped()
+        msg.header.frame_id = "world"
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 2.0, 1.5, 1.25
+        msg.pose.orientation.w = 1.0
+        fut = cli.call_async(req)
+        sent = answered_meanwhile = 0
+        while not fut.done() and sent < 2000:
+            msg.header.stamp = h.client.get_clock().now().to_msg()
+            pub.publish(msg)
+            sent += 1
+            time.sleep(0.005)
+            if not fut.done():
+                answered_meanwhile = len(got)
+        assert h.wait_for(fut.done, timeout=60.0)
+        res = fut.result()
+        h.close()
+    finally:
+        rclpy.shutdown()
+    assert res.success and res.workspace == GetWorkspaceVolume.Request.WORKSPACE_FEASIBLE and res.volume_full > 0.0
+    assert sent >= 100, f"the volume came back after {sent} poses: too quick to tell"
+    # answered while the volume was computing: all but those in flight (on a blocked executor: none)
+    assert answered_meanwhile >= sent - 20, (answered_meanwhile, sent)
