@@ -3,10 +3,12 @@
     .venv/bin/python bench/ab.py record FILE.npz    # answers of the checked-out code
     .venv/bin/python bench/ab.py compare FILE.npz   # same answers now? (bit for bit or 1e-12)
 
-For each bundled robot and two orientations: 1000 random positions in the anchors'
-box (seeded), their membership, signed distance, nearest point and direction, and the
-hull's radii, volume, polyhedron volume and surface.  Used to check that a refactoring
-changes no answer.
+For each bundled robot, the bench's r7 (`test/data/robots/r7.yaml`) and two orientations:
+2000 random positions in the anchors' box (seeded), their membership, signed distance and its
+other bound, nearest point and direction, and the hull's radii, volume, polyhedron volume and
+surface.  The code comes from the installed package, or from PYTHONPATH (an older checkout:
+`PYTHONPATH=OLD .venv/bin/python bench/ab.py record old.npz`); the robots from this checkout.
+Used to check that a refactoring changes no answer.
 """
 
 from __future__ import annotations
@@ -17,8 +19,9 @@ import sys
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-ROBOTS = ["ipanema1.yaml", "planar4.yaml", "spatial8.yaml", "../test/data/robots/r7.yaml"]
-POINTS = 1000
+ROBOTS = ["ipanema1.yaml", "planar4.yaml", "spatial8.yaml", "suspended8.yaml", "ipanema1_wirex8.yaml",
+          "../test/data/robots/r7.yaml"]
+POINTS = 2000
 
 
 def _api():
@@ -50,6 +53,8 @@ def answers() -> dict[str, np.ndarray]:
             out[key + "/distance"] = np.array([r.distance for r in rows])
             out[key + "/nearest"] = np.array([r.nearest for r in rows])
             out[key + "/direction"] = np.array([r.direction for r in rows])
+            if hasattr(rows[0], "distance_upper"):  # the certified bound, since it exists
+                out[key + "/distance_upper"] = np.array([r.distance_upper for r in rows])
             hull = model.hull
             out[key + "/radii"] = hull.radii
             out[key + "/measures"] = np.array([hull.volume, hull.volume_polyhedron, hull.surface])
@@ -86,8 +91,10 @@ def main(argv: list[str]) -> int:
         print(__doc__)
         return 2
     if argv[0] == "record":
+        import cdpr_workspace
+
         np.savez_compressed(argv[1], **answers())
-        print(f"recorded {argv[1]}")
+        print(f"recorded {argv[1]} with the code of {pathlib.Path(cdpr_workspace.__file__).parent}")
         return 0
     return compare(argv[1])
 

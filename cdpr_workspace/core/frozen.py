@@ -38,11 +38,15 @@ def _field_names(cls: type) -> tuple[str, ...]:
 
 
 def freeze_fields(instance) -> None:
-    """Make every array field of a frozen dataclass read-only; call from `__post_init__`."""
+    """Make every array field of a frozen dataclass read-only; call from `__post_init__`.  A field
+    that is read-only already stays as it is (it runs on every model an orientation change builds)."""
+    fields = instance.__dict__  # what object.__setattr__ would write, without its cost per field
     for name in _field_names(type(instance)):
-        value = getattr(instance, name)
+        value = fields[name]
         if isinstance(value, (np.ndarray, tuple)):
-            object.__setattr__(instance, name, read_only(value))
+            frozen = read_only(value)
+            if frozen is not value:
+                fields[name] = frozen
 
 
 def restore_frozen(self, state: dict) -> None:

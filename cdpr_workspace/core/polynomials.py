@@ -13,11 +13,12 @@ from __future__ import annotations
 import functools
 import weakref
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 from numba import njit
 
+from .dispatch import entry_point
 from .frozen import freeze_fields, read_only, restore_frozen
 from .monomials import (
     degree_starts,
@@ -210,9 +211,19 @@ NO_COMPLEMENT = np.zeros((0, 0))
 NO_COMPLEMENT.setflags(write=False)
 
 
-def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray]:
-    """(kernel tables, basis, minor subsets) of a robot, built on its first identification and kept
-    as long as the robot lives: an orientation change then does no Python work but the call."""
+def _outputs(tables: IdentifyTables, nmono: int) -> tuple:
+    """New writable arrays for what `identify_at` fills: cs, bs, projection, coefficients, zeros."""
+    m, d = tables.anchors.shape
+    nminors = tables.subsets.shape[0]
+    return (np.empty((m, d)), np.empty((m, d)), np.empty((5, 6)), np.empty((nminors, nmono)),
+            np.empty(nminors, dtype=np.bool_))
+
+
+def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray, Callable[..., None]]:
+    """(kernel tables, basis, minor subsets, entry point of `identify_at` for them) of a robot, built
+    on its first identification and kept as long as the robot lives: an orientation change then
+    does no Python work but the call (`dispatch.entry_point`: the arguments `identify` passes
+    always have the types it was resolved for)."""
     entry = _TABLES.get(robot)
     if entry is None:
         pattern = robot.pattern
@@ -224,18 +235,20 @@ def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray]
                                 float(robot.moment_scale), complement, PATTERN_CODE[pattern], pattern.dof,
                                 basis.stencil, subsets, basis_tables_for(robot.num_cables, pattern.dof),
                                 first_basis(robot, basis.stencil), np.ascontiguousarray(basis.vandermonde_inv.T)))
-        entry = _TABLES[robot] = (tables, basis, subsets)
+        kernel = entry_point(identify_at, tables, np.eye(3), *_outputs(tables, basis.size))
+        entry = _TABLES[robot] = (tables, basis, subsets, kernel)
     return entry
 
 
 def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     """Identify the coefficients of every maximal minor at orientation `rotation` (3 x 3)."""
-    tables, basis, subsets = identify_tables(robot)
-    m, d = robot.anchors.shape
-    out = (np.empty((m, d)), np.empty((m, d)), np.empty((5, 6)), np.empty((tables.subsets.shape[0], basis.size)),
-           np.empty(tables.subsets.shape[0], dtype=np.bool_))
-    rot = np.array(rotation, dtype=np.float64)  # a writable copy: a read-only pose rotation would compile anew
-    identify_at(tables, rot, *out)
+    tables, basis, subsets, kernel = identify_tables(robot)
+    # a new writable C-ordered copy, the type the entry point takes (a read-only pose rotation too)
+    rot = np.array(rotation, dtype=np.float64, order="C")
+    if rot.shape != (3, 3):
+        raise ValueError(f"rotation must be a 3 x 3 matrix, got shape {rot.shape}")
+    out = _outputs(tables, basis.size)
+    kernel(tables, rot, *out)
     for arr in out:
         arr.setflags(write=False)  # new and read-only: the frozen dataclass keeps them without a copy
     return BoundaryPolynomials(robot.pattern, basis, subsets, out[3], out[4], out[0], out[1], out[2])

@@ -28,12 +28,14 @@ the tables come as named tuples (`tables`).
 from __future__ import annotations
 
 import math
+import weakref
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from ..closure import PINCH_TOL, is_closure, min_cable_length
+from ..dispatch import entry_point
 from ..model import check_position
 from ..rays import taylor_shift
 from ..sphere import circle_directions, octahedron_sphere
@@ -154,21 +156,41 @@ def scaled_distance(tables, scan_dirs, u, out_dir, stats):
 SCAN_DIRECTIONS = {2: circle_directions(SCAN_RAYS_PLANAR), 3: octahedron_sphere(SCAN_LEVEL).directions}
 
 
+#: Per model, the entry point of `distance_kernel` for its tables (`dispatch.entry_point`); kept
+#: out of the model itself, which a worker process pickles (an entry point lives in one process).
+_KERNELS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _query_kernel(model, pos, out, stats):
+    """The entry point of `distance_kernel` for this model's tables and the argument types that
+    `signed_distance` passes (a new writable position, out and stats), resolved once per model."""
+    kernel = _KERNELS.get(model)
+    if kernel is None:
+        kernel = _KERNELS[model] = entry_point(distance_kernel, model.query_tables, SCAN_DIRECTIONS[pos.shape[0]],
+                                               pos, out, stats)
+    return kernel
+
+
 def signed_distance(model, position, stats=None) -> DistanceResult:
     """Signed distance (m) from `position` (m) to the workspace boundary at the model's orientation,
     with its certified other bound (see `DistanceResult`).
 
     `stats` (optional int64[5]) accumulates the work done (see `distance_kernel`).  The
     arrays of the model come as one prepared tuple (`WorkspaceModel.query_tables`), so a
-    query costs one Numba call and two small arrays besides the kernel itself.
+    query costs one call of the compiled kernel (its entry point, no type dispatch) and
+    three small arrays besides the kernel itself.
     """
     dim = model.robot.dim
-    pos = np.asarray(position, dtype=np.float64)
+    pos = np.array(position, dtype=np.float64)  # a new writable array, the type of the entry point
     if pos.shape != (dim,):
-        pos = check_position(model.robot, position)  # reshapes, or names what is wrong
+        pos = np.array(check_position(model.robot, position))  # reshapes, or names what is wrong
     out = np.empty((2, dim))
-    dist, upper, inside, code = distance_kernel(model.query_tables, SCAN_DIRECTIONS[dim], pos, out,
-                                                np.zeros(5, dtype=np.int64) if stats is None else stats)
+    if stats is None:
+        work = np.zeros(5, dtype=np.int64)
+        kernel = _query_kernel(model, pos, out, work)
+        dist, upper, inside, code = kernel(model.query_tables, SCAN_DIRECTIONS[dim], pos, out, work)
+    else:  # the caller's counters, of any type: through the dispatcher
+        dist, upper, inside, code = distance_kernel(model.query_tables, SCAN_DIRECTIONS[dim], pos, out, stats)
     if code == 2:
         check_position(model.robot, pos)  # raises the error that names the bad coordinate
     return DistanceResult(dist, inside, out[0], out[1], code == 0, upper)
