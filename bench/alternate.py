@@ -6,8 +6,9 @@ A checkout is a folder holding `cdpr_workspace/` (for the base: `git worktree ad
 its kernels compile once into its own cache).  Each round runs each checkout in a fresh process
 (base first, then new), which times the keys `coeff_us_2r3t_m7`, `coeff_us_3r3t_m7`,
 `hull_ms_3r3t_m8_k4` and `recompute_ms` as `bench/run.py` does (through the public functions, the
-median of one run of calls); the figure of a key is its smallest median over the rounds, so both
-checkouts meet the same load on a shared machine.
+median of one run of calls), and `certified_distance_us_p50_r7` / `_p99_r7` as it does too (one call
+per point on the same 2000 points, their percentiles); the figure of a key is its smallest value over
+the rounds, so both checkouts meet the same load on a shared machine.
 """
 
 from __future__ import annotations
@@ -21,14 +22,16 @@ import subprocess
 import sys
 import time
 
-KEYS = ("coeff_us_2r3t_m7", "coeff_us_3r3t_m7", "hull_ms_3r3t_m8_k4", "recompute_ms")
+KEYS = ("coeff_us_2r3t_m7", "coeff_us_3r3t_m7", "hull_ms_3r3t_m8_k4", "recompute_ms", "certified_distance_us_p50_r7",
+        "certified_distance_us_p99_r7")
 
 
 def one_run(tree: pathlib.Path) -> dict:
-    """The medians of the four cases, timed with the code of `tree` (imported from PYTHONPATH)."""
+    """The figures of `KEYS`, timed with the code of `tree` (imported from PYTHONPATH)."""
     import numpy as np
 
     import cdpr_workspace
+    from cdpr_workspace.core.distance import signed_distance
     from cdpr_workspace.core.model import build_model, hull_at
     from cdpr_workspace.core.polynomials import identify
     from cdpr_workspace.core.robot import load_robot
@@ -53,7 +56,20 @@ def one_run(tree: pathlib.Path) -> dict:
     eye = np.eye(3)
     rots = [rpy_to_matrix(0.0, 0.0, 0.001 * k) for k in range(20)]
     turn = iter(range(10 ** 9))
-    return {"coeff_us_2r3t_m7": median(lambda: identify(ipanema, eye), 200) * 1e6,
+    # the distance points of bench/run.py (its r7 model, seed 0, 2000 points)
+    r7_model = build_model(r7)
+    hull = r7_model.hull
+    rng = np.random.default_rng(0)
+    points = [hull.center + rng.uniform(0.1, 1.3) * (v - hull.center)
+              for v in hull.vertices[rng.integers(len(hull.vertices), size=2000)]]
+    signed_distance(r7_model, points[0])
+    times = []
+    for p in points:
+        start = time.perf_counter()
+        signed_distance(r7_model, p)
+        times.append(time.perf_counter() - start)
+    distance = {f"certified_distance_us_p{q}_r7": float(np.percentile(times, q) * 1e6) for q in (50, 99)}
+    return {**distance, "coeff_us_2r3t_m7": median(lambda: identify(ipanema, eye), 200) * 1e6,
             "coeff_us_3r3t_m7": median(lambda: identify(r7, eye), 200) * 1e6,
             "hull_ms_3r3t_m8_k4": median(lambda: hull_at(spatial8, spatial8.hull.center, subdivisions=4), 50) * 1e3,
             "recompute_ms": median(lambda: build_model(ipanema, rots[next(turn) % 20]), 25) * 1e3}

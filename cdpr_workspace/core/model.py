@@ -95,7 +95,8 @@ class WorkspaceModel:
 
     @functools.cached_property
     def query_tables(self) -> tuple:
-        """The tables of the distance queries (`distance.DistanceTables` as a plain tuple), built once."""
+        """The tables of the distance queries (`distance.DistanceTables`, packed: `distance.tables.pack_tables`),
+        built once."""
         from .distance.tables import distance_tables  # the distance package imports this module
 
         return distance_tables(self)

@@ -79,16 +79,16 @@ class DistanceResult(NamedTuple):
 
 
 @njit(cache=True, nogil=True)
-def distance_kernel(flat_tables, scan_dirs, position, out, stats):
+def distance_kernel(packed_tables, scan_dirs, position, out, stats):
     """Core of `signed_distance`, from a position in metres to everything in metres.
 
-    `flat_tables`: `WorkspaceModel.query_tables` (see `tables.distance_tables`).
+    `packed_tables`: `WorkspaceModel.query_tables` (see `tables.pack_tables`).
     Returns (signed distance, signed upper bound, inside, code): code 0 found, 1 no boundary in
     any direction (distance_upper +-inf), 2 position not finite.  out[0] = nearest boundary
     point, out[1] = unit direction to it.  stats (int64[5]) counts scan rays (and certificate
     axis rays), projections, projection rays, pattern-search rays and certificate cones.
     """
-    tables = named_tables(flat_tables)
+    tables = named_tables(packed_tables)
     dim = position.shape[0]
     u = np.empty(dim)
     for j in range(dim):
@@ -156,19 +156,23 @@ def scaled_distance(tables, scan_dirs, u, out_dir, stats):
 SCAN_DIRECTIONS = {2: circle_directions(SCAN_RAYS_PLANAR), 3: octahedron_sphere(SCAN_LEVEL).directions}
 
 
-#: Per model, the entry point of `distance_kernel` for its tables (`dispatch.entry_point`); kept
-#: out of the model itself, which a worker process pickles (an entry point lives in one process).
-_KERNELS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+#: Per model, what `signed_distance` passes besides the query (`_prepared`); kept out of the
+#: model itself, which a worker process pickles (an entry point lives in one process).
+_PREPARED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
-def _query_kernel(model, pos, out, stats):
-    """The entry point of `distance_kernel` for this model's tables and the argument types that
-    `signed_distance` passes (a new writable position, out and stats), resolved once per model."""
-    kernel = _KERNELS.get(model)
-    if kernel is None:
-        kernel = _KERNELS[model] = entry_point(distance_kernel, model.query_tables, SCAN_DIRECTIONS[pos.shape[0]],
-                                               pos, out, stats)
-    return kernel
+def _prepared(model) -> tuple:
+    """(entry point of `distance_kernel`, tables, scan directions, dimension) of a model: the entry
+    point (`dispatch.entry_point`) for its tables and the arrays `signed_distance` makes for each
+    query (a new writable position, out and stats), resolved once per model."""
+    entry = _PREPARED.get(model)
+    if entry is None:
+        dim = model.robot.dim
+        tables, dirs = model.query_tables, SCAN_DIRECTIONS[dim]
+        kernel = entry_point(distance_kernel, tables, dirs, np.zeros(dim), np.empty((2, dim)),
+                             np.zeros(5, dtype=np.int64))
+        entry = _PREPARED[model] = (kernel, tables, dirs, dim)
+    return entry
 
 
 def signed_distance(model, position, stats=None) -> DistanceResult:
@@ -180,17 +184,15 @@ def signed_distance(model, position, stats=None) -> DistanceResult:
     query costs one call of the compiled kernel (its entry point, no type dispatch) and
     three small arrays besides the kernel itself.
     """
-    dim = model.robot.dim
+    kernel, tables, dirs, dim = _prepared(model)
     pos = np.array(position, dtype=np.float64)  # a new writable array, the type of the entry point
     if pos.shape != (dim,):
         pos = np.array(check_position(model.robot, position))  # reshapes, or names what is wrong
     out = np.empty((2, dim))
     if stats is None:
-        work = np.zeros(5, dtype=np.int64)
-        kernel = _query_kernel(model, pos, out, work)
-        dist, upper, inside, code = kernel(model.query_tables, SCAN_DIRECTIONS[dim], pos, out, work)
+        dist, upper, inside, code = kernel(tables, dirs, pos, out, np.zeros(5, dtype=np.int64))
     else:  # the caller's counters, of any type: through the dispatcher
-        dist, upper, inside, code = distance_kernel(model.query_tables, SCAN_DIRECTIONS[dim], pos, out, stats)
+        dist, upper, inside, code = distance_kernel(tables, dirs, pos, out, stats)
     if code == 2:
         check_position(model.robot, pos)  # raises the error that names the bad coordinate
     return DistanceResult(dist, inside, out[0], out[1], code == 0, upper)

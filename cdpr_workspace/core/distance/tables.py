@@ -2,8 +2,8 @@
 
 Kernels take these NamedTuples instead of long positional lists, so two arrays of the same
 type cannot be swapped silently.  `DistanceTables` is built once per model
-(`WorkspaceModel.query_tables`, passed flat and named again in the kernel), the work arrays
-(`Caster`, `Projector`) once per query.
+(`WorkspaceModel.query_tables`, passed packed into two buffers and named again in the kernel),
+the work arrays (`Caster`, `Projector`) once per query.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from ..closure import side_tables
+from ..frozen import read_only
 from ..monomials import ShiftPairs
 from .union import subset_tables
 
@@ -41,11 +42,8 @@ class DistanceTables(NamedTuple):
 
 
 def distance_tables(model) -> tuple:
-    """The `DistanceTables` of a `WorkspaceModel` as a plain tuple (nested named tuples too).
-
-    Numba types a plain tuple of arrays in its fast path; a named one costs about 2 us more
-    per call, a seventh of a query.  The kernel names it again with `named_tables`.
-    """
+    """The `DistanceTables` of a `WorkspaceModel`, packed (`pack_tables`); the kernel names them
+    again with `named_tables`."""
     basis, sf = model.polys.basis, model.surfaces
     exps = basis.exponents
     weights = np.array([math.prod(math.factorial(x) for x in e) / math.factorial(sum(e)) for e in exps.tolist()])
@@ -53,16 +51,61 @@ def distance_tables(model) -> tuple:
                           for e in exps.tolist()], dtype=np.int64)
     robot = model.robot
     subsets = subset_tables(sf, *side_tables(robot.num_cables, robot.pattern.dof), robot.num_cables, robot.pattern.dof)
-    tables = DistanceTables(sf.coeffs, basis.shift, basis.tree, basis.degree_start, basis.derivative[0],
-                            basis.derivative[1], sf.index, sf.sign, weights, quadratic, model.polys.cs, *subsets,
-                            model.seed_points, robot.frame_center, float(robot.frame_scale))
-    return tuple(tuple(field) if isinstance(field, ShiftPairs) else field for field in tables)
+    return pack_tables(DistanceTables(sf.coeffs, basis.shift, basis.tree, basis.degree_start, basis.derivative[0],
+                                      basis.derivative[1], sf.index, sf.sign, weights, quadratic, model.polys.cs,
+                                      *subsets, model.seed_points, robot.frame_center, float(robot.frame_scale)))
+
+
+#: (dtype, ndim) of each packed array, in the order `named_tables` reads them.
+PACKED = ((np.float64, 2), (np.int64, 1), (np.int64, 1), (np.int64, 2), (np.float64, 1), (np.int64, 2), (np.int64, 1),
+          (np.int64, 2), (np.float64, 2), (np.int64, 2), (np.float64, 2), (np.float64, 1), (np.int64, 2),
+          (np.float64, 2), (np.int64, 2), (np.float64, 2), (np.float64, 2), (np.float64, 1))
+
+
+def pack_tables(tables: DistanceTables) -> tuple:
+    """(floats, ints, layout, frame_scale): the arrays of `tables` in field order (the shift
+    pairs' four in their place) copied into one read-only buffer per dtype, float64 or int64;
+    layout[k] = (offset in its buffer, rows, columns) of the k-th (columns 1 for a vector).
+
+    Each array a kernel call receives costs its unboxing (about 35 ns): three arrays instead
+    of nineteen.  `named_tables` rebuilds the named arrays as views, in the same order.
+    """
+    arrays = [tables.coeffs, *tables.shift, *tables[2:-1]]
+    parts: dict = {np.dtype(np.float64): [], np.dtype(np.int64): []}
+    used = dict.fromkeys(parts, 0)
+    layout = np.empty((len(arrays), 3), dtype=np.int64)
+    for k, (array, (dtype, ndim)) in enumerate(zip(arrays, PACKED, strict=True)):
+        if array.dtype != dtype or array.ndim != ndim:
+            raise TypeError(f"distance table {k} is a {array.ndim}-d {array.dtype} array, not {ndim}-d {np.dtype(dtype)}")
+        layout[k] = used[array.dtype], array.shape[0], array.shape[1] if array.ndim == 2 else 1
+        used[array.dtype] += array.size
+        parts[array.dtype].append(array.reshape(-1))
+    floats, ints = (read_only(np.concatenate(chunks) if chunks else np.zeros(0, dtype)) for dtype, chunks in parts.items())
+    return floats, ints, read_only(layout), float(tables.frame_scale)
 
 
 @njit(cache=True, nogil=True)
-def named_tables(flat):
-    """The `DistanceTables` of a tuple made by `distance_tables`."""
-    return DistanceTables(flat[0], ShiftPairs(*flat[1]), *flat[2:])
+def _vector(buffer, layout, k):
+    start = layout[k, 0]
+    return buffer[start:start + layout[k, 1]]
+
+
+@njit(cache=True, nogil=True)
+def _matrix(buffer, layout, k):
+    start, rows, cols = layout[k, 0], layout[k, 1], layout[k, 2]
+    return buffer[start:start + rows * cols].reshape((rows, cols))
+
+
+@njit(cache=True, nogil=True)
+def named_tables(packed):
+    """The `DistanceTables` of a tuple made by `pack_tables`: views of its buffers."""
+    f, i, lay, scale = packed
+    return DistanceTables(_matrix(f, lay, 0),
+                          ShiftPairs(_vector(i, lay, 1), _vector(i, lay, 2), _matrix(i, lay, 3), _vector(f, lay, 4)),
+                          _matrix(i, lay, 5), _vector(i, lay, 6), _matrix(i, lay, 7), _matrix(f, lay, 8),
+                          _matrix(i, lay, 9), _matrix(f, lay, 10), _vector(f, lay, 11), _matrix(i, lay, 12),
+                          _matrix(f, lay, 13), _matrix(i, lay, 14), _matrix(f, lay, 15), _matrix(f, lay, 16),
+                          _vector(f, lay, 17), scale)
 
 
 class Caster(NamedTuple):
