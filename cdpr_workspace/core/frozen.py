@@ -14,7 +14,8 @@ import numpy as np
 def read_only(value):
     """`value` with every writable array in it (also inside tuples and named tuples) replaced by a
     read-only copy, so that not even the code that built it can change it afterwards; arrays that
-    are read-only already are kept as they are (no copy of the shared, cached tables)."""
+    are read-only already are kept as they are (no copy of the shared, cached tables), and so is a
+    tuple that holds no writable array."""
     if isinstance(value, np.ndarray):
         if not value.flags.writeable:
             return value
@@ -23,6 +24,8 @@ def read_only(value):
         return copy
     if isinstance(value, tuple):
         items = [read_only(v) for v in value]
+        if all(new is old for new, old in zip(items, value)):
+            return value
         return value._make(items) if hasattr(value, "_make") else tuple(items)
     return value
 
@@ -47,6 +50,15 @@ def freeze_fields(instance) -> None:
             frozen = read_only(value)
             if frozen is not value:
                 fields[name] = frozen
+
+
+def frozen_of_read_only(cls, *values):
+    """What `cls(*values)` gives, for a frozen dataclass whose `__post_init__` only freezes, when the
+    caller made every array in `values` (in field order) read-only itself: the instance without the
+    dataclass' writes and checks per field (3 us, a sixth of an identification at every orientation)."""
+    instance = object.__new__(cls)
+    instance.__dict__.update(zip(_field_names(cls), values, strict=True))
+    return instance
 
 
 def restore_frozen(self, state: dict) -> None:

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from .dispatch import entry_point
-from .frozen import freeze_fields, read_only, restore_frozen
+from .frozen import freeze_fields, frozen_of_read_only, read_only, restore_frozen
 from .monomials import (
     degree_starts,
     derivative_tables,
@@ -236,7 +236,7 @@ def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray,
                                 basis.stencil, subsets, basis_tables_for(robot.num_cables, pattern.dof),
                                 first_basis(robot, basis.stencil), np.ascontiguousarray(basis.vandermonde_inv.T)))
         kernel = entry_point(identify_at, tables, np.eye(3), *_outputs(tables, basis.size))
-        entry = _TABLES[robot] = (tables, basis, subsets, kernel)
+        entry = _TABLES[robot] = (tables, basis, tables.subsets, kernel)  # read-only, as `identify` needs
     return entry
 
 
@@ -250,5 +250,6 @@ def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     out = _outputs(tables, basis.size)
     kernel(tables, rot, *out)
     for arr in out:
-        arr.setflags(write=False)  # new and read-only: the frozen dataclass keeps them without a copy
-    return BoundaryPolynomials(robot.pattern, basis, subsets, out[3], out[4], out[0], out[1], out[2])
+        arr.setflags(write=False)  # new and read-only, as the basis and subsets are: nothing to freeze
+    return frozen_of_read_only(BoundaryPolynomials, robot.pattern, basis, subsets, out[3], out[4], out[0], out[1],
+                               out[2])

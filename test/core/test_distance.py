@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from cdpr_workspace.core.distance import signed_distance
+from cdpr_workspace.core.errors import PoseError
 from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.sphere import circle_directions
@@ -142,3 +143,41 @@ def test_exterior_kink_between_tangent_surfaces_is_reached(p):
     assert not res.inside
     assert ref - 1e-3 <= -res.distance <= ref + 1e-4, (p, res.distance, ref)  # reached, and not trivially 0
     assert -res.distance_upper <= ref + 1e-6, (p, res.distance_upper, ref)  # the certified bound is below
+
+
+def test_every_form_of_the_position_gets_the_same_answer():
+    """signed_distance calls its kernel's entry point without type checks (`core.dispatch`): a list, a
+    read-only, strided or 1 x 3 position must reach it as the array type it was resolved for; a wrong
+    type there reads garbage, not a close answer."""
+    model = build_model(load_robot(CONFIG / "../test/data/robots/r7.yaml"))
+    p = model.hull.center + np.array([0.3, -0.2, 0.1])
+    ref = signed_distance(model, p)
+    frozen = p.copy()
+    frozen.setflags(write=False)
+    for q in (p.tolist(), frozen, np.repeat(p, 2)[::2], p.reshape(1, 3)):
+        r = signed_distance(model, q)
+        assert (r.distance, r.distance_upper, r.inside, r.found) == (ref.distance, ref.distance_upper, ref.inside,
+                                                                     ref.found)
+        assert np.array_equal(r.nearest, ref.nearest) and np.array_equal(r.direction, ref.direction)
+    stats = np.zeros(5, dtype=np.int64)
+    assert signed_distance(model, p, stats).distance == ref.distance and stats[0] > 0  # through the dispatcher
+    with pytest.raises(PoseError, match="coordinates"):
+        signed_distance(model, [1.0, 2.0])
+
+
+def test_the_packed_tables_give_back_the_models_arrays():
+    from cdpr_workspace.core.distance.tables import named_tables, pack_tables
+
+    model = build_model(load_robot(CONFIG / "spatial8.yaml"))
+    tables = named_tables.py_func(model.query_tables)
+    basis = model.polys.basis
+    pairs = [(tables.coeffs, model.surfaces.coeffs), (tables.tree, basis.tree), (tables.degree_start, basis.degree_start),
+             (tables.derivative_index, basis.derivative[0]), (tables.derivative_factor, basis.derivative[1]),
+             (tables.surface_index, model.surfaces.index), (tables.side_sign, model.surfaces.sign),
+             (tables.zero_length, model.polys.cs), (tables.seeds, model.seed_points),
+             (tables.frame_center, model.robot.frame_center), *zip(tables.shift, basis.shift)]
+    for packed, source in pairs:
+        assert packed.dtype == source.dtype and np.array_equal(packed, source) and not packed.flags.writeable
+    assert tables.subset_surface.shape[0] > 0 and tables.frame_scale == model.robot.frame_scale
+    with pytest.raises(TypeError, match="distance table 9"):
+        pack_tables(tables._replace(surface_index=tables.surface_index.astype(np.int32)))

@@ -80,3 +80,28 @@ def test_read_only_keeps_tuple_types():
     assert isinstance(pair, Pair) and pair.b == 3 and not pair.a.flags.writeable
     plain = read_only((np.zeros(1), (np.ones(1),)))
     assert type(plain) is tuple and not plain[1][0].flags.writeable
+
+
+def test_read_only_keeps_a_tuple_that_holds_no_writable_array():
+    frozen = np.zeros(2)
+    frozen.setflags(write=False)
+    kept = (frozen, 3)
+    assert read_only(kept) is kept
+    mixed = (frozen, np.zeros(2))
+    copied = read_only(mixed)
+    assert copied is not mixed and copied[0] is frozen and not copied[1].flags.writeable
+
+
+def test_frozen_of_read_only_is_the_constructors_instance(instances):
+    from cdpr_workspace.core.frozen import frozen_of_read_only
+
+    polys = instances["polys"]
+    values = [getattr(polys, f.name) for f in dataclasses.fields(polys)]
+    fast, built = frozen_of_read_only(type(polys), *values), type(polys)(*values)
+    assert type(fast) is type(built)
+    assert all(getattr(fast, f.name) is getattr(built, f.name) for f in dataclasses.fields(polys))
+    assert fast.rank_deficient == built.rank_deficient
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.coeffs = None
+    with pytest.raises(ValueError):
+        frozen_of_read_only(type(polys), *values[:-1])  # every field, in order

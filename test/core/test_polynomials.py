@@ -65,3 +65,22 @@ def _check_projected_minors(robot, rotation, points, poly, s, rho, where):
     assert np.all(np.abs(poly[vanishing]) < 1e-9 * np.abs(poly).max()), where  # the same minors vanish
     ratio = np.abs(poly[~vanishing]) / volumes[~vanishing]
     assert ratio.max() / ratio.min() - 1 < 1e-8, (where, ratio.min(), ratio.max())
+
+
+def test_every_form_of_the_rotation_gets_the_same_coefficients():
+    """identify calls its kernel's entry point without type checks (`core.dispatch`): a Fortran-ordered,
+    read-only or nested-list rotation must reach it as the C-ordered writable copy it was resolved for."""
+    from cdpr_workspace.core.polynomials import identify
+
+    robot = load_robot(CONFIG / "ipanema1.yaml")
+    rot = rpy_to_matrix(0.05, -0.04, 0.08)
+    ref = identify(robot, rot)
+    frozen = rot.copy()
+    frozen.setflags(write=False)
+    for r in (np.asfortranarray(rot), frozen, rot.tolist()):
+        got = identify(robot, r)
+        assert np.array_equal(got.coeffs, ref.coeffs) and np.array_equal(got.structural_zero, ref.structural_zero)
+        assert np.array_equal(got.projection, ref.projection) and np.array_equal(got.cs, ref.cs)
+    assert not np.array_equal(ref.coeffs, identify(robot, rot.T).coeffs)  # the layout is not lost on the way
+    with pytest.raises(ValueError, match="3 x 3"):
+        identify(robot, np.eye(2))
