@@ -28,12 +28,14 @@ the tables come as named tuples (`tables`).
 from __future__ import annotations
 
 import math
+import weakref
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from ..closure import PINCH_TOL, is_closure, min_cable_length
+from ..dispatch import entry_point
 from ..model import check_position
 from ..rays import taylor_shift
 from ..sphere import circle_directions, octahedron_sphere
@@ -77,16 +79,16 @@ class DistanceResult(NamedTuple):
 
 
 @njit(cache=True, nogil=True)
-def distance_kernel(flat_tables, scan_dirs, position, out, stats):
+def distance_kernel(packed_tables, scan_dirs, position, out, stats):
     """Core of `signed_distance`, from a position in metres to everything in metres.
 
-    `flat_tables`: `WorkspaceModel.query_tables` (see `tables.distance_tables`).
+    `packed_tables`: `WorkspaceModel.query_tables` (see `tables.pack_tables`).
     Returns (signed distance, signed upper bound, inside, code): code 0 found, 1 no boundary in
     any direction (distance_upper +-inf), 2 position not finite.  out[0] = nearest boundary
     point, out[1] = unit direction to it.  stats (int64[5]) counts scan rays (and certificate
     axis rays), projections, projection rays, pattern-search rays and certificate cones.
     """
-    tables = named_tables(flat_tables)
+    tables = named_tables(packed_tables)
     dim = position.shape[0]
     u = np.empty(dim)
     for j in range(dim):
@@ -154,21 +156,43 @@ def scaled_distance(tables, scan_dirs, u, out_dir, stats):
 SCAN_DIRECTIONS = {2: circle_directions(SCAN_RAYS_PLANAR), 3: octahedron_sphere(SCAN_LEVEL).directions}
 
 
+#: Per model, what `signed_distance` passes besides the query (`_prepared`); kept out of the
+#: model itself, which a worker process pickles (an entry point lives in one process).
+_PREPARED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _prepared(model) -> tuple:
+    """(entry point of `distance_kernel`, tables, scan directions, dimension) of a model: the entry
+    point (`dispatch.entry_point`) for its tables and the arrays `signed_distance` makes for each
+    query (a new writable position, out and stats), resolved once per model."""
+    entry = _PREPARED.get(model)
+    if entry is None:
+        dim = model.robot.dim
+        tables, dirs = model.query_tables, SCAN_DIRECTIONS[dim]
+        kernel = entry_point(distance_kernel, tables, dirs, np.zeros(dim), np.empty((2, dim)),
+                             np.zeros(5, dtype=np.int64))
+        entry = _PREPARED[model] = (kernel, tables, dirs, dim)
+    return entry
+
+
 def signed_distance(model, position, stats=None) -> DistanceResult:
     """Signed distance (m) from `position` (m) to the workspace boundary at the model's orientation,
     with its certified other bound (see `DistanceResult`).
 
     `stats` (optional int64[5]) accumulates the work done (see `distance_kernel`).  The
     arrays of the model come as one prepared tuple (`WorkspaceModel.query_tables`), so a
-    query costs one Numba call and two small arrays besides the kernel itself.
+    query costs one call of the compiled kernel (its entry point, no type dispatch) and
+    three small arrays besides the kernel itself.
     """
-    dim = model.robot.dim
-    pos = np.asarray(position, dtype=np.float64)
+    kernel, tables, dirs, dim = _prepared(model)
+    pos = np.array(position, dtype=np.float64)  # a new writable array, the type of the entry point
     if pos.shape != (dim,):
-        pos = check_position(model.robot, position)  # reshapes, or names what is wrong
+        pos = np.array(check_position(model.robot, position))  # reshapes, or names what is wrong
     out = np.empty((2, dim))
-    dist, upper, inside, code = distance_kernel(model.query_tables, SCAN_DIRECTIONS[dim], pos, out,
-                                                np.zeros(5, dtype=np.int64) if stats is None else stats)
+    if stats is None:
+        dist, upper, inside, code = kernel(tables, dirs, pos, out, np.zeros(5, dtype=np.int64))
+    else:  # the caller's counters, of any type: through the dispatcher
+        dist, upper, inside, code = distance_kernel(tables, dirs, pos, out, stats)
     if code == 2:
         check_position(model.robot, pos)  # raises the error that names the bad coordinate
     return DistanceResult(dist, inside, out[0], out[1], code == 0, upper)
