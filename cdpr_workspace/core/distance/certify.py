@@ -38,6 +38,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..linalg import symmetric_eigen
 from ..rays import real_roots, root_free
 from .cells import cell_radius
 from .cones import (
@@ -231,7 +232,9 @@ def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hes
     dim = hess.shape[0]
     sg = 1.0 if c0 > 0.0 else -1.0
     _quadratic_form(shifted, s, quadratic_vars, degree_start, hess)
-    lam, vec = np.linalg.eigh(sg * hess)
+    lam = np.empty(dim)
+    vec = np.empty((dim, dim))
+    symmetric_eigen(sg * hess, lam, vec)
     gam = np.zeros(dim)
     for i in range(dim):
         for j in range(dim):
