@@ -51,7 +51,7 @@ MAX_ITERATIONS_LENGTH = 12
 def place_column(t, i, ux, uy, uz, out, k):
     """out[:, k] = the scaled wrench [u; (R b_i / rho) x u] of cable i for the vector u, reduced to the pattern's rows
     (`structure.wrench_rows`): unit directions (the columns) and their derivatives (the rates) alike."""
-    wrench_rows(t.code, t.projection, t.rb[i, 0] / t.rho, t.rb[i, 1] / t.rho, t.rb[i, 2] / t.rho, ux, uy, uz, out, k)
+    wrench_rows(t.code, t.projection, t.rb[i, 0], t.rb[i, 1], t.rb[i, 2], ux, uy, uz, out, k)
 
 
 @njit(cache=True, nogil=True)
@@ -151,12 +151,13 @@ def null_vector(work, k, n, perm, out):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
-    """Gauss-Jordan with complete pivoting on [A^T | ... | I] (n rows): picks n basis cables B.
+def reduce_to_basis(cols, t, extra, count, jordan, coord, gram, factors):
+    """Gauss-Jordan with complete pivoting on [A^T | ... | I] (n rows), kept transposed: picks n basis cables B.
 
-    Afterwards jordan[:, :m] = C = B^-1 A^T (unit column s at basis cable s), jordan[:, m] =
-    B^-1 (A^T f_mid + w_mid), jordan[:, m+1:m+1+q] = B^-1 g_q, the next `count` columns
-    B^-1 extra[:, :count]; coord[i] = the basis coordinate of cable i (-1 when it is not in the
+    Afterwards row c of jordan holds column c of [C | B^-1 (A^T f_mid + w_mid) | B^-1 g | B^-1 extra | B^-1]
+    (rows 0..m-1: C_i = B^-1 a_i, the unit vector of coordinate s at basis cable s; row m: the centre; the
+    next q rows: the generators; the next `count`: B^-1 extra[:, :count]), so that every dot product of a
+    facet reads one contiguous row; coord[i] = the basis coordinate of cable i (-1 when it is not in the
     basis); gram = B^-1 B^-T.  False when A^T has rank < n.
     """
     n, m = cols.shape
@@ -165,15 +166,15 @@ def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
     for r in range(n):
         acc = t.w_mid[r]
         for i in range(m):
-            jordan[r, i] = cols[r, i]
+            jordan[i, r] = cols[r, i]
             acc += cols[r, i] * t.f_mid[i]
-        jordan[r, m] = acc
+        jordan[m, r] = acc
         for g in range(q):
-            jordan[r, m + 1 + g] = t.w_gen[r, g]
+            jordan[m + 1 + g, r] = t.w_gen[r, g]
         for k in range(count):
-            jordan[r, m + 1 + q + k] = extra[r, k]
+            jordan[m + 1 + q + k, r] = extra[r, k]
         for c in range(n):
-            jordan[r, width + c] = 1.0 if c == r else 0.0
+            jordan[width + c, r] = 1.0 if c == r else 0.0
     for i in range(m):
         coord[i] = -1
     total = width + n
@@ -184,7 +185,7 @@ def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
         for r in range(s, n):
             for i in range(m):
                 if coord[i] < 0:
-                    v = abs(jordan[r, i])
+                    v = abs(jordan[i, r])
                     if v > best:
                         best = v
                         br = r
@@ -192,22 +193,26 @@ def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
         if best < BASIS_TOL:
             return False
         if br != s:
-            swap_rows(jordan, s, br, 0, total)
+            for c in range(total):
+                tmp = jordan[c, s]
+                jordan[c, s] = jordan[c, br]
+                jordan[c, br] = tmp
         coord[bc] = s
-        inv = 1.0 / jordan[s, bc]
-        for c in range(total):
-            jordan[s, c] *= inv
+        inv = 1.0 / jordan[bc, s]
         for r in range(n):
-            if r != s:
-                f = jordan[r, bc]
-                if f != 0.0:
-                    for c in range(total):
-                        jordan[r, c] -= f * jordan[s, c]
+            factors[r] = jordan[bc, r]
+        factors[s] = 0.0
+        for c in range(total):
+            v = jordan[c, s] * inv
+            jordan[c, s] = v
+            if v != 0.0:
+                for r in range(n):
+                    jordan[c, r] -= factors[r] * v
     for a in range(n):
         for b in range(a + 1):
             acc = 0.0
             for c in range(n):
-                acc += jordan[a, width + c] * jordan[b, width + c]
+                acc += jordan[width + c, a] * jordan[width + c, b]
             gram[a, b] = acc
             gram[b, a] = acc
     return True
@@ -217,93 +222,101 @@ def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
 def margin_of_columns(t, cols, extra, group, scratch, facets):
     """Capacity margin (N) of the unit wrenches `cols` (n x m) against the required set.
 
-    The facet normal of subset J is c = B^-T e with e orthogonal to the columns of C over J:
-    e vanishes on the basis coordinates of J's basis cables, so it lives on the 1 + |J - B|
-    others and is a null vector of a tiny system; then c.a_i = e.C_i and |c|^2 = e.G e.
-    0 when A^T has rank < n (a flat available set has no interior).
+    The facet normal of subset J is c = B^-T e with e orthogonal to the columns of C over J: e vanishes
+    on the basis coordinates of J's basis cables, so it lives on those of the cables off J (`support`,
+    1 + |J - B| of them: the subset's bit mask against the complement's list) and is a null vector of a
+    tiny system; then c.a_i = e.C_i (0 on J, |e_a| at basis coordinate a, so only the cables off J and
+    off B are summed) and |c|^2 = e.G e.  0 when A^T has rank < n (a flat available set has no interior).
     With group > 0, `extra` holds m groups of `group` columns (cable i's rates, group i) and row s
     of `facets` gets subset s's slack on the side +c, on the side -c, the spread
     sum_i f_half_i |c.extra_i| and the drift sum_i f_mid_i c.extra_i (`group` components), unit c;
     subsets that span no facet get +inf slacks.
     """
-    jordan, coord, gram, work, perm, e, support, used, basis = scratch
+    jordan, coord, gram, factors, half, nonbasis, work, perm, e, support, inside, outside = scratch
     n, m = cols.shape
     q = t.w_gen.shape[1]
-    count = group * m
-    if not reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
+    if not reduce_to_basis(cols, t, extra, group * m, jordan, coord, gram, factors):
         return 0.0
+    free = 0
     for i in range(m):
         if coord[i] >= 0:
-            basis[coord[i]] = i
+            half[coord[i]] = t.f_half[i]
+        else:
+            nonbasis[free] = i
+            free += 1
+    masks = t.masks
+    complements = t.complements
+    f_half = t.f_half
+    off_count = complements.shape[1]
     best = np.inf
-    k = t.subsets.shape[1]
-    for s in range(t.subsets.shape[0]):
+    for s in range(masks.shape[0]):
         if group > 0:
             facets[s, 0] = np.inf
             facets[s, 1] = np.inf
             for c in range(1 + group):
                 facets[s, 2 + c] = 0.0
-        for c in range(n):
-            used[c] = False
-        extra_cables = 0
-        for r in range(k):
-            j = t.subsets[s, r]
-            if coord[j] >= 0:
-                used[coord[j]] = True
-            else:
-                perm[n - 1 - extra_cables] = j  # the subset's cables outside the basis, kept at the end of perm
-                extra_cables += 1
         size = 0
-        for c in range(n):
-            if not used[c]:
-                support[size] = c
+        for r in range(off_count):
+            a = coord[complements[s, r]]
+            if a >= 0:
+                support[size] = a
                 size += 1
-        if extra_cables == 0:
+        mask = masks[s]
+        held = 0
+        off = 0
+        for x in range(free):
+            j = nonbasis[x]
+            if (mask >> j) & 1:
+                inside[held] = j
+                held += 1
+            else:
+                outside[off] = j
+                off += 1
+        if held == 0:
             e[0] = 1.0
-        elif extra_cables == 1:  # e orthogonal to one 2-vector
-            j = perm[n - 1]
-            e[0] = jordan[support[1], j]
-            e[1] = -jordan[support[0], j]
+        elif held == 1:  # e orthogonal to one 2-vector
+            j = inside[0]
+            e[0] = jordan[j, support[1]]
+            e[1] = -jordan[j, support[0]]
             if abs(e[0]) + abs(e[1]) < PIVOT_TOL:
                 continue
-        elif extra_cables == 2:  # e orthogonal to two 3-vectors: their cross product
-            j1 = perm[n - 1]
-            j2 = perm[n - 2]
-            x0, x1, x2 = jordan[support[0], j1], jordan[support[1], j1], jordan[support[2], j1]
-            y0, y1, y2 = jordan[support[0], j2], jordan[support[1], j2], jordan[support[2], j2]
+        elif held == 2:  # e orthogonal to two 3-vectors: their cross product
+            j1 = inside[0]
+            j2 = inside[1]
+            x0, x1, x2 = jordan[j1, support[0]], jordan[j1, support[1]], jordan[j1, support[2]]
+            y0, y1, y2 = jordan[j2, support[0]], jordan[j2, support[1]], jordan[j2, support[2]]
             e[0] = x1 * y2 - x2 * y1
             e[1] = x2 * y0 - x0 * y2
             e[2] = x0 * y1 - x1 * y0
             if abs(e[0]) + abs(e[1]) + abs(e[2]) < PIVOT_TOL:
                 continue
         else:
-            for r in range(extra_cables):
-                j = perm[n - 1 - r]
+            for r in range(held):
                 for c in range(size):
-                    work[r, c] = jordan[support[c], j]
-            if not null_vector(work, extra_cables, size, perm, e):
+                    work[r, c] = jordan[inside[r], support[c]]
+            if not null_vector(work, held, size, perm, e):
                 continue
         norm2 = 0.0
-        for a in range(size):
-            for b in range(size):
-                norm2 += e[a] * e[b] * gram[support[a], support[b]]
         reach = 0.0
-        for a in range(size):  # the basis cables off the subset: C_i is a unit vector there
-            reach += abs(e[a]) * t.f_half[basis[support[a]]]
-        for i in range(m):
-            if coord[i] < 0:
-                dot = 0.0
-                for a in range(size):
-                    dot += e[a] * jordan[support[a], i]
-                reach += abs(dot) * t.f_half[i]
-        for g in range(q):
-            dot = 0.0
-            for a in range(size):
-                dot += e[a] * jordan[support[a], m + 1 + g]
-            reach -= abs(dot)
         dot = 0.0
         for a in range(size):
-            dot += e[a] * jordan[support[a], m]
+            sa = support[a]
+            for b in range(size):
+                norm2 += e[a] * e[b] * gram[sa, support[b]]
+            reach += abs(e[a]) * half[sa]
+        for x in range(off):
+            i = outside[x]
+            acc = 0.0
+            for a in range(size):
+                acc += e[a] * jordan[i, support[a]]
+            reach += abs(acc) * f_half[i]
+        for g in range(q):
+            acc = 0.0
+            for a in range(size):
+                acc += e[a] * jordan[m + 1 + g, support[a]]
+            reach -= abs(acc)
+        for a in range(size):
+            dot += e[a] * jordan[m, support[a]]
         inv_norm = 1.0 / math.sqrt(norm2)
         slack = (reach - abs(dot)) * inv_norm
         if slack < best:
@@ -317,10 +330,10 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                 for g in range(group):
                     acc = 0.0
                     for a in range(size):
-                        acc += e[a] * jordan[support[a], m + 1 + q + group * i + g]
+                        acc += e[a] * jordan[m + 1 + q + group * i + g, support[a]]
                     norm2 += acc * acc
                     facets[s, 3 + g] += t.f_mid[i] * acc * inv_norm
-                spread += t.f_half[i] * math.sqrt(norm2)
+                spread += f_half[i] * math.sqrt(norm2)
             facets[s, 2] = spread * inv_norm
     return best if best < np.inf else 0.0
 
@@ -329,17 +342,17 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
 def new_scratch(t):
     """Scratch of the margin kernels: (cols, lengths, inner, extra, facets, pairs).
 
-    inner is the scratch of `margin_of_columns`: (jordan, coord, gram, work, perm, e, support, used, basis);
-    extra holds up to d m rate columns, facets one row per cable subset (see `margin_of_columns`), pairs two
-    (slack, rate) rows per subset.
+    inner is the scratch of `margin_of_columns`: (jordan, coord, gram, factors, half, nonbasis, work, perm, e,
+    support, inside, outside); extra holds up to d m rate columns, facets one row per cable subset (see
+    `margin_of_columns`), pairs two (slack, rate) rows per subset.
     """
     n = t.w_mid.shape[0]
     m, d = t.exits.shape
     q = t.w_gen.shape[1]
-    inner = (np.empty((n, m + 1 + q + d * m + n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty((n, n)),
-             np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.bool_),
-             np.empty(n, dtype=np.int64))
-    subsets = t.subsets.shape[0]
+    inner = (np.empty((m + 1 + q + d * m + n, n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n),
+             np.empty(n), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n),
+             np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(m, dtype=np.int64))
+    subsets = t.masks.shape[0]
     return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 3 + d)),
             np.empty((2 * subsets, 2)))
 

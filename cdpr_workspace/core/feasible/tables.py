@@ -17,12 +17,15 @@ from ..patterns import MotionPattern
 from ..robot import Robot
 from ..structure import PATTERN_CODE, oriented_columns
 
+#: Cable subsets are int64 bit masks.
+MAX_CABLES = 62
+
 
 class WrenchTables(NamedTuple):
     """Everything a feasibility kernel needs at one orientation (metres, N)."""
 
     exits: np.ndarray       # (m, d) a_i - R b_i: the cable vector is exits_i - position
-    rb: np.ndarray          # (m, 3) R b_i (zero third column for planar robots), m
+    rb: np.ndarray          # (m, 3) R b_i / rho (zero third column for planar robots): the scaled moment arms
     rho: float              # moment scale (m)
     code: int               # motion pattern (structure.PATTERN_CODE)
     projection: np.ndarray  # (5, 6) onto the complement of the platform-line twist (2R3T only)
@@ -32,7 +35,8 @@ class WrenchTables(NamedTuple):
     stretch: np.ndarray     # (m,) sqrt(1 + (|b_i| / rho)^2): |d a_i| <= stretch_i |d u_i|
     w_mid: np.ndarray       # (n,) centre of the required wrench set, scaled
     w_gen: np.ndarray       # (n, q) half-width generators of the required wrench box, scaled
-    subsets: np.ndarray     # (C(m, n-1), n-1) cable subsets spanning the facets of the available wrench set
+    masks: np.ndarray       # (C(m, n-1),) int64 bit masks of the cable subsets spanning the facets (bit i: cable i)
+    complements: np.ndarray  # (C(m, n-1), m-n+1) the cables off each subset, ascending
     lower: np.ndarray       # (d,) `bounds` box (-inf without one)
     upper: np.ndarray       # (d,) (+inf without one)
 
@@ -101,12 +105,18 @@ def build_tables(robot: Robot, rotation: np.ndarray) -> WrenchTables:
     w_mid = _reduce(robot, (mid * scale)[:, None], projection)[:, 0]
     w_gen = _reduce(robot, gens * scale[:, None], projection)
     n = robot.pattern.dof
-    subsets = np.array(list(itertools.combinations(range(robot.num_cables), n - 1)), dtype=np.int64).reshape(-1, n - 1)
+    m = robot.num_cables
+    if m > MAX_CABLES:
+        raise RobotFileError(f"cables: {m} cables, the wrench-feasible workspace handles at most {MAX_CABLES}")
+    subsets = list(itertools.combinations(range(m), n - 1))
+    masks = np.array([sum(1 << i for i in subset) for subset in subsets], dtype=np.int64)
+    complements = np.array([[i for i in range(m) if i not in subset] for subset in subsets],
+                           dtype=np.int64).reshape(len(subsets), m - n + 1)
     moment_rows = robot.pattern in (MotionPattern.R1T2, MotionPattern.R2T3, MotionPattern.R3T3)
     radius = np.linalg.norm(robot.platform, axis=1) / rho if moment_rows else np.zeros(robot.num_cables)
     lower = np.full(d, -np.inf) if robot.bounds is None else robot.bounds[0].copy()
     upper = np.full(d, np.inf) if robot.bounds is None else robot.bounds[1].copy()
-    return WrenchTables(exits, np.ascontiguousarray(rb), float(rho), PATTERN_CODE[robot.pattern],
+    return WrenchTables(exits, np.ascontiguousarray(rb / rho), float(rho), PATTERN_CODE[robot.pattern],
                         np.ascontiguousarray(projection), 0.5 * (feas.f_min + feas.f_max),
                         0.5 * (feas.f_max - feas.f_min), feas.f_max.copy(), np.sqrt(1.0 + radius ** 2),
-                        np.ascontiguousarray(w_mid), np.ascontiguousarray(w_gen), subsets, lower, upper)
+                        np.ascontiguousarray(w_mid), np.ascontiguousarray(w_gen), masks, complements, lower, upper)
