@@ -247,6 +247,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     masks = t.masks
     complements = t.complements
     f_half = t.f_half
+    f_mid = t.f_mid
     off_count = complements.shape[1]
     best = np.inf
     for s in range(masks.shape[0]):
@@ -317,10 +318,11 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
             reach -= abs(acc)
         for a in range(size):
             dot += e[a] * jordan[m, support[a]]
+        slack = reach - abs(dot)
+        if group == 0 and 0.0 <= slack and best < np.inf and slack * slack >= best * best * norm2:
+            continue  # slack / |c| >= best: no new minimum (the square root and the division saved)
         inv_norm = 1.0 / math.sqrt(norm2)
-        slack = (reach - abs(dot)) * inv_norm
-        if slack < best:
-            best = slack
+        best = min(best, slack * inv_norm)
         if group > 0:
             facets[s, 0] = (reach + dot) * inv_norm
             facets[s, 1] = (reach - dot) * inv_norm
@@ -332,7 +334,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                     for a in range(size):
                         acc += e[a] * jordan[m + 1 + q + group * i + g, support[a]]
                     norm2 += acc * acc
-                    facets[s, 3 + g] += t.f_mid[i] * acc * inv_norm
+                    facets[s, 3 + g] += f_mid[i] * acc * inv_norm
                 spread += f_half[i] * math.sqrt(norm2)
             facets[s, 2] = spread * inv_norm
     return best if best < np.inf else 0.0
