@@ -223,14 +223,16 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     """Capacity margin (N) of the unit wrenches `cols` (n x m) against the required set.
 
     The facet normal of subset J is c = B^-T e with e orthogonal to the columns of C over J: e vanishes
-    on the basis coordinates of J's basis cables, so it lives on those of the cables off J (`support`,
-    1 + |J - B| of them: the subset's bit mask against the complement's list) and is a null vector of a
-    tiny system; then c.a_i = e.C_i (0 on J, |e_a| at basis coordinate a, so only the cables off J and
-    off B are summed) and |c|^2 = e.G e.  0 when A^T has rank < n (a flat available set has no interior).
-    With group > 0, `extra` holds m groups of `group` columns (cable i's rates, group i) and row s
-    of `facets` gets subset s's slack on the side +c, on the side -c, the spread
-    sum_i f_half_i |c.extra_i| and the drift sum_i f_mid_i c.extra_i (`group` components), unit c;
-    subsets that span no facet get +inf slacks.
+    on the basis coordinates of J's basis cables, so it lives on the others (`support`, 1 + h of them,
+    h = |J - B|) and is a null vector of a tiny system; then c.a_i = e.C_i (0 on J, |e_a| at basis
+    coordinate a, so only the cables off J and off B, `outside`, are summed) and |c|^2 = e.G e.  The
+    subsets are enumerated as (J - B, support) pairs (`tables._sets_by_size`): no bookkeeping per subset,
+    and h, hence the shape of the work, is constant over long runs.  0 when A^T has rank < n (a flat
+    available set has no interior).
+    With group > 0, `extra` holds m groups of `group` columns (cable i's rates, group i) and each row of
+    `facets` (one per subset, in the order of this enumeration) gets a subset's slack on the side +c, on
+    the side -c, the spread sum_i f_half_i |c.extra_i| and the drift sum_i f_mid_i c.extra_i (`group`
+    components), unit c; subsets that span no facet get +inf slacks.
     """
     jordan, coord, gram, factors, half, nonbasis, work, perm, e, support, inside, outside = scratch
     n, m = cols.shape
@@ -244,99 +246,95 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
         else:
             nonbasis[free] = i
             free += 1
-    masks = t.masks
-    complements = t.complements
+    supports = t.supports
+    support_start = t.support_start
+    helds = t.helds
+    held_start = t.held_start
     f_half = t.f_half
     f_mid = t.f_mid
-    off_count = complements.shape[1]
     best = np.inf
-    for s in range(masks.shape[0]):
-        if group > 0:
-            facets[s, 0] = np.inf
-            facets[s, 1] = np.inf
-            for c in range(1 + group):
-                facets[s, 2 + c] = 0.0
-        size = 0
-        for r in range(off_count):
-            a = coord[complements[s, r]]
-            if a >= 0:
-                support[size] = a
-                size += 1
-        mask = masks[s]
-        held = 0
-        off = 0
-        for x in range(free):
-            j = nonbasis[x]
-            if (mask >> j) & 1:
-                inside[held] = j
-                held += 1
-            else:
-                outside[off] = j
-                off += 1
-        if held == 0:
-            e[0] = 1.0
-        elif held == 1:  # e orthogonal to one 2-vector
-            j = inside[0]
-            e[0] = jordan[j, support[1]]
-            e[1] = -jordan[j, support[0]]
-            if abs(e[0]) + abs(e[1]) < PIVOT_TOL:
-                continue
-        elif held == 2:  # e orthogonal to two 3-vectors: their cross product
-            j1 = inside[0]
-            j2 = inside[1]
-            x0, x1, x2 = jordan[j1, support[0]], jordan[j1, support[1]], jordan[j1, support[2]]
-            y0, y1, y2 = jordan[j2, support[0]], jordan[j2, support[1]], jordan[j2, support[2]]
-            e[0] = x1 * y2 - x2 * y1
-            e[1] = x2 * y0 - x0 * y2
-            e[2] = x0 * y1 - x1 * y0
-            if abs(e[0]) + abs(e[1]) + abs(e[2]) < PIVOT_TOL:
-                continue
-        else:
+    row = -1
+    for held in range(held_start.shape[0] - 1):
+        size = held + 1
+        off = free - held
+        for ti in range(held_start[held], held_start[held + 1]):
             for r in range(held):
-                for c in range(size):
-                    work[r, c] = jordan[inside[r], support[c]]
-            if not null_vector(work, held, size, perm, e):
-                continue
-        norm2 = 0.0
-        reach = 0.0
-        dot = 0.0
-        for a in range(size):
-            sa = support[a]
-            for b in range(size):
-                norm2 += e[a] * e[b] * gram[sa, support[b]]
-            reach += abs(e[a]) * half[sa]
-        for x in range(off):
-            i = outside[x]
-            acc = 0.0
-            for a in range(size):
-                acc += e[a] * jordan[i, support[a]]
-            reach += abs(acc) * f_half[i]
-        for g in range(q):
-            acc = 0.0
-            for a in range(size):
-                acc += e[a] * jordan[m + 1 + g, support[a]]
-            reach -= abs(acc)
-        for a in range(size):
-            dot += e[a] * jordan[m, support[a]]
-        slack = reach - abs(dot)
-        if group == 0 and 0.0 <= slack and best < np.inf and slack * slack >= best * best * norm2:
-            continue  # slack / |c| >= best: no new minimum (the square root and the division saved)
-        inv_norm = 1.0 / math.sqrt(norm2)
-        best = min(best, slack * inv_norm)
-        if group > 0:
-            facets[s, 0] = (reach + dot) * inv_norm
-            facets[s, 1] = (reach - dot) * inv_norm
-            spread = 0.0
-            for i in range(m):
+                inside[r] = nonbasis[helds[ti, r]]
+            for x in range(off):
+                outside[x] = nonbasis[helds[ti, held + x]]
+            for si in range(support_start[size], support_start[size + 1]):
+                row += 1
+                if group > 0:
+                    facets[row, 0] = np.inf
+                    facets[row, 1] = np.inf
+                    for c in range(1 + group):
+                        facets[row, 2 + c] = 0.0
+                for a in range(size):
+                    support[a] = supports[si, a]
+                if held == 0:
+                    e[0] = 1.0
+                elif held == 1:  # e orthogonal to one 2-vector
+                    j = inside[0]
+                    e[0] = jordan[j, support[1]]
+                    e[1] = -jordan[j, support[0]]
+                    if abs(e[0]) + abs(e[1]) < PIVOT_TOL:
+                        continue
+                elif held == 2:  # e orthogonal to two 3-vectors: their cross product
+                    j1 = inside[0]
+                    j2 = inside[1]
+                    x0, x1, x2 = jordan[j1, support[0]], jordan[j1, support[1]], jordan[j1, support[2]]
+                    y0, y1, y2 = jordan[j2, support[0]], jordan[j2, support[1]], jordan[j2, support[2]]
+                    e[0] = x1 * y2 - x2 * y1
+                    e[1] = x2 * y0 - x0 * y2
+                    e[2] = x0 * y1 - x1 * y0
+                    if abs(e[0]) + abs(e[1]) + abs(e[2]) < PIVOT_TOL:
+                        continue
+                else:
+                    for r in range(held):
+                        for c in range(size):
+                            work[r, c] = jordan[inside[r], support[c]]
+                    if not null_vector(work, held, size, perm, e):
+                        continue
                 norm2 = 0.0
-                for g in range(group):
+                reach = 0.0
+                for a in range(size):
+                    sa = support[a]
+                    for b in range(size):
+                        norm2 += e[a] * e[b] * gram[sa, support[b]]
+                    reach += abs(e[a]) * half[sa]
+                for x in range(off):
+                    i = outside[x]
                     acc = 0.0
                     for a in range(size):
-                        acc += e[a] * jordan[m + 1 + q + group * i + g, support[a]]
-                    norm2 += acc * acc
-                    facets[s, 3 + g] += f_mid[i] * acc * inv_norm
-                spread += f_half[i] * math.sqrt(norm2)
-            facets[s, 2] = spread * inv_norm
+                        acc += e[a] * jordan[i, support[a]]
+                    reach += abs(acc) * f_half[i]
+                for g in range(q):
+                    acc = 0.0
+                    for a in range(size):
+                        acc += e[a] * jordan[m + 1 + g, support[a]]
+                    reach -= abs(acc)
+                dot = 0.0
+                for a in range(size):
+                    dot += e[a] * jordan[m, support[a]]
+                slack = reach - abs(dot)
+                if group == 0 and 0.0 <= slack and best < np.inf and slack * slack >= best * best * norm2:
+                    continue  # slack / |c| >= best: no new minimum (the square root and the division saved)
+                inv_norm = 1.0 / math.sqrt(norm2)
+                best = min(best, slack * inv_norm)
+                if group > 0:
+                    facets[row, 0] = (reach + dot) * inv_norm
+                    facets[row, 1] = (reach - dot) * inv_norm
+                    spread = 0.0
+                    for i in range(m):
+                        norm2 = 0.0
+                        for g in range(group):
+                            acc = 0.0
+                            for a in range(size):
+                                acc += e[a] * jordan[m + 1 + q + group * i + g, support[a]]
+                            norm2 += acc * acc
+                            facets[row, 3 + g] += f_mid[i] * acc * inv_norm
+                        spread += f_half[i] * math.sqrt(norm2)
+                    facets[row, 2] = spread * inv_norm
     return best if best < np.inf else 0.0
 
 
@@ -354,7 +352,9 @@ def new_scratch(t):
     inner = (np.empty((m + 1 + q + d * m + n, n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n),
              np.empty(n), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n),
              np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(m, dtype=np.int64))
-    subsets = t.masks.shape[0]
+    subsets = 0  # C(m, n - 1), as margin_of_columns enumerates them
+    for h in range(t.held_start.shape[0] - 1):
+        subsets += (t.held_start[h + 1] - t.held_start[h]) * (t.support_start[h + 2] - t.support_start[h + 1])
     return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 3 + d)),
             np.empty((2 * subsets, 2)))
 

@@ -17,9 +17,6 @@ from ..patterns import MotionPattern
 from ..robot import Robot
 from ..structure import PATTERN_CODE, oriented_columns
 
-#: Cable subsets are int64 bit masks.
-MAX_CABLES = 62
-
 
 class WrenchTables(NamedTuple):
     """Everything a feasibility kernel needs at one orientation (metres, N)."""
@@ -35,8 +32,10 @@ class WrenchTables(NamedTuple):
     stretch: np.ndarray     # (m,) sqrt(1 + (|b_i| / rho)^2): |d a_i| <= stretch_i |d u_i|
     w_mid: np.ndarray       # (n,) centre of the required wrench set, scaled
     w_gen: np.ndarray       # (n, q) half-width generators of the required wrench box, scaled
-    masks: np.ndarray       # (C(m, n-1),) int64 bit masks of the cable subsets spanning the facets (bit i: cable i)
-    complements: np.ndarray  # (C(m, n-1), m-n+1) the cables off each subset, ascending
+    supports: np.ndarray    # (2^n, n) every set of basis coordinates (first k entries; by size k, then lexicographic)
+    support_start: np.ndarray  # (n + 2,) the sets of size k are rows support_start[k]:support_start[k + 1]
+    helds: np.ndarray       # (rows, m - n) the sets of at most min(n - 1, m - n) non-basis slots, then the other slots
+    held_start: np.ndarray  # the sets of size h are rows held_start[h]:held_start[h + 1]
     lower: np.ndarray       # (d,) `bounds` box (-inf without one)
     upper: np.ndarray       # (d,) (+inf without one)
 
@@ -87,6 +86,24 @@ def _reduce(robot: Robot, wrench: np.ndarray, projection: np.ndarray) -> np.ndar
     return wrench
 
 
+def _sets_by_size(count: int, largest: int) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, starts): each subset of range(count) with at most `largest` elements, then the other elements,
+    ascending; by size k (rows starts[k]:starts[k + 1]), then lexicographic.
+
+    A facet's cable subset J of n - 1 cables is, given the basis B of the elimination, a set of h <= n - 1
+    non-basis cables (J - B) and the n - 1 - h basis cables of B less a set of h + 1 basis coordinates; so the
+    C(m, n - 1) subsets are enumerated as pairs of these sets (`margin.margin_of_columns`), whatever B is.
+    """
+    rows: list[list[int]] = []
+    starts = []
+    for k in range(largest + 1):
+        starts.append(len(rows))
+        for chosen in itertools.combinations(range(count), k):
+            rows.append(list(chosen) + [i for i in range(count) if i not in chosen])
+    starts.append(len(rows))
+    return np.array(rows, dtype=np.int64).reshape(len(rows), count), np.array(starts, dtype=np.int64)
+
+
 def build_tables(robot: Robot, rotation: np.ndarray) -> WrenchTables:
     """The kernels' arrays at `rotation`; the robot must give `forces`."""
     feas = robot.feasibility
@@ -106,12 +123,8 @@ def build_tables(robot: Robot, rotation: np.ndarray) -> WrenchTables:
     w_gen = _reduce(robot, gens * scale[:, None], projection)
     n = robot.pattern.dof
     m = robot.num_cables
-    if m > MAX_CABLES:
-        raise RobotFileError(f"cables: {m} cables, the wrench-feasible workspace handles at most {MAX_CABLES}")
-    subsets = list(itertools.combinations(range(m), n - 1))
-    masks = np.array([sum(1 << i for i in subset) for subset in subsets], dtype=np.int64)
-    complements = np.array([[i for i in range(m) if i not in subset] for subset in subsets],
-                           dtype=np.int64).reshape(len(subsets), m - n + 1)
+    supports, support_start = _sets_by_size(n, n)
+    helds, held_start = _sets_by_size(m - n, min(n - 1, m - n))
     moment_rows = robot.pattern in (MotionPattern.R1T2, MotionPattern.R2T3, MotionPattern.R3T3)
     radius = np.linalg.norm(robot.platform, axis=1) / rho if moment_rows else np.zeros(robot.num_cables)
     lower = np.full(d, -np.inf) if robot.bounds is None else robot.bounds[0].copy()
@@ -119,4 +132,5 @@ def build_tables(robot: Robot, rotation: np.ndarray) -> WrenchTables:
     return WrenchTables(exits, np.ascontiguousarray(rb / rho), float(rho), PATTERN_CODE[robot.pattern],
                         np.ascontiguousarray(projection), 0.5 * (feas.f_min + feas.f_max),
                         0.5 * (feas.f_max - feas.f_min), feas.f_max.copy(), np.sqrt(1.0 + radius ** 2),
-                        np.ascontiguousarray(w_mid), np.ascontiguousarray(w_gen), masks, complements, lower, upper)
+                        np.ascontiguousarray(w_mid), np.ascontiguousarray(w_gen), supports, support_start, helds, held_start,
+                        lower, upper)
