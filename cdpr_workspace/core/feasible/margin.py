@@ -227,8 +227,10 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     h = |J - B|) and is a null vector of a tiny system; then c.a_i = e.C_i (0 on J, |e_a| at basis
     coordinate a, so only the cables off J and off B, `outside`, are summed) and |c|^2 = e.G e.  The
     subsets are enumerated as (J - B, support) pairs (`tables._sets_by_size`): no bookkeeping per subset,
-    and h, hence the shape of the work, is constant over long runs.  0 when A^T has rank < n (a flat
-    available set has no interior).
+    and h, hence the shape of the work, is constant over long runs.  For the margin alone, a facet whose
+    slack cannot go below the smallest so far skips |c| (|c| <= sum_a |e_a| sqrt(G_aa), G being positive
+    semi-definite), and then the square root and the division.  0 when A^T has rank < n (a flat available
+    set has no interior).
     With group > 0, `extra` holds m groups of `group` columns (cable i's rates, group i) and each row of
     `facets` (one per subset, in the order of this enumeration) gets a subset's slack on the side +c, on
     the side -c, the spread sum_i f_half_i |c.extra_i| and the drift sum_i f_mid_i c.extra_i (`group`
@@ -239,6 +241,9 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     q = t.w_gen.shape[1]
     if not reduce_to_basis(cols, t, extra, group * m, jordan, coord, gram, factors):
         return 0.0
+    radii = factors  # sqrt(G_aa), in the elimination's scratch
+    for a in range(n):
+        radii[a] = math.sqrt(gram[a, a])
     free = 0
     for i in range(m):
         if coord[i] >= 0:
@@ -295,13 +300,12 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                             work[r, c] = jordan[inside[r], support[c]]
                     if not null_vector(work, held, size, perm, e):
                         continue
-                norm2 = 0.0
                 reach = 0.0
+                bound = 0.0
                 for a in range(size):
                     sa = support[a]
-                    for b in range(size):
-                        norm2 += e[a] * e[b] * gram[sa, support[b]]
                     reach += abs(e[a]) * half[sa]
+                    bound += abs(e[a]) * radii[sa]
                 for x in range(off):
                     i = outside[x]
                     acc = 0.0
@@ -317,6 +321,13 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                 for a in range(size):
                     dot += e[a] * jordan[m, support[a]]
                 slack = reach - abs(dot)
+                if group == 0 and 0.0 <= slack and best < np.inf and slack >= best * bound:
+                    continue  # slack / |c| >= best as |c| <= sum_a |e_a| sqrt(G_aa) (Cauchy-Schwarz): no new minimum
+                norm2 = 0.0
+                for a in range(size):
+                    sa = support[a]
+                    for b in range(size):
+                        norm2 += e[a] * e[b] * gram[sa, support[b]]
                 if group == 0 and 0.0 <= slack and best < np.inf and slack * slack >= best * best * norm2:
                     continue  # slack / |c| >= best: no new minimum (the square root and the division saved)
                 inv_norm = 1.0 / math.sqrt(norm2)
@@ -333,7 +344,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                                 acc += e[a] * jordan[m + 1 + q + group * i + g, support[a]]
                             norm2 += acc * acc
                             facets[row, 3 + g] += f_mid[i] * acc * inv_norm
-                        spread += f_half[i] * math.sqrt(norm2)
+                        spread += f_half[i] * (abs(acc) if group == 1 else math.sqrt(norm2))
                     facets[row, 2] = spread * inv_norm
     return best if best < np.inf else 0.0
 
