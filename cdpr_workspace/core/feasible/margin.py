@@ -151,13 +151,12 @@ def null_vector(work, k, n, perm, out):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def reduce_to_basis(cols, t, extra, count, jordan, coord, gram, factors):
-    """Gauss-Jordan with complete pivoting on [A^T | ... | I] (n rows), kept transposed: picks n basis cables B.
+def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
+    """Gauss-Jordan with complete pivoting on [A^T | ... | I] (n rows): picks n basis cables B.
 
-    Afterwards row c of jordan holds column c of [C | B^-1 (A^T f_mid + w_mid) | B^-1 g | B^-1 extra | B^-1]
-    (rows 0..m-1: C_i = B^-1 a_i, the unit vector of coordinate s at basis cable s; row m: the centre; the
-    next q rows: the generators; the next `count`: B^-1 extra[:, :count]), so that every dot product of a
-    facet reads one contiguous row; coord[i] = the basis coordinate of cable i (-1 when it is not in the
+    Afterwards jordan[:, :m] = C = B^-1 A^T (unit column s at basis cable s), jordan[:, m] =
+    B^-1 (A^T f_mid + w_mid), jordan[:, m+1:m+1+q] = B^-1 g_q, the next `count` columns
+    B^-1 extra[:, :count]; coord[i] = the basis coordinate of cable i (-1 when it is not in the
     basis); gram = B^-1 B^-T.  False when A^T has rank < n.
     """
     n, m = cols.shape
@@ -166,15 +165,15 @@ def reduce_to_basis(cols, t, extra, count, jordan, coord, gram, factors):
     for r in range(n):
         acc = t.w_mid[r]
         for i in range(m):
-            jordan[i, r] = cols[r, i]
+            jordan[r, i] = cols[r, i]
             acc += cols[r, i] * t.f_mid[i]
-        jordan[m, r] = acc
+        jordan[r, m] = acc
         for g in range(q):
-            jordan[m + 1 + g, r] = t.w_gen[r, g]
+            jordan[r, m + 1 + g] = t.w_gen[r, g]
         for k in range(count):
-            jordan[m + 1 + q + k, r] = extra[r, k]
+            jordan[r, m + 1 + q + k] = extra[r, k]
         for c in range(n):
-            jordan[width + c, r] = 1.0 if c == r else 0.0
+            jordan[r, width + c] = 1.0 if c == r else 0.0
     for i in range(m):
         coord[i] = -1
     total = width + n
@@ -185,7 +184,7 @@ def reduce_to_basis(cols, t, extra, count, jordan, coord, gram, factors):
         for r in range(s, n):
             for i in range(m):
                 if coord[i] < 0:
-                    v = abs(jordan[i, r])
+                    v = abs(jordan[r, i])
                     if v > best:
                         best = v
                         br = r
@@ -193,26 +192,22 @@ def reduce_to_basis(cols, t, extra, count, jordan, coord, gram, factors):
         if best < BASIS_TOL:
             return False
         if br != s:
-            for c in range(total):
-                tmp = jordan[c, s]
-                jordan[c, s] = jordan[c, br]
-                jordan[c, br] = tmp
+            swap_rows(jordan, s, br, 0, total)
         coord[bc] = s
-        inv = 1.0 / jordan[bc, s]
-        for r in range(n):
-            factors[r] = jordan[bc, r]
-        factors[s] = 0.0
+        inv = 1.0 / jordan[s, bc]
         for c in range(total):
-            v = jordan[c, s] * inv
-            jordan[c, s] = v
-            if v != 0.0:
-                for r in range(n):
-                    jordan[c, r] -= factors[r] * v
+            jordan[s, c] *= inv
+        for r in range(n):
+            if r != s:
+                f = jordan[r, bc]
+                if f != 0.0:
+                    for c in range(total):
+                        jordan[r, c] -= f * jordan[s, c]
     for a in range(n):
         for b in range(a + 1):
             acc = 0.0
             for c in range(n):
-                acc += jordan[width + c, a] * jordan[width + c, b]
+                acc += jordan[a, width + c] * jordan[b, width + c]
             gram[a, b] = acc
             gram[b, a] = acc
     return True
@@ -236,12 +231,11 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     the side -c, the spread sum_i f_half_i |c.extra_i| and the drift sum_i f_mid_i c.extra_i (`group`
     components), unit c; subsets that span no facet get +inf slacks.
     """
-    jordan, coord, gram, factors, half, nonbasis, work, perm, e, support, inside, outside = scratch
+    jordan, coord, gram, radii, half, nonbasis, work, perm, e, support, inside, outside = scratch
     n, m = cols.shape
     q = t.w_gen.shape[1]
-    if not reduce_to_basis(cols, t, extra, group * m, jordan, coord, gram, factors):
+    if not reduce_to_basis(cols, t, extra, group * m, jordan, coord, gram):
         return 0.0
-    radii = factors  # sqrt(G_aa), in the elimination's scratch
     for a in range(n):
         radii[a] = math.sqrt(gram[a, a])
     free = 0
@@ -280,15 +274,15 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                     e[0] = 1.0
                 elif held == 1:  # e orthogonal to one 2-vector
                     j = inside[0]
-                    e[0] = jordan[j, support[1]]
-                    e[1] = -jordan[j, support[0]]
+                    e[0] = jordan[support[1], j]
+                    e[1] = -jordan[support[0], j]
                     if abs(e[0]) + abs(e[1]) < PIVOT_TOL:
                         continue
                 elif held == 2:  # e orthogonal to two 3-vectors: their cross product
                     j1 = inside[0]
                     j2 = inside[1]
-                    x0, x1, x2 = jordan[j1, support[0]], jordan[j1, support[1]], jordan[j1, support[2]]
-                    y0, y1, y2 = jordan[j2, support[0]], jordan[j2, support[1]], jordan[j2, support[2]]
+                    x0, x1, x2 = jordan[support[0], j1], jordan[support[1], j1], jordan[support[2], j1]
+                    y0, y1, y2 = jordan[support[0], j2], jordan[support[1], j2], jordan[support[2], j2]
                     e[0] = x1 * y2 - x2 * y1
                     e[1] = x2 * y0 - x0 * y2
                     e[2] = x0 * y1 - x1 * y0
@@ -297,7 +291,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                 else:
                     for r in range(held):
                         for c in range(size):
-                            work[r, c] = jordan[inside[r], support[c]]
+                            work[r, c] = jordan[support[c], inside[r]]
                     if not null_vector(work, held, size, perm, e):
                         continue
                 reach = 0.0
@@ -310,16 +304,16 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                     i = outside[x]
                     acc = 0.0
                     for a in range(size):
-                        acc += e[a] * jordan[i, support[a]]
+                        acc += e[a] * jordan[support[a], i]
                     reach += abs(acc) * f_half[i]
                 for g in range(q):
                     acc = 0.0
                     for a in range(size):
-                        acc += e[a] * jordan[m + 1 + g, support[a]]
+                        acc += e[a] * jordan[support[a], m + 1 + g]
                     reach -= abs(acc)
                 dot = 0.0
                 for a in range(size):
-                    dot += e[a] * jordan[m, support[a]]
+                    dot += e[a] * jordan[support[a], m]
                 slack = reach - abs(dot)
                 if group == 0 and 0.0 <= slack and best < np.inf and slack >= best * bound:
                     continue  # slack / |c| >= best as |c| <= sum_a |e_a| sqrt(G_aa) (Cauchy-Schwarz): no new minimum
@@ -341,7 +335,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                         for g in range(group):
                             acc = 0.0
                             for a in range(size):
-                                acc += e[a] * jordan[m + 1 + q + group * i + g, support[a]]
+                                acc += e[a] * jordan[support[a], m + 1 + q + group * i + g]
                             norm2 += acc * acc
                             facets[row, 3 + g] += f_mid[i] * acc * inv_norm
                         spread += f_half[i] * (abs(acc) if group == 1 else math.sqrt(norm2))
@@ -353,14 +347,14 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
 def new_scratch(t):
     """Scratch of the margin kernels: (cols, lengths, inner, extra, facets, pairs).
 
-    inner is the scratch of `margin_of_columns`: (jordan, coord, gram, factors, half, nonbasis, work, perm, e,
+    inner is the scratch of `margin_of_columns`: (jordan, coord, gram, radii, half, nonbasis, work, perm, e,
     support, inside, outside); extra holds up to d m rate columns, facets one row per cable subset (see
     `margin_of_columns`), pairs two (slack, rate) rows per subset.
     """
     n = t.w_mid.shape[0]
     m, d = t.exits.shape
     q = t.w_gen.shape[1]
-    inner = (np.empty((m + 1 + q + d * m + n, n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n),
+    inner = (np.empty((n, m + 1 + q + d * m + n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n),
              np.empty(n), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n),
              np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(m, dtype=np.int64))
     subsets = 0  # C(m, n - 1), as margin_of_columns enumerates them
