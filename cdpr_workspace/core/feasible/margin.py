@@ -51,7 +51,7 @@ MAX_ITERATIONS_LENGTH = 12
 def place_column(t, i, ux, uy, uz, out, k):
     """out[:, k] = the scaled wrench [u; (R b_i / rho) x u] of cable i for the vector u, reduced to the pattern's rows
     (`structure.wrench_rows`): unit directions (the columns) and their derivatives (the rates) alike."""
-    wrench_rows(t.code, t.projection, t.rb[i, 0] / t.rho, t.rb[i, 1] / t.rho, t.rb[i, 2] / t.rho, ux, uy, uz, out, k)
+    wrench_rows(t.code, t.projection, t.rb[i, 0], t.rb[i, 1], t.rb[i, 2], ux, uy, uz, out, k)
 
 
 @njit(cache=True, nogil=True)
@@ -217,111 +217,129 @@ def reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
 def margin_of_columns(t, cols, extra, group, scratch, facets):
     """Capacity margin (N) of the unit wrenches `cols` (n x m) against the required set.
 
-    The facet normal of subset J is c = B^-T e with e orthogonal to the columns of C over J:
-    e vanishes on the basis coordinates of J's basis cables, so it lives on the 1 + |J - B|
-    others and is a null vector of a tiny system; then c.a_i = e.C_i and |c|^2 = e.G e.
-    0 when A^T has rank < n (a flat available set has no interior).
-    With group > 0, `extra` holds m groups of `group` columns (cable i's rates, group i) and row s
-    of `facets` gets subset s's slack on the side +c, on the side -c, the spread
-    sum_i f_half_i |c.extra_i| and the drift sum_i f_mid_i c.extra_i (`group` components), unit c;
-    subsets that span no facet get +inf slacks.
+    The facet normal of subset J is c = B^-T e with e orthogonal to the columns of C over J: e vanishes
+    on the basis coordinates of J's basis cables, so it lives on the others (`support`, 1 + h of them,
+    h = |J - B|) and is a null vector of a tiny system; then c.a_i = e.C_i (0 on J, |e_a| at basis
+    coordinate a, so only the cables off J and off B, `outside`, are summed) and |c|^2 = e.G e.  The
+    subsets are enumerated as (J - B, support) pairs (`tables._sets_by_size`): no bookkeeping per subset,
+    and h, hence the shape of the work, is constant over long runs.  For the margin alone, a facet whose
+    slack cannot go below the smallest so far skips |c| (|c| <= sum_a |e_a| sqrt(G_aa), G being positive
+    semi-definite), and then the square root and the division.  0 when A^T has rank < n (a flat available
+    set has no interior).
+    With group > 0, `extra` holds m groups of `group` columns (cable i's rates, group i) and each row of
+    `facets` (one per subset, in the order of this enumeration) gets a subset's slack on the side +c, on
+    the side -c, the spread sum_i f_half_i |c.extra_i| and the drift sum_i f_mid_i c.extra_i (`group`
+    components), unit c; subsets that span no facet get +inf slacks.
     """
-    jordan, coord, gram, work, perm, e, support, used, basis = scratch
+    jordan, coord, gram, radii, half, nonbasis, work, perm, e, support, inside, outside = scratch
     n, m = cols.shape
     q = t.w_gen.shape[1]
-    count = group * m
-    if not reduce_to_basis(cols, t, extra, count, jordan, coord, gram):
+    if not reduce_to_basis(cols, t, extra, group * m, jordan, coord, gram):
         return 0.0
+    for a in range(n):
+        radii[a] = math.sqrt(gram[a, a])
+    free = 0
     for i in range(m):
         if coord[i] >= 0:
-            basis[coord[i]] = i
-    best = np.inf
-    k = t.subsets.shape[1]
-    for s in range(t.subsets.shape[0]):
-        if group > 0:
-            facets[s, 0] = np.inf
-            facets[s, 1] = np.inf
-            for c in range(1 + group):
-                facets[s, 2 + c] = 0.0
-        for c in range(n):
-            used[c] = False
-        extra_cables = 0
-        for r in range(k):
-            j = t.subsets[s, r]
-            if coord[j] >= 0:
-                used[coord[j]] = True
-            else:
-                perm[n - 1 - extra_cables] = j  # the subset's cables outside the basis, kept at the end of perm
-                extra_cables += 1
-        size = 0
-        for c in range(n):
-            if not used[c]:
-                support[size] = c
-                size += 1
-        if extra_cables == 0:
-            e[0] = 1.0
-        elif extra_cables == 1:  # e orthogonal to one 2-vector
-            j = perm[n - 1]
-            e[0] = jordan[support[1], j]
-            e[1] = -jordan[support[0], j]
-            if abs(e[0]) + abs(e[1]) < PIVOT_TOL:
-                continue
-        elif extra_cables == 2:  # e orthogonal to two 3-vectors: their cross product
-            j1 = perm[n - 1]
-            j2 = perm[n - 2]
-            x0, x1, x2 = jordan[support[0], j1], jordan[support[1], j1], jordan[support[2], j1]
-            y0, y1, y2 = jordan[support[0], j2], jordan[support[1], j2], jordan[support[2], j2]
-            e[0] = x1 * y2 - x2 * y1
-            e[1] = x2 * y0 - x0 * y2
-            e[2] = x0 * y1 - x1 * y0
-            if abs(e[0]) + abs(e[1]) + abs(e[2]) < PIVOT_TOL:
-                continue
+            half[coord[i]] = t.f_half[i]
         else:
-            for r in range(extra_cables):
-                j = perm[n - 1 - r]
-                for c in range(size):
-                    work[r, c] = jordan[support[c], j]
-            if not null_vector(work, extra_cables, size, perm, e):
-                continue
-        norm2 = 0.0
-        for a in range(size):
-            for b in range(size):
-                norm2 += e[a] * e[b] * gram[support[a], support[b]]
-        reach = 0.0
-        for a in range(size):  # the basis cables off the subset: C_i is a unit vector there
-            reach += abs(e[a]) * t.f_half[basis[support[a]]]
-        for i in range(m):
-            if coord[i] < 0:
-                dot = 0.0
+            nonbasis[free] = i
+            free += 1
+    supports = t.supports
+    support_start = t.support_start
+    helds = t.helds
+    held_start = t.held_start
+    f_half = t.f_half
+    f_mid = t.f_mid
+    best = np.inf
+    row = -1
+    for held in range(held_start.shape[0] - 1):
+        size = held + 1
+        off = free - held
+        for ti in range(held_start[held], held_start[held + 1]):
+            for r in range(held):
+                inside[r] = nonbasis[helds[ti, r]]
+            for x in range(off):
+                outside[x] = nonbasis[helds[ti, held + x]]
+            for si in range(support_start[size], support_start[size + 1]):
+                row += 1
+                if group > 0:
+                    facets[row, 0] = np.inf
+                    facets[row, 1] = np.inf
+                    for c in range(1 + group):
+                        facets[row, 2 + c] = 0.0
                 for a in range(size):
-                    dot += e[a] * jordan[support[a], i]
-                reach += abs(dot) * t.f_half[i]
-        for g in range(q):
-            dot = 0.0
-            for a in range(size):
-                dot += e[a] * jordan[support[a], m + 1 + g]
-            reach -= abs(dot)
-        dot = 0.0
-        for a in range(size):
-            dot += e[a] * jordan[support[a], m]
-        inv_norm = 1.0 / math.sqrt(norm2)
-        slack = (reach - abs(dot)) * inv_norm
-        if slack < best:
-            best = slack
-        if group > 0:
-            facets[s, 0] = (reach + dot) * inv_norm
-            facets[s, 1] = (reach - dot) * inv_norm
-            spread = 0.0
-            for i in range(m):
-                norm2 = 0.0
-                for g in range(group):
+                    support[a] = supports[si, a]
+                if held == 0:
+                    e[0] = 1.0
+                elif held == 1:  # e orthogonal to one 2-vector
+                    j = inside[0]
+                    e[0] = jordan[support[1], j]
+                    e[1] = -jordan[support[0], j]
+                    if abs(e[0]) + abs(e[1]) < PIVOT_TOL:
+                        continue
+                elif held == 2:  # e orthogonal to two 3-vectors: their cross product
+                    j1 = inside[0]
+                    j2 = inside[1]
+                    x0, x1, x2 = jordan[support[0], j1], jordan[support[1], j1], jordan[support[2], j1]
+                    y0, y1, y2 = jordan[support[0], j2], jordan[support[1], j2], jordan[support[2], j2]
+                    e[0] = x1 * y2 - x2 * y1
+                    e[1] = x2 * y0 - x0 * y2
+                    e[2] = x0 * y1 - x1 * y0
+                    if abs(e[0]) + abs(e[1]) + abs(e[2]) < PIVOT_TOL:
+                        continue
+                else:
+                    for r in range(held):
+                        for c in range(size):
+                            work[r, c] = jordan[support[c], inside[r]]
+                    if not null_vector(work, held, size, perm, e):
+                        continue
+                reach = 0.0
+                bound = 0.0
+                for a in range(size):
+                    sa = support[a]
+                    reach += abs(e[a]) * half[sa]
+                    bound += abs(e[a]) * radii[sa]
+                for x in range(off):
+                    i = outside[x]
                     acc = 0.0
                     for a in range(size):
-                        acc += e[a] * jordan[support[a], m + 1 + q + group * i + g]
-                    norm2 += acc * acc
-                    facets[s, 3 + g] += t.f_mid[i] * acc * inv_norm
-                spread += t.f_half[i] * math.sqrt(norm2)
-            facets[s, 2] = spread * inv_norm
+                        acc += e[a] * jordan[support[a], i]
+                    reach += abs(acc) * f_half[i]
+                for g in range(q):
+                    acc = 0.0
+                    for a in range(size):
+                        acc += e[a] * jordan[support[a], m + 1 + g]
+                    reach -= abs(acc)
+                dot = 0.0
+                for a in range(size):
+                    dot += e[a] * jordan[support[a], m]
+                slack = reach - abs(dot)
+                if group == 0 and 0.0 <= slack and best < np.inf and slack >= best * bound:
+                    continue  # slack / |c| >= best as |c| <= sum_a |e_a| sqrt(G_aa) (Cauchy-Schwarz): no new minimum
+                norm2 = 0.0
+                for a in range(size):
+                    sa = support[a]
+                    for b in range(size):
+                        norm2 += e[a] * e[b] * gram[sa, support[b]]
+                if group == 0 and 0.0 <= slack and best < np.inf and slack * slack >= best * best * norm2:
+                    continue  # slack / |c| >= best: no new minimum (the square root and the division saved)
+                inv_norm = 1.0 / math.sqrt(norm2)
+                best = min(best, slack * inv_norm)
+                if group > 0:
+                    facets[row, 0] = (reach + dot) * inv_norm
+                    facets[row, 1] = (reach - dot) * inv_norm
+                    spread = 0.0
+                    for i in range(m):
+                        norm2 = 0.0
+                        for g in range(group):
+                            acc = 0.0
+                            for a in range(size):
+                                acc += e[a] * jordan[support[a], m + 1 + q + group * i + g]
+                            norm2 += acc * acc
+                            facets[row, 3 + g] += f_mid[i] * acc * inv_norm
+                        spread += f_half[i] * (abs(acc) if group == 1 else math.sqrt(norm2))
+                    facets[row, 2] = spread * inv_norm
     return best if best < np.inf else 0.0
 
 
@@ -329,17 +347,19 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
 def new_scratch(t):
     """Scratch of the margin kernels: (cols, lengths, inner, extra, facets, pairs).
 
-    inner is the scratch of `margin_of_columns`: (jordan, coord, gram, work, perm, e, support, used, basis);
-    extra holds up to d m rate columns, facets one row per cable subset (see `margin_of_columns`), pairs two
-    (slack, rate) rows per subset.
+    inner is the scratch of `margin_of_columns`: (jordan, coord, gram, radii, half, nonbasis, work, perm, e,
+    support, inside, outside); extra holds up to d m rate columns, facets one row per cable subset (see
+    `margin_of_columns`), pairs two (slack, rate) rows per subset.
     """
     n = t.w_mid.shape[0]
     m, d = t.exits.shape
     q = t.w_gen.shape[1]
-    inner = (np.empty((n, m + 1 + q + d * m + n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty((n, n)),
-             np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.bool_),
-             np.empty(n, dtype=np.int64))
-    subsets = t.subsets.shape[0]
+    inner = (np.empty((n, m + 1 + q + d * m + n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n),
+             np.empty(n), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n),
+             np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(m, dtype=np.int64))
+    subsets = 0  # C(m, n - 1), as margin_of_columns enumerates them
+    for h in range(t.held_start.shape[0] - 1):
+        subsets += (t.held_start[h + 1] - t.held_start[h]) * (t.support_start[h + 2] - t.support_start[h + 1])
     return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 3 + d)),
             np.empty((2 * subsets, 2)))
 
