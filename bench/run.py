@@ -148,6 +148,10 @@ def core_cases(quick: bool) -> dict:
     return res
 
 
+#: The first answer of a node whose kernels compile (about 170 s in `make setup` on 2 cores) comes within this.
+COLD_START_LIMIT_S = 600.0
+
+
 def _node_cmd(*params: str) -> list[str]:
     exe = pathlib.Path(sys.executable).parent / "cdpr-workspace-node"
     args = [str(exe), "--ros-args"]
@@ -172,7 +176,7 @@ def node_cases(seconds: float) -> dict:
         proc = subprocess.Popen(_node_cmd(f"robot_file:={CONFIG / 'ipanema1.yaml'}"), env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
-            while not arrivals and time.time() - start < 120:
+            while not arrivals and time.time() - start < COLD_START_LIMIT_S:
                 msg = PoseStamped()
                 msg.header.stamp = client.get_clock().now().to_msg()
                 msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 1.8, 1.5, 0.8
@@ -182,7 +186,7 @@ def node_cases(seconds: float) -> dict:
             return arrivals[0][0] - start if arrivals else float("nan")
         finally:
             proc.send_signal(2)
-            proc.wait(timeout=10)
+            proc.wait(timeout=COLD_START_LIMIT_S)  # a node still compiling stops once configured
 
     def drain():
         end = time.time() + 0.5
@@ -243,6 +247,22 @@ def node_cases(seconds: float) -> dict:
         if fig["orientations"]:
             res[f"node_orientations{key}"] = fig["orientations"]
     return res
+
+
+def host_stalls(seconds: float = 5.0) -> dict:
+    """How much of `seconds` a busy loop of this process lost in stalls over 0.5 ms (the machine held up by
+    its host or other work): a node cannot answer through a stall, so node figures mean little when this is
+    high (a quiet 2-core VM: a few ms a second; a host under load: hundreds)."""
+    start = last = time.perf_counter()
+    stalls = []
+    while last - start < seconds:
+        now = time.perf_counter()
+        if now - last > 5e-4:
+            stalls.append(now - last)
+        last = now
+    total = sum(stalls)
+    return {"host_stall_ms_per_s": 1e3 * total / seconds, "host_stall_max_ms": 1e3 * max(stalls, default=0.0),
+            "host_stalls": len(stalls)}
 
 
 def machine() -> dict:
@@ -316,7 +336,9 @@ def main() -> int:
     res.update(core_cases(args.quick))
     res.update(feasible_cases(args.quick))
     if not args.no_node:
+        res.update({f"before_node_{k}": v for k, v in host_stalls().items()})
         res.update(node_cases(3.0 if args.quick else 12.0))
+        res.update({f"after_node_{k}": v for k, v in host_stalls().items()})
     from load import report
 
     report(res, args.json)
