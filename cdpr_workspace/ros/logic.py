@@ -74,6 +74,8 @@ class WorkspaceLogic:
         self.counters = diagnostics.Counters()
         self.distance_pub = self.hull_pub = self.diagnostics_pub = self.pose_sub = self.volume_srv = None
         self._offload: Offload | None = None  # the volume service's worker thread, while active
+        self._volumes_in_flight = 0
+        self._retired = None  # (service, offload) a deactivation left to answer the volumes in flight
         self._own_timers: dict[str, object] = {}
         self._pending = None  # (robot, model, center, subdivisions, kind) checked by the on-set callback
         self._warn_times: dict[str, float] = {}
@@ -141,6 +143,10 @@ class WorkspaceLogic:
         finished first)."""
         for name in list(self._own_timers):
             self.destroy_timer(self._own_timers.pop(name))
+        if self._volumes_in_flight and self._offload is not None:
+            # a volume in flight is answered through its service: both stay until it is (`_on_volume_offloaded`)
+            self._retired = (self.volume_srv, self._offload)
+            self.volume_srv = self._offload = None
         for attr, destroy in (("pose_sub", self.destroy_subscription), ("volume_srv", self.destroy_service),
                               ("distance_pub", self.destroy_publisher), ("hull_pub", self.destroy_publisher),
                               ("diagnostics_pub", self.destroy_publisher)):
@@ -341,10 +347,26 @@ class WorkspaceLogic:
     async def _on_volume_offloaded(self, request, response):
         """The volume service, computed by the offload worker while the node keeps answering poses."""
         try:
+            if not self.active:
+                raise CdprError("the node is not active")
             args = self._volume_arguments(request)
         except CdprError as exc:
             return _refused(request, response, exc)
-        return await self._offload.run(_fill_volume, response, *args)
+        self._volumes_in_flight += 1
+        try:
+            return await self._offload.run(_fill_volume, response, *args)
+        finally:
+            self._volumes_in_flight -= 1
+            if not self._volumes_in_flight and self._retired is not None:
+                self.executor.create_task(self.release_retired)  # runs after this answer is sent
+
+    def release_retired(self) -> None:
+        """Destroy the volume service and worker a deactivation left for the volumes in flight."""
+        if self._retired is not None:
+            service, offload = self._retired
+            self._retired = None
+            offload.close()
+            self.destroy_service(service)
 
     def _on_volume(self, request, response):
         """The volume service, computed in the executor's thread (EventsExecutor)."""

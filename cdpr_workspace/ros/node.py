@@ -47,6 +47,8 @@ class WorkspaceNode(WorkspaceLogic, Node):
         if getattr(self, "_offload", None) is not None:
             self._offload.close()
             self._offload = None
+        if getattr(self, "_retired", None) is not None:
+            self.release_retired()
         return super().destroy_node()
 
 

@@ -8,6 +8,7 @@ import time
 import pytest
 import rclpy
 from cdpr_workspace_msgs.msg import WorkspaceDistance
+from cdpr_workspace_msgs.srv import GetWorkspaceVolume
 from geometry_msgs.msg import PoseStamped
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -153,3 +154,29 @@ def test_console_script_with_lifecycle_flag():
         rclpy.shutdown()
     assert proc.returncode == 0, out
     assert "ready: robot planar4" in out
+
+
+def test_deactivate_while_a_volume_is_computed_answers_it_and_keeps_spinning(managed):
+    """A volume request in flight when the node is deactivated is still answered (its service and worker stay
+    until then, and go after); the executor keeps spinning, and the node can be activated and asked again."""
+    h, m = managed
+    node = h.node
+    assert node.set_parameters([Parameter("robot_file", value=str(CONFIG / "spatial8.yaml"))])[0].successful
+    assert m.transition(Transition.TRANSITION_CONFIGURE) and m.transition(Transition.TRANSITION_ACTIVATE)
+    volume = h.client.create_client(GetWorkspaceVolume, "get_workspace_volume")
+    assert volume.wait_for_service(timeout_sec=5.0)
+    req = GetWorkspaceVolume.Request()
+    req.orientation.w = 1.0
+    req.workspace = GetWorkspaceVolume.Request.WORKSPACE_FEASIBLE  # seconds on 8 cables
+    pending = volume.call_async(req)
+    assert h.wait_for(lambda: node._volumes_in_flight == 1)
+    assert m.transition(Transition.TRANSITION_DEACTIVATE) and not node.active
+    assert not pending.done()  # deactivated while it computes
+    assert h.wait_for(pending.done, timeout=60.0)
+    assert pending.result().success and pending.result().volume_full > 0.0
+    assert h.wait_for(lambda: node._retired is None) and node.volume_srv is None
+    assert h.thread.is_alive()
+    assert m.transition(Transition.TRANSITION_ACTIVATE) and node.active
+    req.workspace = GetWorkspaceVolume.Request.WORKSPACE_CLOSURE
+    again = volume.call_async(req)
+    assert h.wait_for(again.done, timeout=30.0) and again.result().success
