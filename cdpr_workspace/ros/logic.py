@@ -351,7 +351,7 @@ class WorkspaceLogic:
                 raise CdprError("the node is not active")
             args = self._volume_arguments(request)
         except CdprError as exc:
-            return _refused(request, response, exc)
+            return _refused(response, request.workspace, exc)
         self._volumes_in_flight += 1
         try:
             return await self._offload.run(_fill_volume, response, *args)
@@ -373,7 +373,7 @@ class WorkspaceLogic:
         try:
             args = self._volume_arguments(request)
         except CdprError as exc:
-            return _refused(request, response, exc)
+            return _refused(response, request.workspace, exc)
         return _fill_volume(response, *args)
 
     def _volume_arguments(self, request) -> tuple:
@@ -399,9 +399,10 @@ class WorkspaceLogic:
         return kind, self.tracker.robot, rotation, self.tracker.center, level
 
 
-def _refused(request, response, exc: CdprError):
+def _refused(response, workspace: int, exc: CdprError):
+    """A volume response that says why the request cannot be served."""
     response.success = False
-    response.workspace = request.workspace
+    response.workspace = workspace
     response.message = str(exc)
     return response
 
@@ -411,10 +412,7 @@ def _fill_volume(response, kind: str, robot, rotation, center, level: int):
     try:
         model = build_workspace_model(kind, robot, rotation, center=center, subdivisions=level)
     except CdprError as exc:
-        response.success = False
-        response.workspace = KINDS.get(kind, 0)
-        response.message = str(exc)
-        return response
+        return _refused(response, KINDS[kind], exc)
     hull = model.hull
     response.success = True
     response.workspace = KINDS[kind]
