@@ -6,7 +6,8 @@ hands the work to a worker thread and awaits it from the service's coroutine (rc
 callbacks as tasks); a guard condition (in the node's default callback group) wakes the executor when the result
 is in. The service must have a callback group of its own: a callback that awaits keeps its group busy, and in
 the default group it would hold back the poses and timers. The core's kernels release the GIL, so the answers
-go on beside the work.
+go on beside the work; the worker thread runs SCHED_OTHER (`background.background_thread`), so under
+`realtime_priority` it never holds a CPU the answers need.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Callable
 
 from rclpy.task import Future
+
+from ..runtime.background import in_background_thread
 
 
 class Offload:
@@ -38,7 +41,7 @@ class Offload:
                 result.set_result(work.result())
             self._wake.trigger()  # the executor wakes and resumes the awaiting task
 
-        self._pool.submit(fn, *args).add_done_callback(done)
+        self._pool.submit(in_background_thread, fn, *args).add_done_callback(done)
         return await result
 
     def close(self) -> None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 
@@ -36,13 +37,30 @@ def build_timed(args: dict) -> tuple[WorkspaceModel, float]:
     return model, time.perf_counter() - start
 
 
+def _demote(tid: int) -> None:
+    if os.sched_getscheduler(tid) != os.SCHED_OTHER:
+        os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+
+
 def background_policy() -> None:
     """Schedule every thread of this process SCHED_OTHER: a worker spawned by a node under SCHED_FIFO inherits
     FIFO, and would then hold a CPU for a whole build at the answering thread's priority (FIFO threads of one
     priority take no turns)."""
     for tid in (int(t) for t in os.listdir("/proc/self/task")):
-        if os.sched_getscheduler(tid) != os.SCHED_OTHER:
-            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+        _demote(tid)
+
+
+def background_thread() -> None:
+    """Schedule the calling thread SCHED_OTHER (a worker thread of a node under SCHED_FIFO inherits FIFO, or is
+    raised with every thread by `realtime_priority`): its work then waits for the answers, never they for it.
+    Called at the start of each piece of background work, so a worker raised after it started is lowered too."""
+    _demote(threading.get_native_id())
+
+
+def in_background_thread(fn, *args):
+    """fn(*args), the calling (worker) thread first lowered to SCHED_OTHER (`background_thread`)."""
+    background_thread()
+    return fn(*args)
 
 
 def _warm_worker() -> None:
@@ -85,7 +103,11 @@ class BackgroundRecompute:
         if self._future is not None:
             return False
         self._future_epoch = self.epoch
-        self._future = self._pool.submit(build_timed, self.tracker.build_args(rotation))
+        args = self.tracker.build_args(rotation)
+        if self.worker == "thread":
+            self._future = self._pool.submit(in_background_thread, build_timed, args)
+        else:
+            self._future = self._pool.submit(build_timed, args)
         return True
 
     def take(self) -> WorkspaceModel | None:

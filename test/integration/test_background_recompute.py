@@ -2,6 +2,7 @@
 
 import math
 import os
+import threading
 import time
 
 import numpy as np
@@ -88,6 +89,31 @@ def test_the_worker_process_runs_below_the_answering_process(parent):
             fields = open(f"/proc/{pid}/task/{tid}/stat").read().rsplit(")", 1)[1].split()
             assert int(fields[38]) == os.SCHED_OTHER  # stat field 41: the scheduling policy
     finally:
+        worker.close()
+
+
+def test_the_worker_thread_runs_below_the_answering_thread():
+    """A worker thread started by a SCHED_FIFO thread inherits FIFO (and `realtime_priority` raises every thread):
+    each build lowers its thread to SCHED_OTHER first, so it never holds a CPU the answers need."""
+    tracker = WorkspaceTracker(load_robot(CONFIG / "planar4.yaml"))
+    tracker.recompute(np.eye(3))
+    main = threading.get_native_id()
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))  # this thread only
+    except PermissionError:
+        pytest.skip("SCHED_FIFO not permitted here")
+    worker = BackgroundRecompute(tracker, "thread")
+    try:
+        assert worker.request(quaternion_to_matrix(*_yaw(0.1)))  # starts the pool's thread, FIFO by inheritance
+        end = time.monotonic() + 60
+        while worker.take() is None and time.monotonic() < end:
+            time.sleep(0.001)
+        assert worker.last_build_s > 0.0
+        fifo = [int(t) for t in os.listdir("/proc/self/task")
+                if int(t) != main and os.sched_getscheduler(int(t)) == os.SCHED_FIFO]
+        assert fifo == []
+    finally:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
         worker.close()
 
 
