@@ -6,8 +6,8 @@ hands the work to a worker thread and awaits it from the service's coroutine (rc
 callbacks as tasks); a guard condition (in the node's default callback group) wakes the executor when the result
 is in. The service must have a callback group of its own: a callback that awaits keeps its group busy, and in
 the default group it would hold back the poses and timers. The core's kernels release the GIL, so the answers
-go on beside the work; the worker thread runs SCHED_OTHER (`background.background_thread`), so under
-`realtime_priority` it never holds a CPU the answers need.
+go on beside the work; under `realtime_priority` the worker thread runs one priority below the answers
+(`background.background_thread`), so it never holds a CPU they need.
 """
 
 from __future__ import annotations

@@ -51,14 +51,25 @@ def background_policy() -> None:
 
 
 def background_thread() -> None:
-    """Schedule the calling thread SCHED_OTHER (a worker thread of a node under SCHED_FIFO inherits FIFO, or is
-    raised with every thread by `realtime_priority`): its work then waits for the answers, never they for it.
-    Called at the start of each piece of background work, so a worker raised after it started is lowered too."""
-    _demote(threading.get_native_id())
+    """Put the calling (worker) thread one real-time priority below the answers when it runs SCHED_FIFO or RR.
+
+    A worker thread of a node under SCHED_FIFO inherits FIFO (or is raised with every thread by
+    `realtime_priority`), and at the answering thread's priority it would hold a CPU for a whole build. It must
+    not drop to SCHED_OTHER either: it shares the GIL with the answers, and a normal thread preempted by other
+    work while it holds the GIL keeps the answering thread waiting (measured under load: two to three times the
+    missed periods of the FIFO worker). One priority below, nothing but the answers preempts it. Called at the
+    start of each piece of background work, so a worker raised after it started is lowered again.
+    """
+    tid = threading.get_native_id()
+    policy = os.sched_getscheduler(tid)
+    if policy in (os.SCHED_FIFO, os.SCHED_RR):
+        priority = os.sched_getparam(tid).sched_priority
+        if priority > 1:
+            os.sched_setscheduler(tid, policy, os.sched_param(priority - 1))
 
 
 def in_background_thread(fn, *args):
-    """fn(*args), the calling (worker) thread first lowered to SCHED_OTHER (`background_thread`)."""
+    """fn(*args), the calling (worker) thread first put below the answers (`background_thread`)."""
     background_thread()
     return fn(*args)
 

@@ -93,25 +93,28 @@ def test_the_worker_process_runs_below_the_answering_process(parent):
 
 
 def test_the_worker_thread_runs_below_the_answering_thread():
-    """A worker thread started by a SCHED_FIFO thread inherits FIFO (and `realtime_priority` raises every thread):
-    each build lowers its thread to SCHED_OTHER first, so it never holds a CPU the answers need."""
+    """A worker thread started by a SCHED_FIFO thread inherits FIFO at its priority (and `realtime_priority`
+    raises every thread): each build first puts its thread one priority lower, still FIFO (above other work, as
+    it shares the GIL with the answers), so it never holds a CPU the answers need."""
     tracker = WorkspaceTracker(load_robot(CONFIG / "planar4.yaml"))
     tracker.recompute(np.eye(3))
     main = threading.get_native_id()
+    before = set(os.listdir("/proc/self/task"))
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))  # this thread only
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(3))  # this thread only
     except PermissionError:
         pytest.skip("SCHED_FIFO not permitted here")
     worker = BackgroundRecompute(tracker, "thread")
     try:
-        assert worker.request(quaternion_to_matrix(*_yaw(0.1)))  # starts the pool's thread, FIFO by inheritance
+        assert worker.request(quaternion_to_matrix(*_yaw(0.1)))  # starts the pool's thread, FIFO 3 by inheritance
         end = time.monotonic() + 60
         while worker.take() is None and time.monotonic() < end:
             time.sleep(0.001)
         assert worker.last_build_s > 0.0
-        fifo = [int(t) for t in os.listdir("/proc/self/task")
-                if int(t) != main and os.sched_getscheduler(int(t)) == os.SCHED_FIFO]
-        assert fifo == []
+        new = [int(t) for t in set(os.listdir("/proc/self/task")) - before if int(t) != main]
+        assert new, "the worker thread was not found"
+        for tid in new:
+            assert os.sched_getscheduler(tid) == os.SCHED_FIFO and os.sched_getparam(tid).sched_priority == 2
     finally:
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
         worker.close()
