@@ -10,17 +10,21 @@ The required set W is a box (shifted by gravity), and -W lies in Z iff for every
 (Guay et al. 2014): the distance (in the scaled wrench space, N) from the worst wrench of -W to
 the boundary of Z when positive, a negative number when some wrench is out of reach.
 
-Certificates (per facet, directional).  With g_i(x) = f_mid_i x + f_half_i |x| the support of Z
-in direction c is sum_i g_i(c.a_i), and g_i(x + y) >= g_i(x) + f_mid_i y - f_half_i |y|.  So when
-the columns move by da_i, h_Z'(c) >= h_Z(c) - h_D(c) for every c, where D is the zonotope
--sum_i f_mid_i da_i + sum_i f_half_i [-1, 1] da_i; and -W stays inside Z' when -W + D lies inside
-Z, which is decided on Z's facets: slack(+-c_J) > h_D(+-c_J) for every J.  Moving by r along a
-direction, da_i = r a_i' + R_i with the exact rates a_i' (`column_rates`, `column_jacobians`) and
-|R_i| <= stretch_i 3 r^2 / (2 (l_i - r)^2) (|u''| <= 3 / l^2 for a unit vector towards a fixed
-point), so each facet keeps a positive slack while slack - r (sum f_half |c.a_i'| - +-c.sum f_mid
-a_i') - sum f_max stretch |R_i| > 0: a concave, decreasing function of r, solved from below
-(`certified_length`).  A negative slack proves infeasibility (h_Z(c) < h_-W(c)) and keeps its
-sign under the mirrored bound.  Facets far above the minimum get a long reach, so the step is
+Certificates (per facet, directional).  Moving by r along a direction, the columns move by
+da_i = r a_i' + R_i with the exact rates a_i' (`column_rates`, `column_jacobians`) and
+|R_i| <= stretch_i 3 r^2 / (2 (l_i - r)^2) (|u''| <= 3 / l^2 for a unit vector towards a fixed point).
+Keeping feasibility: the support of Z is h_Z(c) = sum_i g_i(c.a_i), g_i(x) = f_mid_i x + f_half_i |x|
+convex, so h_Z'(c) >= h_Z(c) + sum_i s_i c.da_i for subgradients s_i of g_i at c.a_i.  On a cell of the
+arrangement {c : c.a_i = 0} (the signs of every c.a_i fixed) the s_i are fixed too (f_min or f_max), so
+h_Z'(c) - h_-W(c) is bounded below by a concave, positively homogeneous function of c, non-negative on the
+cell when it is so on the cell's extreme rays: the facet normals +-c_J.  At c_J the sign of c.a_i is known
+for the cables off J and the worst is taken for those on J (c_J.a_i = 0).  So the slack of +-c_J falls at
+most r (taut spread sum_{i in J} f_half_i |c.a_i'| - signed spread sum_{i not in J} f_half_i sign(c.a_i)
+c.a_i' -+ drift c.sum_i f_mid_i a_i') + sum_i f_max_i stretch_i |R_i|, and -W stays in Z' while every such
+bound stays positive: a concave function of r, solved from below (`certified_length`).  Proving
+infeasibility needs one c only: a negative slack stays negative while h_Z'(c) <= h_Z(c) + sum_i
+(f_mid_i c.da_i + f_half_i |c.da_i|) stays below h_-W(c), the mirrored bound with the spread over every cable.
+Facets far above the minimum get a long reach, so the step is
 set by the few near-active facets and the directions that really move them.
 """
 
@@ -40,6 +44,9 @@ from .illinois import illinois_update
 PIVOT_TOL = 1e-10
 #: Gauss-Jordan pivots below this mean A^T has rank < n at the pose (no interior, margin 0).
 BASIS_TOL = 1e-9
+#: A cable whose |c.a_i| is below this (relative to its terms) counts as on the facet's subset: its sign is
+#: not trusted (`margin_of_columns`, the signed spread).
+SIGN_TOL = 1e-9
 #: Shorter cables (m) make the pose singular: margin 0, no certificate.
 MIN_CABLE = 1e-9
 #: A certified length is solved to this relative tolerance (from below), in at most this many steps.
@@ -228,8 +235,10 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     set has no interior).
     With group > 0, `extra` holds m groups of `group` columns (cable i's rates, group i) and each row of
     `facets` (one per subset, in the order of this enumeration) gets a subset's slack on the side +c, on
-    the side -c, the spread sum_i f_half_i |c.extra_i| and the drift sum_i f_mid_i c.extra_i (`group`
-    components), unit c; subsets that span no facet get +inf slacks.
+    the side -c, the spread sum_i f_half_i |c.extra_i|, the drift sum_i f_mid_i c.extra_i (`group`
+    components), the taut spread (the spread over the cables of J alone) and the signed spread
+    sum_{i not in J} f_half_i sign(c.a_i) c.extra_i (`group` components), unit c (norms of the groups for
+    |.| when group > 1); subsets that span no facet get +inf slacks.
     """
     jordan, coord, gram, radii, half, nonbasis, work, perm, e, support, inside, outside = scratch
     n, m = cols.shape
@@ -266,7 +275,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                 if group > 0:
                     facets[row, 0] = np.inf
                     facets[row, 1] = np.inf
-                    for c in range(1 + group):
+                    for c in range(2 + 2 * group):
                         facets[row, 2 + c] = 0.0
                 for a in range(size):
                     support[a] = supports[si, a]
@@ -330,7 +339,26 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                     facets[row, 0] = (reach + dot) * inv_norm
                     facets[row, 1] = (reach - dot) * inv_norm
                     spread = 0.0
+                    taut = 0.0
                     for i in range(m):
+                        on = 0.0  # c.a_i (unscaled), taken as 0 (a cable of J) unless its sign is certain
+                        mag = 0.0
+                        if coord[i] >= 0:  # a basis cable: c.a_i = e_a at its coordinate a, on J off the support
+                            for a in range(size):
+                                mag += abs(e[a])
+                                if support[a] == coord[i]:
+                                    on = e[a]
+                        else:
+                            held_cable = False
+                            for r in range(held):
+                                held_cable = held_cable or inside[r] == i
+                            if not held_cable:
+                                for a in range(size):
+                                    v = e[a] * jordan[support[a], i]
+                                    on += v
+                                    mag += abs(v)
+                        on_facet = abs(on) <= SIGN_TOL * mag  # on J, or too near it to trust the sign
+                        signed = f_half[i] if on > 0.0 else -f_half[i]
                         norm2 = 0.0
                         for g in range(group):
                             acc = 0.0
@@ -338,8 +366,14 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                                 acc += e[a] * jordan[support[a], m + 1 + q + group * i + g]
                             norm2 += acc * acc
                             facets[row, 3 + g] += f_mid[i] * acc * inv_norm
-                        spread += f_half[i] * (abs(acc) if group == 1 else math.sqrt(norm2))
+                            if not on_facet:
+                                facets[row, 4 + group + g] += signed * acc * inv_norm
+                        size_i = f_half[i] * (abs(acc) if group == 1 else math.sqrt(norm2))
+                        spread += size_i
+                        if on_facet:
+                            taut += size_i
                     facets[row, 2] = spread * inv_norm
+                    facets[row, 3 + group] = taut * inv_norm
     return best if best < np.inf else 0.0
 
 
@@ -360,7 +394,7 @@ def new_scratch(t):
     subsets = 0  # C(m, n - 1), as margin_of_columns enumerates them
     for h in range(t.held_start.shape[0] - 1):
         subsets += (t.held_start[h + 1] - t.held_start[h]) * (t.support_start[h + 2] - t.support_start[h + 1])
-    return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 3 + d)),
+    return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 4 + 2 * d)),
             np.empty((2 * subsets, 2)))
 
 
@@ -426,18 +460,25 @@ def certified_length(t, pairs, count, lengths):
     """Largest r found (from below) with every slack - r rate - remainder > 0; 0 when none is positive at r = 0.
 
     The function is concave, so a secant from a point where it is positive never overshoots far;
-    each accepted r has been checked.  r stays below the shortest cable length.
+    each accepted r has been checked.  r stays below the shortest cable length, and below each row's root
+    with the remainder's quadratic lower bound (a bracket near the root even where rates are negative).
     """
     value = _lowest(t, pairs, count, 0.0, lengths)
     if not value > 0.0:
         return 0.0
     hi = np.inf
+    curve = 0.0  # the remainder is at least curve r^2 (r / (l - r) >= r / l)
     for i in range(lengths.shape[0]):
-        hi = min(hi, lengths[i])
+        length = max(lengths[i], MIN_CABLE)
+        hi = min(hi, length)
+        curve += 1.5 * t.f_max[i] * t.stretch[i] / (length * length)
     hi *= 0.999
-    for k in range(count):
-        if pairs[k, 1] > 0.0:
-            hi = min(hi, pairs[k, 0] / pairs[k, 1])
+    for k in range(count):  # each row's slack - r rate - curve r^2 must stay positive: its root bounds r
+        slack, rate = pairs[k, 0], pairs[k, 1]
+        if curve > 0.0:
+            hi = min(hi, 2.0 * slack / (rate + math.sqrt(rate * rate + 4.0 * curve * slack)))
+        elif rate > 0.0:
+            hi = min(hi, slack / rate)
     lo, v_lo = 0.0, value
     v_hi = _lowest(t, pairs, count, hi, lengths)
     if v_hi > 0.0:
@@ -464,9 +505,9 @@ def ray_length(t, scratch, sign):
         if facets[s, 0] == np.inf:
             continue
         pairs[count, 0] = facets[s, 0]
-        pairs[count, 1] = facets[s, 2] - sign * facets[s, 3]
+        pairs[count, 1] = facets[s, 4] - sign * (facets[s, 3] + facets[s, 5])
         pairs[count + 1, 0] = facets[s, 1]
-        pairs[count + 1, 1] = facets[s, 2] + sign * facets[s, 3]
+        pairs[count + 1, 1] = facets[s, 4] + sign * (facets[s, 3] - facets[s, 5])
         count += 2
     return certified_length(t, pairs, count, lengths)
 
@@ -509,8 +550,9 @@ def ball_radius(t, scratch, margin):
     """Radius of a ball around p where the margin keeps the sign of `margin`, from the facet Jacobians
     `ball_margin` left at p.
 
-    A facet's slack moves at most r (sum f_half |J_i^T c| + |sum f_mid J_i^T c|) plus the remainder;
-    positive: every facet must stay positive; negative: one facet with a negative slack must stay negative.
+    Positive: every facet must stay positive, and the slack on the side +-c falls at most r (taut spread
+    + |drift +- signed spread|) plus the remainder (module docstring); negative: one facet with a negative
+    slack must stay negative, and its slack rises at most r (spread + |drift|) plus the remainder.
     """
     _, lengths, _, _, facets, pairs = scratch
     if margin == 0.0:
@@ -522,20 +564,23 @@ def ball_radius(t, scratch, margin):
         if facets[s, 0] == np.inf:
             continue
         drift = 0.0
+        plus = 0.0
+        minus = 0.0
         for k in range(d):
             drift += facets[s, 3 + k] ** 2
-        rate = facets[s, 2] + math.sqrt(drift)
+            plus += (facets[s, 3 + k] + facets[s, 4 + d + k]) ** 2
+            minus += (facets[s, 3 + k] - facets[s, 4 + d + k]) ** 2
         if margin > 0.0:
             pairs[count, 0] = facets[s, 0]
-            pairs[count, 1] = rate
+            pairs[count, 1] = facets[s, 3 + d] + math.sqrt(plus)
             pairs[count + 1, 0] = facets[s, 1]
-            pairs[count + 1, 1] = rate
+            pairs[count + 1, 1] = facets[s, 3 + d] + math.sqrt(minus)
             count += 2
         else:
             for side in range(2):
                 if facets[s, side] < 0.0:
                     pairs[0, 0] = -facets[s, side]
-                    pairs[0, 1] = rate
+                    pairs[0, 1] = facets[s, 2] + math.sqrt(drift)
                     best = max(best, certified_length(t, pairs, 1, lengths))
     if margin > 0.0:
         return certified_length(t, pairs, count, lengths)
