@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from test_distance_certified import closure_batch
 
 from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
@@ -16,6 +17,8 @@ from references import (
 )
 
 POINTS = 10_000
+#: Of them, checked with the LP too (one solve each; the kernel-sign test covers all of them).
+LP_POINTS = 1_500
 
 
 @pytest.mark.parametrize("name", BUNDLED + ["../test/data/robots/r7.yaml"])
@@ -28,7 +31,9 @@ def test_closure_matches_lp(name):
     points = rng.uniform(lo - 0.1, hi + 0.1, size=(POINTS, robot.dim))
     ours = model.contains(points)
     n = robot.pattern.dof
-    reference = np.array([closure_reference(structure_matrix_metres(robot, rot, p), n) for p in points])
+    reference = closure_batch(robot, rot, points)  # kernel signs by SVD (redundancy 1 or 2)
+    lp = np.array([closure_reference(structure_matrix_metres(robot, rot, p), n) for p in points[:LP_POINTS]])
+    assert np.count_nonzero(lp != reference[:LP_POINTS]) <= 1  # two independent references agree
     disagree = np.nonzero(ours != reference)[0]
     assert len(disagree) <= POINTS // 1000, (name, disagree)
     for i in disagree:  # only where the reference itself changes its answer within a micrometre

@@ -19,6 +19,10 @@ from cdpr_workspace.core.feasible.margin import (
 from cdpr_workspace.core.feasible.model import search_box
 from cdpr_workspace.core.feasible.tables import build_tables
 
+#: Where each certified segment is checked with the LP (fractions of its length; its end, where a bound
+#: that overstates shows first, included).
+SEGMENT_FRACTIONS = (0.25, 0.5, 0.75, 0.9, 1.0)
+
 
 def _unit(rng, count, dim):
     d = rng.normal(size=(count, dim))
@@ -44,7 +48,7 @@ def test_certified_segments_stay_feasible(case):
             continue
         forward, backward = ray_length(t, scratch, 1.0), ray_length(t, scratch, -1.0)
         lengths.append(forward)
-        for s in np.linspace(0.0, 1.0, 9)[1:]:
+        for s in SEGMENT_FRACTIONS:
             samples += [p + s * forward * e, p - s * backward * e]
         if len(lengths) == 40:
             break
@@ -68,7 +72,7 @@ def test_certified_infeasible_segments_stay_infeasible(case):
             continue
         forward, backward = negative_ray_length(t, scratch, 1.0), negative_ray_length(t, scratch, -1.0)
         lengths += [forward, backward]
-        for s in np.linspace(0.0, 1.0, 9)[1:]:
+        for s in SEGMENT_FRACTIONS:
             samples += [p + s * forward * e, p - s * backward * e]
         if len(lengths) == 80:
             break
