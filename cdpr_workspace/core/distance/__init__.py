@@ -133,8 +133,9 @@ def scaled_distance(tables, scan_dirs, u, out_dir, stats):
     best = scan(caster, tables.seeds, scan_dirs, u, inside, best_dir, own_t, own_dir, stats)
     tol = GAP_TARGET / tables.frame_scale
     subsets = (tables.subset_surface, tables.subset_sign)
+    factors = (tables.atom_coeffs, tables.surface_atoms, tables.shift, u)
     if not math.isfinite(best[0]):
-        lower = certify(caster, proj, subsets, tables.tensor_weights, tables.quadratic_vars, values,
+        lower = certify(caster, proj, subsets, factors, tables.tensor_weights, tables.quadratic_vars, values,
                         (UNBOUNDED_CERTIFICATE, -1), best_dir, inside, tol, stats)[0]
         out_dir[:] = 0.0
         return (min(lower, pinch) if inside else lower), np.inf, inside
@@ -146,8 +147,8 @@ def scaled_distance(tables, scan_dirs, u, out_dir, stats):
                                                 inside, start, faces, (best_t, best_s), best_dir, stats)
     if not verified:
         best_t, best_s = pattern_search(caster, proj.trial, inside, (best_t, best_s), best_dir, stats)
-    lower, best_t, best_s = certify(caster, proj, subsets, tables.tensor_weights, tables.quadratic_vars, values,
-                                    (best_t, best_s), best_dir, inside, tol, stats)
+    lower, best_t, best_s = certify(caster, proj, subsets, factors, tables.tensor_weights, tables.quadratic_vars,
+                                    values, (best_t, best_s), best_dir, inside, tol, stats)
     out_dir[:] = best_dir
     return (min(lower, pinch) if inside else lower), best_t, inside
 

@@ -39,7 +39,7 @@ import numpy as np
 from numba import njit
 
 from ..linalg import symmetric_eigen
-from ..rays import real_roots, root_free
+from ..rays import real_roots, root_free, taylor_shift
 from .cells import cell_radius
 from .cones import (
     MAX_DEPTH,
@@ -327,6 +327,70 @@ def _combined_radius(shifted, a, b, sa, sb, lam, combo, norms, quadratic_vars, d
 
 
 @njit(cache=True, nogil=True)
+def factored_radius(factors, values, surface_index, side_sign, quadratic_vars, degree_start, weights, limit):
+    """Outside: radius (at most `limit`) up to which some row of the closure tables keeps all its
+    terms of one strict sign, from the surfaces' factors (`factors`): a row whose terms share one
+    strict sign at the point keeps it while every atom not shared by all its terms keeps its sign
+    (a shared atom flips every term together; its zero set, a null set, holds no point of the
+    open closure set).  Each atom's radius is `quadratic_radius`, exact for the planes and the
+    quadric quotients.  factors: (atoms, surface_atoms, shift pairs, scaled query point)."""
+    atoms, surface_atoms, shift, u = factors
+    natoms = atoms.shape[0]
+    if natoms == 0:
+        return 0.0
+    dim = u.shape[0]
+    shifted = np.empty(atoms.shape)
+    taylor_shift(atoms, shift, u, shifted)
+    norms = np.empty((natoms, 3))
+    surface_norms(shifted, degree_start, weights, norms)
+    radii = np.empty(natoms)
+    hess = np.empty((dim, dim))
+    toward = np.empty(dim)
+    for a in range(natoms):
+        radii[a] = quadratic_radius(shifted, a, quadratic_vars, degree_start, norms[a], limit, hess, toward)
+    count = np.zeros(natoms, dtype=np.int64)
+    out = 0.0
+    for j in range(surface_index.shape[0]):
+        pos = False
+        neg = False
+        zero = False
+        nterms = 0
+        for c in range(surface_index.shape[1]):
+            if side_sign[j, c] == 0.0:
+                continue  # an identically zero minor: never on either side
+            nterms += 1
+            v = side_sign[j, c] * values[surface_index[j, c]]
+            if v > 0.0:
+                pos = True
+            elif v < 0.0:
+                neg = True
+            else:
+                zero = True
+        if nterms == 0 or zero or (pos and neg):
+            continue
+        for c in range(surface_index.shape[1]):
+            if side_sign[j, c] != 0.0:
+                for k in range(surface_atoms.shape[1]):
+                    a = surface_atoms[surface_index[j, c], k]
+                    if a >= 0:
+                        count[a] += 1
+        r = limit
+        for c in range(surface_index.shape[1]):
+            if side_sign[j, c] != 0.0:
+                for k in range(surface_atoms.shape[1]):
+                    a = surface_atoms[surface_index[j, c], k]
+                    if a >= 0 and count[a] != nterms:
+                        r = min(r, radii[a])
+        out = max(out, r)
+        for c in range(surface_index.shape[1]):
+            for k in range(surface_atoms.shape[1]):
+                a = surface_atoms[surface_index[j, c], k]
+                if a >= 0:
+                    count[a] = 0
+    return out
+
+
+@njit(cache=True, nogil=True)
 def _surface_tree(caster, proj, s, norms, best, best_dir, inside, tol, stats, budget):
     """Smallest cone radius of surface s over an adaptive cover of the sphere, at most the best
     hit t; returns (radius, t, surface, budget left).  Cones more than `tol` short of t are
@@ -399,12 +463,13 @@ def _term_sign(side_sign, index, row, s, side):
 
 
 @njit(cache=True, nogil=True)
-def certify(caster, proj, subsets, weights, quadratic_vars, values, best, best_dir, inside, tol, stats):
+def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, best, best_dir, inside, tol, stats):
     """Certified radius around the query point (origin of caster.shifted) within which the
     closure status cannot change, at most the best hit t; returns (radius, t, surface).
 
     values: the surfaces' values at the point; weights: 1 / multinomial(alpha) per monomial;
-    subsets: (subset_surface, subset_sign) of `union.subset_tables`, for the cells.
+    subsets: (subset_surface, subset_sign) of `union.subset_tables`, for the cells; factors: the
+    surfaces' linear factors (`factored_radius`), outside when the rest falls short.
     Every surface first gets a ball radius (`ball_radius`); while the status radius over them
     falls more than `tol` short of the best hit, the surface that limits it is refined, first
     by the trust-region bound (`quadratic_radius`), then, on one side of a row inside, by a pair
@@ -478,4 +543,7 @@ def certify(caster, proj, subsets, weights, quadratic_vars, values, best, best_d
         else:
             break  # refined as far as it goes
     r = max(status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting), cells)
+    if not inside and r < best_t - tol:
+        r = max(r, factored_radius(factors, values, index, side_sign, quadratic_vars, caster.degree_start, weights,
+                                   best_t))
     return min(r, best_t) * (1.0 - ROUNDING_MARGIN), best_t, best_s

@@ -17,6 +17,7 @@ from numba import njit
 from ..closure import side_tables
 from ..frozen import read_only
 from ..monomials import ShiftPairs
+from .factors import linear_factors
 from .union import subset_tables
 
 
@@ -36,6 +37,8 @@ class DistanceTables(NamedTuple):
     zero_length: np.ndarray        # (m, dim) where each cable has zero length (a_i - R b_i, scaled)
     subset_surface: np.ndarray     # (nsub, n + 1) int64 surfaces of each (n + 1)-cable subset (`union`)
     subset_sign: np.ndarray        # (nsub, n + 1) their signs in the subset's Cramer kernel vector
+    atom_coeffs: np.ndarray        # (natoms, nmono) the surfaces' factors (`factors.linear_factors`)
+    surface_atoms: np.ndarray      # (nsurf, k) int64 the atoms of odd multiplicity of each surface, -1 padded
     seeds: np.ndarray              # (dim, n) known boundary points, the hull centre first
     frame_center: np.ndarray       # (dim,) metres
     frame_scale: float             # metres per scaled unit
@@ -51,15 +54,18 @@ def distance_tables(model) -> tuple:
                           for e in exps.tolist()], dtype=np.int64)
     robot = model.robot
     subsets = subset_tables(sf, *side_tables(robot.num_cables, robot.pattern.dof), robot.num_cables, robot.pattern.dof)
+    factors = linear_factors(sf.coeffs, exps, model.polys.cs)
     return pack_tables(DistanceTables(sf.coeffs, basis.shift, basis.tree, basis.degree_start, basis.derivative[0],
                                       basis.derivative[1], sf.index, sf.sign, weights, quadratic, model.polys.cs,
-                                      *subsets, model.seed_points, robot.frame_center, float(robot.frame_scale)))
+                                      *subsets, *factors, model.seed_points, robot.frame_center,
+                                      float(robot.frame_scale)))
 
 
 #: (dtype, ndim) of each packed array, in the order `named_tables` reads them.
 PACKED = ((np.float64, 2), (np.int64, 1), (np.int64, 1), (np.int64, 2), (np.float64, 1), (np.int64, 2), (np.int64, 1),
           (np.int64, 2), (np.float64, 2), (np.int64, 2), (np.float64, 2), (np.float64, 1), (np.int64, 2),
-          (np.float64, 2), (np.int64, 2), (np.float64, 2), (np.float64, 2), (np.float64, 1))
+          (np.float64, 2), (np.int64, 2), (np.float64, 2), (np.float64, 2), (np.int64, 2), (np.float64, 2),
+          (np.float64, 1))
 
 
 def pack_tables(tables: DistanceTables) -> tuple:
@@ -68,7 +74,7 @@ def pack_tables(tables: DistanceTables) -> tuple:
     layout[k] = (offset in its buffer, rows, columns) of the k-th (columns 1 for a vector).
 
     Each array a kernel call receives costs its unboxing (about 35 ns): three arrays instead
-    of nineteen.  `named_tables` rebuilds the named arrays as views, in the same order.
+    of twenty-one.  `named_tables` rebuilds the named arrays as views, in the same order.
     """
     arrays = [tables.coeffs, *tables.shift, *tables[2:-1]]
     parts: dict = {np.dtype(np.float64): [], np.dtype(np.int64): []}
@@ -105,7 +111,7 @@ def named_tables(packed):
                           _matrix(i, lay, 5), _vector(i, lay, 6), _matrix(i, lay, 7), _matrix(f, lay, 8),
                           _matrix(i, lay, 9), _matrix(f, lay, 10), _vector(f, lay, 11), _matrix(i, lay, 12),
                           _matrix(f, lay, 13), _matrix(i, lay, 14), _matrix(f, lay, 15), _matrix(f, lay, 16),
-                          _vector(f, lay, 17), scale)
+                          _matrix(i, lay, 17), _matrix(f, lay, 18), _vector(f, lay, 19), scale)
 
 
 class Caster(NamedTuple):
