@@ -282,3 +282,39 @@ def test_a_point_on_a_zero_length_cable_is_on_the_boundary():
     pinch = robot.anchors[0] - rb
     res = signed_distance(model, pinch)
     assert res.distance == 0.0 and res.distance_upper == 0.0 and not res.inside
+
+
+@pytest.mark.parametrize("name", ["r7", "spatial8", "suspended8"])
+def test_linear_factors_are_planes_where_the_reference_minors_vanish(name):
+    """What the factored certificate outside rests on (`distance.factors`), checked with the
+    geometry alone: on each plane found as a factor of a surface, every minor of that surface
+    (a 6 x 6 determinant of the structure matrix from the geometry) vanishes, and off it not."""
+    robot = ROBOTS[name]()
+    model = build_model(robot)
+    tables = named_tables.py_func(model.query_tables)
+    dof, m = robot.pattern.dof, robot.num_cables
+    minors = list(itertools.combinations(range(m), dof))
+    rng = np.random.default_rng(8)
+    planes = 0
+    for a, atom in enumerate(tables.atom_coeffs):
+        if np.any(atom[4:] != 0.0):
+            continue  # a quotient, not a plane
+        planes += 1
+        normal, offset = atom[1:4], atom[0]  # scaled: normal . u + offset = 0
+        base = -offset * normal / (normal @ normal)
+        t1 = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+        t2 = np.cross(normal, t1)
+        t1, t2 = t1 / np.linalg.norm(t1), t2 / np.linalg.norm(t2)
+        on = base + rng.uniform(-1, 1, (20, 1)) * t1 + rng.uniform(-1, 1, (20, 1)) * t2
+        off = on + 0.05 * normal / np.linalg.norm(normal)
+        metres = lambda u: robot.frame_center + robot.frame_scale * u  # noqa: E731
+        mats_on = _structure_batch(robot, model.rotation, metres(on))
+        mats_off = _structure_batch(robot, model.rotation, metres(off))
+        for s in np.where(np.any(tables.surface_atoms == a, axis=1))[0]:
+            for q in np.where(model.surfaces.of_minor == s)[0]:
+                cols = list(minors[q])
+                d_on = np.abs(np.linalg.det(mats_on[:, :, cols]))
+                d_off = np.abs(np.linalg.det(mats_off[:, :, cols]))
+                assert np.all(d_on <= 1e-9 * d_off.max()), (a, s, q, d_on.max(), d_off.max())
+                assert np.median(d_off) > 1e-6 * d_off.max()
+    assert planes >= 2

@@ -29,6 +29,8 @@ interior; the bound stays valid (a sign change of one term does not change the s
 the max over terms allows for it), it is only less tight where all of a row's terms of one
 sign change sign near the point without the status changing: there the status itself is
 followed over cells of cones and shells (`cells`), which knows the order of the sign changes.
+Outside, where that falls short, the surfaces' linear factors (`factors`) give a row's radius
+from the factors its terms do not share (`factored_radius`).
 """
 
 from __future__ import annotations
