@@ -29,8 +29,8 @@ interior; the bound stays valid (a sign change of one term does not change the s
 the max over terms allows for it), it is only less tight where all of a row's terms of one
 sign change sign near the point without the status changing: there the status itself is
 followed over cells of cones and shells (`cells`), which knows the order of the sign changes.
-Outside, where that falls short, the surfaces' linear factors (`factors`) give a row's radius
-from the factors its terms do not share (`factored_radius`).
+Outside, where that falls short, the surfaces' linear factors (`factors`) give the radius from
+the sign patterns of the factors (`flip_radius`).
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..closure import is_closure
 from ..linalg import symmetric_eigen
 from ..rays import real_roots, root_free, taylor_shift
 from .cells import cell_radius
@@ -70,6 +71,8 @@ PAIR_STEPS = 12
 GOLDEN = 0.6180339887498949
 #: Bisection steps on the trust-region multiplier (the radius to ~1e-12 relative).
 BISECTIONS = 60
+#: Factors whose sign patterns `flip_radius` enumerates at most (2^this patterns).
+FREE_FACTORS = 10
 
 
 @njit(cache=True, nogil=True)
@@ -329,17 +332,27 @@ def _combined_radius(shifted, a, b, sa, sb, lam, combo, norms, quadratic_vars, d
 
 
 @njit(cache=True, nogil=True)
-def factored_radius(factors, values, surface_index, side_sign, quadratic_vars, degree_start, weights, limit):
-    """Outside: radius (at most `limit`) up to which some row of the closure tables keeps all its
-    terms of one strict sign, from the surfaces' factors (`factors`): a row whose terms share one
-    strict sign at the point keeps it while every atom not shared by all its terms keeps its sign
-    (a shared atom flips every term together; its zero set, a null set, holds no point of the
-    open closure set).  Each atom's radius is `quadratic_radius`, exact for the planes and the
-    quadric quotients.  factors: (atoms, surface_atoms, shift pairs, scaled query point)."""
+def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degree_start, weights, limit):
+    """Outside: a radius (at most `limit`) within which no point is in closure, from the surfaces'
+    factors (`factors.linear_factors`; factors: (atoms, surface_atoms, shift pairs, scaled point)).
+
+    Off the factors' zero sets (a null set, which holds no point of the open closure set), a
+    point's surface signs are the query point's with those of every surface holding an odd
+    number of the factors that changed sign (its flip set F) reversed.  Each factor a gets the
+    radius r_a within which it keeps its sign (`quadratic_radius`, exact for planes and quadric
+    quotients); a point whose flip set is F is at least max over a in F of r_a away, and for two
+    factors of F at least their `pair_radius` (where both changed sign, every convex combination
+    of the two did).  So the bound is the smallest such distance over the flip sets F whose
+    signs the closure test accepts, over the FREE_FACTORS factors of smallest radius (the others
+    keep their signs up to the next radius, which caps the bound)."""
     atoms, surface_atoms, shift, u = factors
     natoms = atoms.shape[0]
+    nsurf = values.shape[0]
     if natoms == 0:
         return 0.0
+    for s in range(nsurf):
+        if values[s] == 0.0:
+            return 0.0
     dim = u.shape[0]
     shifted = np.empty(atoms.shape)
     taylor_shift(atoms, shift, u, shifted)
@@ -349,47 +362,61 @@ def factored_radius(factors, values, surface_index, side_sign, quadratic_vars, d
     hess = np.empty((dim, dim))
     toward = np.empty(dim)
     for a in range(natoms):
+        if shifted[a, 0] == 0.0:
+            return 0.0
         radii[a] = quadratic_radius(shifted, a, quadratic_vars, degree_start, norms[a], limit, hess, toward)
-    count = np.zeros(natoms, dtype=np.int64)
-    out = 0.0
-    for j in range(surface_index.shape[0]):
-        pos = False
-        neg = False
-        zero = False
-        nterms = 0
-        for c in range(surface_index.shape[1]):
-            if side_sign[j, c] == 0.0:
-                continue  # an identically zero minor: never on either side
-            nterms += 1
-            v = side_sign[j, c] * values[surface_index[j, c]]
-            if v > 0.0:
-                pos = True
-            elif v < 0.0:
-                neg = True
-            else:
-                zero = True
-        if nterms == 0 or zero or (pos and neg):
+    order = np.argsort(radii)
+    nfree = 0
+    while nfree < natoms and radii[order[nfree]] < limit:
+        nfree += 1
+    cap = limit
+    if nfree > FREE_FACTORS:
+        cap = radii[order[FREE_FACTORS]]
+        nfree = FREE_FACTORS
+    bit = np.full(natoms, -1, dtype=np.int64)
+    for k in range(nfree):
+        bit[order[k]] = k
+    flips = np.zeros(nsurf, dtype=np.int64)  # per surface, the mask of its free factors
+    for s in range(nsurf):
+        for k in range(surface_atoms.shape[1]):
+            a = surface_atoms[s, k]
+            if a >= 0 and bit[a] >= 0:
+                flips[s] |= 1 << bit[a]
+    pairs = np.full((nfree, nfree), -1.0)
+    signs = np.empty(nsurf)
+    bound = cap
+    for mask in range(1, 1 << nfree):
+        top = 0
+        while mask >> (top + 1):
+            top += 1
+        if radii[order[top]] >= bound:
+            break  # every later flip set holds a factor at least this far (radii ascend)
+        for s in range(nsurf):
+            odd = flips[s] & mask
+            parity = 0
+            while odd:
+                parity ^= odd & 1
+                odd >>= 1
+            signs[s] = -values[s] if parity else values[s]
+        if not is_closure(signs, surface_index, side_sign):
             continue
-        for c in range(surface_index.shape[1]):
-            if side_sign[j, c] != 0.0:
-                for k in range(surface_atoms.shape[1]):
-                    a = surface_atoms[surface_index[j, c], k]
-                    if a >= 0:
-                        count[a] += 1
-        r = limit
-        for c in range(surface_index.shape[1]):
-            if side_sign[j, c] != 0.0:
-                for k in range(surface_atoms.shape[1]):
-                    a = surface_atoms[surface_index[j, c], k]
-                    if a >= 0 and count[a] != nterms:
-                        r = min(r, radii[a])
-        out = max(out, r)
-        for c in range(surface_index.shape[1]):
-            for k in range(surface_atoms.shape[1]):
-                a = surface_atoms[surface_index[j, c], k]
-                if a >= 0:
-                    count[a] = 0
-    return out
+        d = radii[order[top]]
+        for x in range(top + 1):
+            if not (mask >> x) & 1:
+                continue
+            for y in range(x + 1, top + 1):
+                if d >= bound:
+                    break
+                if (mask >> y) & 1:
+                    if pairs[x, y] < 0.0:
+                        a = order[x]
+                        b = order[y]
+                        pairs[x, y] = pair_radius(shifted, a, b, 1.0 if shifted[a, 0] > 0.0 else -1.0,
+                                                  1.0 if shifted[b, 0] > 0.0 else -1.0, quadratic_vars, degree_start,
+                                                  weights, bound, hess, toward)
+                    d = max(d, pairs[x, y])
+        bound = min(bound, d)
+    return bound
 
 
 @njit(cache=True, nogil=True)
@@ -471,7 +498,7 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
 
     values: the surfaces' values at the point; weights: 1 / multinomial(alpha) per monomial;
     subsets: (subset_surface, subset_sign) of `union.subset_tables`, for the cells; factors: the
-    surfaces' linear factors (`factored_radius`), outside when the rest falls short.
+    surfaces' linear factors (`flip_radius`), outside when the rest falls short.
     Every surface first gets a ball radius (`ball_radius`); while the status radius over them
     falls more than `tol` short of the best hit, the surface that limits it is refined, first
     by the trust-region bound (`quadratic_radius`), then, on one side of a row inside, by a pair
@@ -546,6 +573,6 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
             break  # refined as far as it goes
     r = max(status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting), cells)
     if not inside and r < best_t - tol:
-        r = max(r, factored_radius(factors, values, index, side_sign, quadratic_vars, caster.degree_start, weights,
-                                   best_t))
+        r = max(r, flip_radius(factors, values, index, side_sign, quadratic_vars, caster.degree_start, weights,
+                               best_t))
     return min(r, best_t) * (1.0 - ROUNDING_MARGIN), best_t, best_s

@@ -11,10 +11,10 @@ away).
 Here each surface is written as a constant times a product of factors ("atoms"): the planes
 through `dim` of the points c_i that divide it (exactly, up to rounding of the coefficients),
 and the quotient that is left (dropped when it is a constant).  A factor of even multiplicity
-never changes sign and is left out.  A row of the closure tables whose terms all have one strict
-sign keeps that while every atom not shared by all its terms keeps its sign: a shared atom flips
-all of them together (`certify.factored_radius`).  Models without any linear factor get empty
-tables.
+never changes sign and is left out.  Off the factors' zero sets, which factors changed sign
+(the flip set) fixes every surface's sign, so the certificate outside bounds the distance to
+each flip set the closure test accepts (`certify.flip_radius`).  Models without any linear
+factor get empty tables.
 """
 
 from __future__ import annotations
