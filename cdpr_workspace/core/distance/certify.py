@@ -344,7 +344,8 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     factors of F at least their `pair_radius` (where both changed sign, every convex combination
     of the two did).  So the bound is the smallest such distance over the flip sets F whose
     signs the closure test accepts, over the FREE_FACTORS factors of smallest radius (the others
-    keep their signs up to the next radius, which caps the bound)."""
+    keep their signs up to the next radius, which caps that bound); at least the rows' bound
+    (`_factored_rows`), which needs no cap."""
     atoms, surface_atoms, shift, u = factors
     natoms = atoms.shape[0]
     nsurf = values.shape[0]
@@ -365,6 +366,9 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
         if shifted[a, 0] == 0.0:
             return 0.0
         radii[a] = quadratic_radius(shifted, a, quadratic_vars, degree_start, norms[a], limit, hess, toward)
+    rows = _factored_rows(values, radii, surface_atoms, surface_index, side_sign, limit)
+    if rows >= limit:
+        return limit
     order = np.argsort(radii)
     nfree = 0
     while nfree < natoms and radii[order[nfree]] < limit:
@@ -416,7 +420,49 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
                                                   weights, bound, hess, toward)
                     d = max(d, pairs[x, y])
         bound = min(bound, d)
-    return bound
+    return max(bound, rows)
+
+
+@njit(cache=True, nogil=True)
+def _factored_rows(values, radii, surface_atoms, surface_index, side_sign, limit):
+    """The rows' part of `flip_radius`, which needs no cap on the factors: a row whose terms share
+    one strict sign keeps it while every factor not shared by all its terms keeps its sign (a
+    shared one reverses every term).  The largest such radius over the rows, at most `limit`."""
+    count = np.zeros(radii.shape[0], dtype=np.int64)
+    out = 0.0
+    for j in range(surface_index.shape[0]):
+        pos = False
+        neg = False
+        nterms = 0
+        for c in range(surface_index.shape[1]):
+            if side_sign[j, c] != 0.0:  # an identically zero minor is never on either side
+                nterms += 1
+                if side_sign[j, c] * values[surface_index[j, c]] > 0.0:
+                    pos = True
+                else:
+                    neg = True  # values are nonzero here
+        if nterms == 0 or (pos and neg):
+            continue
+        for c in range(surface_index.shape[1]):
+            if side_sign[j, c] != 0.0:
+                for k in range(surface_atoms.shape[1]):
+                    a = surface_atoms[surface_index[j, c], k]
+                    if a >= 0:
+                        count[a] += 1
+        r = limit
+        for c in range(surface_index.shape[1]):
+            for k in range(surface_atoms.shape[1]):
+                a = surface_atoms[surface_index[j, c], k]
+                if a >= 0:
+                    if side_sign[j, c] != 0.0 and count[a] != nterms:
+                        r = min(r, radii[a])
+        for c in range(surface_index.shape[1]):
+            for k in range(surface_atoms.shape[1]):
+                a = surface_atoms[surface_index[j, c], k]
+                if a >= 0:
+                    count[a] = 0
+        out = max(out, r)
+    return out
 
 
 @njit(cache=True, nogil=True)
