@@ -174,8 +174,10 @@ def test_random_points_never_overstate(name):
 
 
 #: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): outside r7, IPAnema 1,
-#: suspended8 and the turned spatial8, at points far out, where several minors vanish together.
-MISSED_OUTSIDE = {"ipanema1": "1.6 m", "r7": "1.4 m", "spatial8": "1.1 m", "suspended8": "1.8 m"}
+#: suspended8 and the turned spatial8, at points far out.  The factored certificate took r7 from
+#: 1.4 m to 8.1 mm, IPAnema 1 from 1.6 m to 75 mm, suspended8 from 1.8 m to 273 mm; the turned
+#: spatial8 has no exact factor (its platform plane is not parallel to the anchors').
+MISSED_OUTSIDE = {"ipanema1": "75 mm", "r7": "8.1 mm", "spatial8": "1.1 m", "suspended8": "273 mm"}
 
 
 def _marked(missed):
