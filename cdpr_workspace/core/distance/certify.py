@@ -71,8 +71,10 @@ PAIR_STEPS = 12
 GOLDEN = 0.6180339887498949
 #: Bisection steps on the trust-region multiplier (the radius to ~1e-12 relative).
 BISECTIONS = 60
-#: Factors whose sign patterns `flip_radius` enumerates at most (2^this patterns).
+#: Factors whose sign patterns `flip_radius` enumerates at most (2^this patterns), and the
+#: bisections of its pair bounds (the radius to 1e-6 of the bracket: far below the tolerance).
 FREE_FACTORS = 10
+PAIR_BISECTIONS = 20
 
 
 @njit(cache=True, nogil=True)
@@ -226,7 +228,7 @@ def _trust_region(lam, gam, mu, a, cubic):
 
 
 @njit(cache=True, nogil=True)
-def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hess, toward):
+def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hess, toward, bisections=BISECTIONS):
     """No zero of surface s nearer than this (at most `limit`), from the exact minimum of its
     linear and quadratic parts over a ball (the trust-region subproblem, by its multiplier)
     less F_3 r^3 for the cubic part: exact for quadric surfaces, third-order otherwise.  When
@@ -267,7 +269,7 @@ def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hes
         return limit
     lo_x = 0.0
     hi_x = high - low
-    for _ in range(BISECTIONS):
+    for _ in range(bisections):
         mid = 0.5 * (lo_x + hi_x)
         if mid <= 0.0 or mid == hi_x:
             break
@@ -289,10 +291,12 @@ def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hes
 
 
 @njit(cache=True, nogil=True)
-def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, limit, hess, toward):
+def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, limit, hess, toward,
+                bisections=BISECTIONS):
     """A bound for a row side of two terms sa p_a, sb p_b (both positive at the point): the side
     changes sign only where both are <= 0, so where every combination lam sa p_a + (1 - lam)
-    sb p_b is too; the largest radius over lam (golden section) of `quadratic_radius` bounds it."""
+    sb p_b is too; the largest radius over lam (golden section) of `quadratic_radius` bounds it
+    (its bisections: fewer give a bound as safe, less tight)."""
     nmono = shifted.shape[1]
     combo = np.empty((1, nmono))
     norms = np.empty((1, 3))
@@ -302,20 +306,20 @@ def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, li
     x1 = hi - GOLDEN * (hi - lo)
     x2 = lo + GOLDEN * (hi - lo)
     f1 = _combined_radius(shifted, a, b, sa, sb, x1, combo, norms, quadratic_vars, degree_start, weights, limit,
-                          hess, toward)
+                          hess, toward, bisections)
     f2 = _combined_radius(shifted, a, b, sa, sb, x2, combo, norms, quadratic_vars, degree_start, weights, limit,
-                          hess, toward)
+                          hess, toward, bisections)
     for _ in range(PAIR_STEPS):
         if f1 < f2:
             lo, x1, f1 = x1, x2, f2
             x2 = lo + GOLDEN * (hi - lo)
             f2 = _combined_radius(shifted, a, b, sa, sb, x2, combo, norms, quadratic_vars, degree_start, weights,
-                                  limit, hess, toward)
+                                  limit, hess, toward, bisections)
         else:
             hi, x2, f2 = x2, x1, f1
             x1 = hi - GOLDEN * (hi - lo)
             f1 = _combined_radius(shifted, a, b, sa, sb, x1, combo, norms, quadratic_vars, degree_start, weights,
-                                  limit, hess, toward)
+                                  limit, hess, toward, bisections)
         best = max(best, f1, f2)
         if best >= limit:
             break
@@ -324,15 +328,15 @@ def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, li
 
 @njit(cache=True, nogil=True)
 def _combined_radius(shifted, a, b, sa, sb, lam, combo, norms, quadratic_vars, degree_start, weights, limit, hess,
-                     toward):
+                     toward, bisections):
     for k in range(shifted.shape[1]):
         combo[0, k] = lam * sa * shifted[a, k] + (1.0 - lam) * sb * shifted[b, k]
     surface_norms(combo, degree_start, weights, norms)
-    return quadratic_radius(combo, 0, quadratic_vars, degree_start, norms[0], limit, hess, toward)
+    return quadratic_radius(combo, 0, quadratic_vars, degree_start, norms[0], limit, hess, toward, bisections)
 
 
 @njit(cache=True, nogil=True)
-def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degree_start, weights, limit):
+def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degree_start, weights, limit, tol):
     """Outside: a radius (at most `limit`) within which no point is in closure, from the surfaces'
     factors (`factors.linear_factors`; factors: (atoms, surface_atoms, shift pairs, scaled point)).
 
@@ -342,7 +346,7 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     radius r_a within which it keeps its sign (`quadratic_radius`, exact for planes and quadric
     quotients); a point whose flip set is F is at least max over a in F of r_a away, and for two
     factors of F at least their `pair_radius` (where both changed sign, every convex combination
-    of the two did).  So the bound is the smallest such distance over the flip sets F whose
+    of the two did), exactly so for two planes (`_plane_pair`).  So the bound is the smallest such distance over the flip sets F whose
     signs the closure test accepts, over the FREE_FACTORS factors of smallest radius (the others
     keep their signs up to the next radius, which caps that bound); at least the rows' bound
     (`_factored_rows`), which needs no cap."""
@@ -362,10 +366,19 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     radii = np.empty(natoms)
     hess = np.empty((dim, dim))
     toward = np.empty(dim)
+    planar = np.zeros(natoms, dtype=np.bool_)
     for a in range(natoms):
         if shifted[a, 0] == 0.0:
             return 0.0
-        radii[a] = quadratic_radius(shifted, a, quadratic_vars, degree_start, norms[a], limit, hess, toward)
+        planar[a] = True
+        for k in range(degree_start[2], shifted.shape[1]):
+            if shifted[a, k] != 0.0:
+                planar[a] = False
+                break
+        if planar[a]:  # a plane: the distance to it, exactly
+            radii[a] = min(limit, abs(shifted[a, 0]) / norms[a, 0]) if norms[a, 0] > 0.0 else limit
+        else:
+            radii[a] = quadratic_radius(shifted, a, quadratic_vars, degree_start, norms[a], limit, hess, toward)
     rows = _factored_rows(values, radii, surface_atoms, surface_index, side_sign, limit)
     if rows >= limit:
         return limit
@@ -405,22 +418,57 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
         if not is_closure(signs, surface_index, side_sign):
             continue
         d = radii[order[top]]
-        for x in range(top + 1):
-            if not (mask >> x) & 1:
-                continue
-            for y in range(x + 1, top + 1):
-                if d >= bound:
+        enough = min(bound, limit - tol)  # within the tolerance of the verified distance: no need for more
+        for y in range(top, -1, -1):  # pairs of the farthest factors first: the likeliest to reach far
+            for x in range(y - 1, -1, -1):
+                if d >= enough:
                     break
-                if (mask >> y) & 1:
-                    if pairs[x, y] < 0.0:
+                if (mask >> y) & 1 and (mask >> x) & 1:
+                    if pairs[x, y] < 0.0 and planar[order[x]] and planar[order[y]]:
+                        pairs[x, y] = min(enough, _plane_pair(shifted, order[x], order[y], dim))
+                    elif pairs[x, y] < 0.0:
                         a = order[x]
                         b = order[y]
                         pairs[x, y] = pair_radius(shifted, a, b, 1.0 if shifted[a, 0] > 0.0 else -1.0,
                                                   1.0 if shifted[b, 0] > 0.0 else -1.0, quadratic_vars, degree_start,
-                                                  weights, bound, hess, toward)
+                                                  weights, enough, hess, toward, PAIR_BISECTIONS)
                     d = max(d, pairs[x, y])
         bound = min(bound, d)
     return max(bound, rows)
+
+
+@njit(cache=True, nogil=True)
+def _plane_pair(shifted, a, b, dim):
+    """Distance from the origin to where two planes (rows a, b of shifted, nonzero there) both
+    have the other sign than at the origin: the intersection of two half-spaces, exactly (one
+    constraint active, else both; parallel planes: the larger distance, a lower bound)."""
+    alpha = abs(shifted[a, 0])
+    beta = abs(shifted[b, 0])
+    sa = 1.0 if shifted[a, 0] > 0.0 else -1.0
+    sb = 1.0 if shifted[b, 0] > 0.0 else -1.0
+    gaa = 0.0
+    gbb = 0.0
+    gab = 0.0
+    for j in range(dim):
+        ga = sa * shifted[a, 1 + j]
+        gb = sb * shifted[b, 1 + j]
+        gaa += ga * ga
+        gbb += gb * gb
+        gab += ga * gb
+    if gaa == 0.0 or gbb == 0.0:
+        return np.inf  # a constant never changes sign
+    # the region: Ga . w <= -alpha and Gb . w <= -beta
+    if -alpha * gab / gaa <= -beta:  # the foot point on plane a is in the region
+        return alpha / math.sqrt(gaa)
+    if -beta * gab / gbb <= -alpha:
+        return beta / math.sqrt(gbb)
+    det = gaa * gbb - gab * gab
+    if det <= 1e-12 * gaa * gbb:
+        return max(alpha / math.sqrt(gaa), beta / math.sqrt(gbb))
+    # both active: w = la Ga + lb Gb with Ga . w = -alpha, Gb . w = -beta
+    la = (-alpha * gbb + beta * gab) / det
+    lb = (-beta * gaa + alpha * gab) / det
+    return math.sqrt(max(la * la * gaa + 2.0 * la * lb * gab + lb * lb * gbb, 0.0))
 
 
 @njit(cache=True, nogil=True)
@@ -620,5 +668,5 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
     r = max(status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting), cells)
     if not inside and r < best_t - tol:
         r = max(r, flip_radius(factors, values, index, side_sign, quadratic_vars, caster.degree_start, weights,
-                               best_t))
+                               best_t, tol))
     return min(r, best_t) * (1.0 - ROUNDING_MARGIN), best_t, best_s
