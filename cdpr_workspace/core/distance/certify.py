@@ -29,6 +29,8 @@ interior; the bound stays valid (a sign change of one term does not change the s
 the max over terms allows for it), it is only less tight where all of a row's terms of one
 sign change sign near the point without the status changing: there the status itself is
 followed over cells of cones and shells (`cells`), which knows the order of the sign changes.
+Outside, where that falls short, the surfaces' linear factors (`factors`) give the radius from
+the sign patterns of the factors (`flip_radius`).
 """
 
 from __future__ import annotations
@@ -38,8 +40,9 @@ import math
 import numpy as np
 from numba import njit
 
+from ..closure import is_closure
 from ..linalg import symmetric_eigen
-from ..rays import real_roots, root_free
+from ..rays import real_roots, root_free, taylor_shift
 from .cells import cell_radius
 from .cones import (
     MAX_DEPTH,
@@ -68,6 +71,10 @@ PAIR_STEPS = 12
 GOLDEN = 0.6180339887498949
 #: Bisection steps on the trust-region multiplier (the radius to ~1e-12 relative).
 BISECTIONS = 60
+#: Factors whose sign patterns `flip_radius` enumerates at most (2^this patterns), and the
+#: bisections of its pair bounds (the radius to 1e-6 of the bracket: far below the tolerance).
+FREE_FACTORS = 10
+PAIR_BISECTIONS = 20
 
 
 @njit(cache=True, nogil=True)
@@ -221,7 +228,7 @@ def _trust_region(lam, gam, mu, a, cubic):
 
 
 @njit(cache=True, nogil=True)
-def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hess, toward):
+def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hess, toward, bisections=BISECTIONS):
     """No zero of surface s nearer than this (at most `limit`), from the exact minimum of its
     linear and quadratic parts over a ball (the trust-region subproblem, by its multiplier)
     less F_3 r^3 for the cubic part: exact for quadric surfaces, third-order otherwise.  When
@@ -262,7 +269,7 @@ def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hes
         return limit
     lo_x = 0.0
     hi_x = high - low
-    for _ in range(BISECTIONS):
+    for _ in range(bisections):
         mid = 0.5 * (lo_x + hi_x)
         if mid <= 0.0 or mid == hi_x:
             break
@@ -284,10 +291,12 @@ def quadratic_radius(shifted, s, quadratic_vars, degree_start, norms, limit, hes
 
 
 @njit(cache=True, nogil=True)
-def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, limit, hess, toward):
+def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, limit, hess, toward,
+                bisections=BISECTIONS):
     """A bound for a row side of two terms sa p_a, sb p_b (both positive at the point): the side
     changes sign only where both are <= 0, so where every combination lam sa p_a + (1 - lam)
-    sb p_b is too; the largest radius over lam (golden section) of `quadratic_radius` bounds it."""
+    sb p_b is too; the largest radius over lam (golden section) of `quadratic_radius` bounds it
+    (its bisections: fewer give a bound as safe, less tight)."""
     nmono = shifted.shape[1]
     combo = np.empty((1, nmono))
     norms = np.empty((1, 3))
@@ -297,20 +306,20 @@ def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, li
     x1 = hi - GOLDEN * (hi - lo)
     x2 = lo + GOLDEN * (hi - lo)
     f1 = _combined_radius(shifted, a, b, sa, sb, x1, combo, norms, quadratic_vars, degree_start, weights, limit,
-                          hess, toward)
+                          hess, toward, bisections)
     f2 = _combined_radius(shifted, a, b, sa, sb, x2, combo, norms, quadratic_vars, degree_start, weights, limit,
-                          hess, toward)
+                          hess, toward, bisections)
     for _ in range(PAIR_STEPS):
         if f1 < f2:
             lo, x1, f1 = x1, x2, f2
             x2 = lo + GOLDEN * (hi - lo)
             f2 = _combined_radius(shifted, a, b, sa, sb, x2, combo, norms, quadratic_vars, degree_start, weights,
-                                  limit, hess, toward)
+                                  limit, hess, toward, bisections)
         else:
             hi, x2, f2 = x2, x1, f1
             x1 = hi - GOLDEN * (hi - lo)
             f1 = _combined_radius(shifted, a, b, sa, sb, x1, combo, norms, quadratic_vars, degree_start, weights,
-                                  limit, hess, toward)
+                                  limit, hess, toward, bisections)
         best = max(best, f1, f2)
         if best >= limit:
             break
@@ -319,11 +328,189 @@ def pair_radius(shifted, a, b, sa, sb, quadratic_vars, degree_start, weights, li
 
 @njit(cache=True, nogil=True)
 def _combined_radius(shifted, a, b, sa, sb, lam, combo, norms, quadratic_vars, degree_start, weights, limit, hess,
-                     toward):
+                     toward, bisections):
     for k in range(shifted.shape[1]):
         combo[0, k] = lam * sa * shifted[a, k] + (1.0 - lam) * sb * shifted[b, k]
     surface_norms(combo, degree_start, weights, norms)
-    return quadratic_radius(combo, 0, quadratic_vars, degree_start, norms[0], limit, hess, toward)
+    return quadratic_radius(combo, 0, quadratic_vars, degree_start, norms[0], limit, hess, toward, bisections)
+
+
+@njit(cache=True, nogil=True)
+def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degree_start, weights, limit, tol):
+    """Outside: a radius (at most `limit`) within which no point is in closure, from the surfaces'
+    factors (`factors.linear_factors`; factors: (atoms, surface_atoms, shift pairs, scaled point)).
+
+    Off the factors' zero sets (a null set, which holds no point of the open closure set), a
+    point's surface signs are the query point's with those of every surface holding an odd
+    number of the factors that changed sign (its flip set F) reversed.  Each factor a gets the
+    radius r_a within which it keeps its sign (`quadratic_radius`, exact for planes and quadric
+    quotients); a point whose flip set is F is at least max over a in F of r_a away, and for two
+    factors of F at least their `pair_radius` (where both changed sign, every convex combination
+    of the two did), exactly so for two planes (`_plane_pair`).  So the bound is the smallest such distance over the flip sets F whose
+    signs the closure test accepts, over the FREE_FACTORS factors of smallest radius (the others
+    keep their signs up to the next radius, which caps that bound); at least the rows' bound
+    (`_factored_rows`), which needs no cap."""
+    atoms, surface_atoms, shift, u = factors
+    natoms = atoms.shape[0]
+    nsurf = values.shape[0]
+    if natoms == 0:
+        return 0.0
+    for s in range(nsurf):
+        if values[s] == 0.0:
+            return 0.0
+    dim = u.shape[0]
+    shifted = np.empty(atoms.shape)
+    taylor_shift(atoms, shift, u, shifted)
+    norms = np.empty((natoms, 3))
+    surface_norms(shifted, degree_start, weights, norms)
+    radii = np.empty(natoms)
+    hess = np.empty((dim, dim))
+    toward = np.empty(dim)
+    planar = np.zeros(natoms, dtype=np.bool_)
+    for a in range(natoms):
+        if shifted[a, 0] == 0.0:
+            return 0.0
+        planar[a] = True
+        for k in range(degree_start[2], shifted.shape[1]):
+            if shifted[a, k] != 0.0:
+                planar[a] = False
+                break
+        if planar[a]:  # a plane: the distance to it, exactly
+            radii[a] = min(limit, abs(shifted[a, 0]) / norms[a, 0]) if norms[a, 0] > 0.0 else limit
+        else:
+            radii[a] = quadratic_radius(shifted, a, quadratic_vars, degree_start, norms[a], limit, hess, toward)
+    rows = _factored_rows(values, radii, surface_atoms, surface_index, side_sign, limit)
+    if rows >= limit:
+        return limit
+    order = np.argsort(radii)
+    nfree = 0
+    while nfree < natoms and radii[order[nfree]] < limit:
+        nfree += 1
+    cap = limit
+    if nfree > FREE_FACTORS:
+        cap = radii[order[FREE_FACTORS]]
+        nfree = FREE_FACTORS
+    bit = np.full(natoms, -1, dtype=np.int64)
+    for k in range(nfree):
+        bit[order[k]] = k
+    flips = np.zeros(nsurf, dtype=np.int64)  # per surface, the mask of its free factors
+    for s in range(nsurf):
+        for k in range(surface_atoms.shape[1]):
+            a = surface_atoms[s, k]
+            if a >= 0 and bit[a] >= 0:
+                flips[s] |= 1 << bit[a]
+    pairs = np.full((nfree, nfree), -1.0)
+    signs = np.empty(nsurf)
+    bound = cap
+    for mask in range(1, 1 << nfree):
+        top = 0
+        while mask >> (top + 1):
+            top += 1
+        if radii[order[top]] >= bound:
+            break  # every later flip set holds a factor at least this far (radii ascend)
+        for s in range(nsurf):
+            odd = flips[s] & mask
+            parity = 0
+            while odd:
+                parity ^= odd & 1
+                odd >>= 1
+            signs[s] = -values[s] if parity else values[s]
+        if not is_closure(signs, surface_index, side_sign):
+            continue
+        d = radii[order[top]]
+        enough = min(bound, limit - tol)  # within the tolerance of the verified distance: no need for more
+        for y in range(top, -1, -1):  # pairs of the farthest factors first: the likeliest to reach far
+            for x in range(y - 1, -1, -1):
+                if d >= enough:
+                    break
+                if (mask >> y) & 1 and (mask >> x) & 1:
+                    if pairs[x, y] < 0.0 and planar[order[x]] and planar[order[y]]:
+                        pairs[x, y] = min(enough, _plane_pair(shifted, order[x], order[y], dim))
+                    elif pairs[x, y] < 0.0:
+                        a = order[x]
+                        b = order[y]
+                        pairs[x, y] = pair_radius(shifted, a, b, 1.0 if shifted[a, 0] > 0.0 else -1.0,
+                                                  1.0 if shifted[b, 0] > 0.0 else -1.0, quadratic_vars, degree_start,
+                                                  weights, enough, hess, toward, PAIR_BISECTIONS)
+                    d = max(d, pairs[x, y])
+        bound = min(bound, d)
+    return max(bound, rows)
+
+
+@njit(cache=True, nogil=True)
+def _plane_pair(shifted, a, b, dim):
+    """Distance from the origin to where two planes (rows a, b of shifted, nonzero there) both
+    have the other sign than at the origin: the intersection of two half-spaces, exactly (one
+    constraint active, else both; parallel planes: the larger distance, a lower bound)."""
+    alpha = abs(shifted[a, 0])
+    beta = abs(shifted[b, 0])
+    sa = 1.0 if shifted[a, 0] > 0.0 else -1.0
+    sb = 1.0 if shifted[b, 0] > 0.0 else -1.0
+    gaa = 0.0
+    gbb = 0.0
+    gab = 0.0
+    for j in range(dim):
+        ga = sa * shifted[a, 1 + j]
+        gb = sb * shifted[b, 1 + j]
+        gaa += ga * ga
+        gbb += gb * gb
+        gab += ga * gb
+    if gaa == 0.0 or gbb == 0.0:
+        return np.inf  # a constant never changes sign
+    # the region: Ga . w <= -alpha and Gb . w <= -beta
+    if -alpha * gab / gaa <= -beta:  # the foot point on plane a is in the region
+        return alpha / math.sqrt(gaa)
+    if -beta * gab / gbb <= -alpha:
+        return beta / math.sqrt(gbb)
+    det = gaa * gbb - gab * gab
+    if det <= 1e-12 * gaa * gbb:
+        return max(alpha / math.sqrt(gaa), beta / math.sqrt(gbb))
+    # both active: w = la Ga + lb Gb with Ga . w = -alpha, Gb . w = -beta
+    la = (-alpha * gbb + beta * gab) / det
+    lb = (-beta * gaa + alpha * gab) / det
+    return math.sqrt(max(la * la * gaa + 2.0 * la * lb * gab + lb * lb * gbb, 0.0))
+
+
+@njit(cache=True, nogil=True)
+def _factored_rows(values, radii, surface_atoms, surface_index, side_sign, limit):
+    """The rows' part of `flip_radius`, which needs no cap on the factors: a row whose terms share
+    one strict sign keeps it while every factor not shared by all its terms keeps its sign (a
+    shared one reverses every term).  The largest such radius over the rows, at most `limit`."""
+    count = np.zeros(radii.shape[0], dtype=np.int64)
+    out = 0.0
+    for j in range(surface_index.shape[0]):
+        pos = False
+        neg = False
+        nterms = 0
+        for c in range(surface_index.shape[1]):
+            if side_sign[j, c] != 0.0:  # an identically zero minor is never on either side
+                nterms += 1
+                if side_sign[j, c] * values[surface_index[j, c]] > 0.0:
+                    pos = True
+                else:
+                    neg = True  # values are nonzero here
+        if nterms == 0 or (pos and neg):
+            continue
+        for c in range(surface_index.shape[1]):
+            if side_sign[j, c] != 0.0:
+                for k in range(surface_atoms.shape[1]):
+                    a = surface_atoms[surface_index[j, c], k]
+                    if a >= 0:
+                        count[a] += 1
+        r = limit
+        for c in range(surface_index.shape[1]):
+            for k in range(surface_atoms.shape[1]):
+                a = surface_atoms[surface_index[j, c], k]
+                if a >= 0:
+                    if side_sign[j, c] != 0.0 and count[a] != nterms:
+                        r = min(r, radii[a])
+        for c in range(surface_index.shape[1]):
+            for k in range(surface_atoms.shape[1]):
+                a = surface_atoms[surface_index[j, c], k]
+                if a >= 0:
+                    count[a] = 0
+        out = max(out, r)
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -399,12 +586,13 @@ def _term_sign(side_sign, index, row, s, side):
 
 
 @njit(cache=True, nogil=True)
-def certify(caster, proj, subsets, weights, quadratic_vars, values, best, best_dir, inside, tol, stats):
+def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, best, best_dir, inside, tol, stats):
     """Certified radius around the query point (origin of caster.shifted) within which the
     closure status cannot change, at most the best hit t; returns (radius, t, surface).
 
     values: the surfaces' values at the point; weights: 1 / multinomial(alpha) per monomial;
-    subsets: (subset_surface, subset_sign) of `union.subset_tables`, for the cells.
+    subsets: (subset_surface, subset_sign) of `union.subset_tables`, for the cells; factors: the
+    surfaces' linear factors (`flip_radius`), outside when the rest falls short.
     Every surface first gets a ball radius (`ball_radius`); while the status radius over them
     falls more than `tol` short of the best hit, the surface that limits it is refined, first
     by the trust-region bound (`quadratic_radius`), then, on one side of a row inside, by a pair
@@ -478,4 +666,7 @@ def certify(caster, proj, subsets, weights, quadratic_vars, values, best, best_d
         else:
             break  # refined as far as it goes
     r = max(status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting), cells)
+    if not inside and r < best_t - tol:
+        r = max(r, flip_radius(factors, values, index, side_sign, quadratic_vars, caster.degree_start, weights,
+                               best_t, tol))
     return min(r, best_t) * (1.0 - ROUNDING_MARGIN), best_t, best_s
