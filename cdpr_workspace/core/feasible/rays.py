@@ -3,11 +3,14 @@
 The margin along p + s e is only piecewise smooth and its zero set can be thin, so the search
 never steps blindly: the certified front advances by the length `margin.ray_length` proves
 (every facet of the available wrench set keeps a positive slack there, from the facets' rates
-along the ray).  Probes ahead of the front (a neighbouring ray's radius, or LEAP certified
-steps on) are kept when their own certified interval backwards joins the front; a probe with a
-non-positive margin gives a bracket, solved by the Illinois method to `ROOT_TOL` with the
-plain margin, and the front is then carried up to the bracket (a non-positive margin met on
-the way gives an earlier bracket).  All rays start beyond the centre's certified ball.
+along the ray).  Those rates cost several plain margins, so everything that needs only a sign
+uses the plain margin: the first probe (a neighbouring ray's radius, a little beyond), and the
+Illinois steps that narrow a bracket (a non-positive end ahead of the front) to a fraction of
+the gap below, then solve it to `ROOT_TOL` once the front has come within a gap of its
+non-positive end (a non-positive margin met on the way gives an earlier bracket).  The leaps
+of the front are placed so that their certified interval backwards just joins it, predicted
+from the bracket's root (or the margin's trend) and the last back length; a leap that does not
+join is followed by a step to the front's end.  All rays start beyond the centre's certified ball.
 
 Near the boundary the certified length shrinks with the margin, so the front would crawl.
 So an uncertified gap of at most `resolution` times the distance from the origin (and THIN)
@@ -32,8 +35,12 @@ ROOT_TOL = 1e-6
 THIN = 1e-5
 #: Predicted roots are probed this much beyond the prediction (relative), so they bracket.
 OVERSHOOT = 1.1
-#: A probe ahead of the front goes this many certified lengths on.
+#: Without a predicted root, a probe ahead of the front goes this many certified lengths on.
 LEAP = 1.8
+#: A bracket is narrowed (with the plain margin) to this fraction of the gap before the leaps aim at it.
+AIM_TOL = 0.5
+#: Leaps are placed for this fraction of the back length predicted from the last one (so they join).
+SAFETY = 0.9
 #: Evaluations one ray may spend before it reports what it has (the front, a lower bound).
 MAX_EVALUATIONS = 400
 
@@ -45,63 +52,10 @@ def _at(origin, e, s, point):
     return point
 
 
-@njit(cache=True, nogil=True)
-def _carry(t, origin, e, front, goal, m_goal, hint, aim, resolution, scratch, point):
-    """Carries the certified front along unit e from `front` ([0, front] certified) towards `goal`.
-
-    m_goal: the margin at goal when it is a bracket's non-positive end, else +inf (goal is the
-    ray's limit).  hint: a first probe (or inf); aim: the predicted root (or inf), where leaps
-    are placed so that their certified interval backwards just joins the front.
-    Returns (covered, lo, m_lo, hi, m_hi, evaluations): [0, covered] is certified; with a bracket
-    margin(lo) > 0 >= margin(hi) and covered <= hi; without one hi is inf and the limit was
-    reached (the margin just before it checked when a gap reached it); out of evaluations, -inf.
-    """
-    evaluations = 0
-    covered = front
-    prev, m_prev = front, 1.0  # the last point evaluated positive: the low end of a bracket
-    s = front
-    while True:
-        m = ray_margin(t, _at(origin, e, s, point), e, scratch)
-        evaluations += 1
-        while True:  # the facet rates in scratch are those at s (margin m)
-            if m <= 0.0:  # only at the end of a gap (or at `front` by round-off): the root lies in the gap
-                return covered, prev, m_prev, s, m, evaluations
-            prev, m_prev = s, m
-            r = ray_length(t, scratch, 1.0)
-            covered = s + r
-            floor = max(THIN, resolution * s)
-            reach = covered + floor if r < floor else covered
-            if reach >= goal:
-                if m_goal <= 0.0:
-                    return min(covered, goal), s, m, goal, m_goal, evaluations
-                if covered < goal:
-                    end = goal - ROOT_TOL
-                    m_end = capacity_margin(t, _at(origin, e, end, point), scratch)
-                    evaluations += 1
-                    if m_end <= 0.0:
-                        return covered, s, m, end, m_end, evaluations
-                return goal, 0.0, 0.0, np.inf, 0.0, evaluations
-            if evaluations >= MAX_EVALUATIONS:
-                return covered, 0.0, 0.0, -np.inf, 0.0, evaluations
-            if hint < np.inf and hint > reach:
-                target = min(hint * OVERSHOOT, goal)
-                hint = np.inf
-            elif aim < np.inf and aim > reach:  # the back interval of a point short of the root is about as long
-                target = min(s + 2.0 * r / (1.0 + r / (aim - s)), goal)
-            else:
-                target = min(s + LEAP * r, goal)
-            if target <= reach or (target >= goal and m_goal <= 0.0):  # (the goal's margin is known)
-                break
-            m_target = ray_margin(t, _at(origin, e, target, point), e, scratch)
-            evaluations += 1
-            if m_target <= 0.0:
-                return covered, s, m, target, m_target, evaluations
-            if target - ray_length(t, scratch, -1.0) > reach:
-                break  # the probe's certified interval does not join the front: step on
-            if target >= goal:
-                return goal, 0.0, 0.0, np.inf, 0.0, evaluations
-            s, m = target, m_target
-        s = reach
+@njit(cache=True, nogil=True, inline="always")
+def _gap(s, resolution):
+    """The uncertified gap allowed after a certified interval that starts from the point at s (m)."""
+    return max(THIN, resolution * s)
 
 
 @njit(cache=True, nogil=True)
@@ -110,39 +64,112 @@ def first_exit(t, origin, e, start, limit, hint, resolution, scratch, point, cou
     feasible.
 
     Returns `limit` (box exit or cap) when the ray gets there first.  `hint` (> 0, or inf) is
-    a guess of the root (a neighbouring ray's radius).  A bracket is only solved once the
-    certified front has come within a gap of its non-positive end (so the bracket is short and
-    the root in it is the first); until then the front is carried towards that end.
-    counts[0] += margin evaluations.
+    a guess of the root (a neighbouring ray's radius), probed first with the plain margin.  The
+    front is the last certified point s (margin m_s, forward length r: [0, s + r] certified);
+    a bracket (lo, m_lo > 0; hi, m_hi <= 0) is narrowed with the plain margin to AIM_TOL of the
+    gap, which places the leaps, and solved to ROOT_TOL once the front has come within a gap of
+    hi (so the root in it is the first).  counts[0] += margin evaluations.
     """
-    front = start
-    goal = limit
-    m_goal = np.inf
-    aim = hint
-    spent = 0
+    m_s = ray_margin(t, _at(origin, e, start, point), e, scratch)
+    spent = 1
+    if m_s <= 0.0:
+        counts[0] += spent
+        return start
+    s = start
+    r = ray_length(t, scratch, 1.0)
+    s_prev, m_prev = s, m_s  # the front point before
+    beta = 1.0  # observed back / forward certified length at the last accepted point (predicts the next leap)
+    hi, m_hi = limit, np.inf  # the goal: the limit, or a bracket's non-positive end
+    lo, m_lo = s, m_s  # the bracket's positive end (evaluated, not necessarily certified)
     while True:
-        covered, lo, m_lo, hi, m_hi, evaluations = _carry(t, origin, e, front, goal, m_goal, hint, aim, resolution,
-                                                          scratch, point)
-        spent += evaluations
-        hint = np.inf
-        if hi == -np.inf or spent >= MAX_EVALUATIONS:
+        covered = s + r
+        gap = _gap(s, resolution)
+        reach = covered + gap
+        if lo < s or lo >= hi:  # (a bracket's positive end beyond a new, earlier non-positive end)
+            lo, m_lo = s, m_s
+        if reach >= hi:
+            if m_hi > 0.0:  # the limit
+                if covered >= hi:
+                    break
+                end = hi - ROOT_TOL  # a gap reaches the limit: check the margin just before it
+                m_end = capacity_margin(t, _at(origin, e, end, point), scratch)
+                spent += 1
+                if m_end > 0.0:
+                    break
+                hi, m_hi = end, m_end
+            side = 0
+            while hi - lo > ROOT_TOL:
+                x = illinois_point(lo, m_lo, hi, m_hi, ROOT_TOL)
+                m_x = capacity_margin(t, _at(origin, e, x, point), scratch)
+                spent += 1
+                lo, m_lo, hi, m_hi, side = illinois_update(x, m_x, m_x > 0.0, lo, m_lo, hi, m_hi, side)
+            counts[0] += spent
+            return 0.5 * (lo + hi)
+        if spent >= MAX_EVALUATIONS:
             counts[0] += spent
             return covered
-        if hi == np.inf:
-            counts[0] += spent
-            return limit
-        if covered + max(THIN, resolution * lo) < hi:  # carry the front on towards the bracket's end
-            front, goal, m_goal = covered, hi, m_hi
-            aim = hi - m_hi * (hi - lo) / (m_hi - m_lo)
+        if hint < np.inf:  # first probe: a neighbour's radius, a little beyond
+            x = hint * OVERSHOOT
+            hint = np.inf
+            if reach < x < hi:
+                m_x = capacity_margin(t, _at(origin, e, x, point), scratch)
+                spent += 1
+                if m_x <= 0.0:
+                    hi, m_hi = x, m_x
+                    continue
+        if m_hi <= 0.0:  # narrow the bracket with the plain margin: the leaps aim at its root
+            side = 0
+            while hi - lo > AIM_TOL * gap and spent < MAX_EVALUATIONS:
+                x = illinois_point(lo, m_lo, hi, m_hi, ROOT_TOL)
+                m_x = capacity_margin(t, _at(origin, e, x, point), scratch)
+                spent += 1
+                lo, m_lo, hi, m_hi, side = illinois_update(x, m_x, m_x > 0.0, lo, m_lo, hi, m_hi, side)
+            if reach >= hi:
+                continue
+            aim = lo
+        else:  # the margin's trend over the last two front points
+            aim = s + m_s * (s - s_prev) / (m_prev - m_s) if m_prev > m_s else np.inf
+        if s < aim < np.inf:
+            q = SAFETY * beta * r / (aim - s)  # the back length at x predicted to shrink linearly to 0 at aim
+            target = min((reach + q * aim) / (1.0 + q), hi)
+        else:
+            target = min(s + LEAP * r, hi)
+        if target <= reach or target >= hi and m_hi <= 0.0:
+            target = reach  # step on (no leap fits)
+        m_t = ray_margin(t, _at(origin, e, target, point), e, scratch)
+        spent += 1
+        if m_t <= 0.0:
+            hi, m_hi = target, m_t
             continue
-        side = 0
-        while hi - lo > ROOT_TOL:
-            x = illinois_point(lo, m_lo, hi, m_hi, ROOT_TOL)
-            m_x = capacity_margin(t, _at(origin, e, x, point), scratch)
+        back = ray_length(t, scratch, -1.0) if target > reach else 0.0
+        forward = ray_length(t, scratch, 1.0)
+        if target - back > reach:  # its certified interval does not join the front: step on to the front's end
+            if m_hi <= 0.0 and target > lo:
+                lo, m_lo = target, m_t
+            m_x = ray_margin(t, _at(origin, e, reach, point), e, scratch)
             spent += 1
-            lo, m_lo, hi, m_hi, side = illinois_update(x, m_x, m_x > 0.0, lo, m_lo, hi, m_hi, side)
-        counts[0] += spent
-        return 0.5 * (lo + hi)
+            if m_x <= 0.0:
+                hi, m_hi = reach, m_x
+                continue
+            r_x = ray_length(t, scratch, 1.0)
+            if reach + r_x + _gap(reach, resolution) < target - back:  # the step does not join the leap either
+                target, m_t, back, forward = reach, m_x, 0.0, r_x
+            elif target >= hi:
+                break
+            else:  # the leap is kept: the step bridged the gap before it
+                if back > 0.0 and forward > 0.0:
+                    beta = back / forward
+                s_prev, m_prev = reach, m_x
+                s, m_s, r = target, m_t, forward
+                continue
+        if target >= hi:  # (the limit: the probe's interval joined)
+            break
+        if back > 0.0 and forward > 0.0:
+            beta = back / forward
+        s_prev, m_prev = s, m_s
+        s, m_s, r = target, m_t, forward
+    counts[0] += spent
+    return limit
 
 
 @njit(cache=True, nogil=True)
