@@ -10,8 +10,10 @@
 
 The boundary point is the nearest hull vertex (each one is verified), improved along the
 margin's descent (ascent outside) direction and towards that vertex, then along the boundary
-normal at the best point found, a few times: at the nearest point the normal points back at
-the query.  `nearest` and `direction` refer to that point.
+normal at the best point found, a few times (until one gains less than REFINED): at the
+nearest point the normal points back at the query.  A direction is first probed at the best
+distance so far: one evaluation rejects one that cannot beat it.  `nearest` and `direction`
+refer to that point.
 """
 
 from __future__ import annotations
@@ -29,8 +31,9 @@ from .illinois import illinois_point, illinois_update
 from .margin import MIN_CABLE, ball_margin, ball_radius, capacity_margin, new_scratch
 from .rays import ROOT_TOL
 
-#: Normal refinements of the boundary point.
+#: Normal refinements of the boundary point; they stop once one gains less than REFINED (m).
 REFINEMENTS = 8
+REFINED = 2.5e-7
 #: Finite-difference step of the margin's gradient (m).
 GRADIENT_STEP = 1e-6
 #: Hull vertices nearest the query whose directions are searched.
@@ -41,8 +44,7 @@ PATTERN_END = 2e-4
 PATTERN_POLLS = 8
 #: A poll counts when it finds the boundary nearer than this fraction of the best distance (one evaluation when not).
 POLL_GAIN = 0.9999
-#: A direction is first probed at this fraction of the best distance so far (its bracket then needs
-#: one or two growth steps, or none when the boundary is nearer).
+#: Without a boundary point yet, a direction is first probed at this fraction of the search reach.
 GUESS = 0.6
 #: Growth of the bracket search along a direction.
 GROWTH = 1.6
@@ -71,8 +73,9 @@ def _gradient(t, p, value, scale, scratch, probe, grad):
 def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
     """Distance along unit e from p (level `value`) to a sign change of the level, solved to ROOT_TOL.
 
-    Looks from `guess` on, growing by GROWTH up to `reach`; inf when the sign never changes
-    there.  Returns the end of the final bracket on the far side of the change.
+    Looks from `guess` on, growing by GROWTH up to `reach` (one evaluation when guess = reach);
+    inf when the sign never changes there.  Returns the end of the final bracket on the far side
+    of the change and the level there.
     """
     inside = value > 0.0
     lo, v_lo = 0.0, value
@@ -89,15 +92,19 @@ def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
         lo, v_lo = s, v
         s = min(s * GROWTH, reach) if s < reach else reach * 2.0
     if hi == np.inf:
-        return np.inf
+        return np.inf, 0.0
     side = 0
+    at_hi = v_hi  # (Illinois may halve v_hi)
     while hi - lo > ROOT_TOL:
         x = illinois_point(lo, v_lo, hi, v_hi, ROOT_TOL)
         for j in range(p.shape[0]):
             probe[j] = p[j] + x * e[j]
         v = _level(t, probe, scale, scratch)
-        lo, v_lo, hi, v_hi, side = illinois_update(x, v, (v > 0.0) == inside, lo, v_lo, hi, v_hi, side)
-    return hi
+        keeps_low = (v > 0.0) == inside
+        lo, v_lo, hi, v_hi, side = illinois_update(x, v, keeps_low, lo, v_lo, hi, v_hi, side)
+        if not keeps_low:
+            at_hi = v
+    return hi, at_hi
 
 
 @njit(cache=True, nogil=True)
@@ -163,7 +170,7 @@ def _pattern_search(t, position, value, normal, best, rate, scratch, probe, tria
             norm = math.sqrt(norm)
             for j in range(3):
                 trial[j] /= norm
-            s = _crossing(t, position, value, trial, best * POLL_GAIN, best * POLL_GAIN, rate, scratch, probe)
+            s = _crossing(t, position, value, trial, best * POLL_GAIN, best * POLL_GAIN, rate, scratch, probe)[0]
             if s < best:
                 best = s
                 for j in range(3):
@@ -224,6 +231,7 @@ def distance_kernel(t, position, seeds, reach, out):
         for j in range(d):
             out[0, j] = position[j] + box * out[1, j]
     norm = _gradient(t, position, value, rate, scratch, probe, grad)
+    level = np.nan  # the level at the best point, when a crossing gave it
     sign = -1.0 if inside else 1.0
     for attempt in range(nseeds + 1 + REFINEMENTS):
         if attempt <= nseeds:  # down (up) the gradient, then towards the nearest seeds
@@ -240,11 +248,12 @@ def distance_kernel(t, position, seeds, reach, out):
                 break
             for j in range(d):
                 e[j] = sign * grad[j] / norm
-        limit = min(best, reach)
-        s = _crossing(t, position, value, e, GUESS * limit if limit < np.inf else abs(value), limit, rate, scratch,
-                      probe)
+        limit = min(best, reach)  # a direction that cannot beat the best costs one evaluation, at the best
+        s, v = _crossing(t, position, value, e, limit if best < np.inf else GUESS * limit, limit, rate, scratch, probe)
+        small = False
         if s < best:
-            best = s
+            small = attempt > nseeds and best - s < REFINED  # converged: the normal there decides the pattern search
+            best, level = s, v
             for j in range(d):
                 out[0, j] = position[j] + s * e[j]
                 out[1, j] = e[j]
@@ -254,7 +263,11 @@ def distance_kernel(t, position, seeds, reach, out):
             continue
         # the boundary normal at the best point: at the nearest point it points back at the query
         q = out[0].copy()
-        norm = _gradient(t, q, _level(t, q, rate, scratch), rate, scratch, probe, grad)
+        if level != level:  # (a seed or a face of `bounds`: its level is not known yet)
+            level = _level(t, q, rate, scratch)
+        norm = _gradient(t, q, level, rate, scratch, probe, grad)
+        if small:
+            break
     if best < np.inf and d == 3 and norm > 0.0:
         best = _pattern_search(t, position, value, sign * grad / norm, best, rate, scratch, probe, e, out)
     if best == np.inf:
