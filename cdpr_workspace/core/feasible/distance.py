@@ -10,8 +10,8 @@
 
 The boundary point is the nearest hull vertex (each one is verified), improved along the
 margin's descent (ascent outside) direction and towards that vertex, then along the boundary
-normal at the best point found, a few times (until one gains less than REFINED): at the
-nearest point the normal points back at the query.  A direction is first probed at the best
+normal at the best point found, a few times (until one gains less than REFINED and the normal
+there points back): at the nearest point the normal points back at the query.  A direction is first probed at the best
 distance so far: one evaluation rejects one that cannot beat it.  `nearest` and `direction`
 refer to that point.
 """
@@ -31,9 +31,11 @@ from .illinois import illinois_point, illinois_update
 from .margin import MIN_CABLE, ball_margin, ball_radius, capacity_margin, new_scratch
 from .rays import ROOT_TOL
 
-#: Normal refinements of the boundary point; they stop once one gains less than REFINED (m).
+#: Normal refinements of the boundary point; they stop once one gains less than REFINED (m) and the
+#: normal at the new point is ALIGNED with its direction (1 - cos below it; the pattern search's test too).
 REFINEMENTS = 8
 REFINED = 2.5e-7
+ALIGNED = 1e-8
 #: Finite-difference step of the margin's gradient (m).
 GRADIENT_STEP = 1e-6
 #: Hull vertices nearest the query whose directions are searched.
@@ -146,7 +148,7 @@ def _pattern_search(t, position, value, normal, best, rate, scratch, probe, tria
     dot = 0.0
     for j in range(3):
         dot += normal[j] * out[1, j]
-    if dot > 1.0 - 1e-8:
+    if dot > 1.0 - ALIGNED:
         return best
     e1 = np.zeros(3)
     e1[0 if abs(out[1, 0]) < 0.9 else 1] = 1.0
@@ -252,7 +254,7 @@ def distance_kernel(t, position, seeds, reach, out):
         s, v = _crossing(t, position, value, e, limit if best < np.inf else GUESS * limit, limit, rate, scratch, probe)
         small = False
         if s < best:
-            small = attempt > nseeds and best - s < REFINED  # converged: the normal there decides the pattern search
+            small = attempt > nseeds and best - s < REFINED  # converged, unless the normal there turns
             best, level = s, v
             for j in range(d):
                 out[0, j] = position[j] + s * e[j]
@@ -266,8 +268,12 @@ def distance_kernel(t, position, seeds, reach, out):
         if level != level:  # (a seed or a face of `bounds`: its level is not known yet)
             level = _level(t, q, rate, scratch)
         norm = _gradient(t, q, level, rate, scratch, probe, grad)
-        if small:
-            break
+        if small and norm > 0.0:
+            dot = 0.0
+            for j in range(d):
+                dot += sign * grad[j] / norm * e[j]
+            if dot > 1.0 - ALIGNED:
+                break  # converged, and the normal there points back at the query: no pattern search either
     if best < np.inf and d == 3 and norm > 0.0:
         best = _pattern_search(t, position, value, sign * grad / norm, best, rate, scratch, probe, e, out)
     if best == np.inf:
