@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 import yaml
 from feasible_references import lp_feasible, lp_force_margin
+from volume_refs import not_star_robot
 
 from cdpr_workspace.core.errors import RobotFileError
 from cdpr_workspace.core.feasible.model import build_feasible_model, search_box
 from cdpr_workspace.core.model import build_model
-from cdpr_workspace.core.robot import load_robot, robot_from_dict
+from cdpr_workspace.core.robot import Feasibility, load_robot, make_robot, robot_from_dict
 from cdpr_workspace.core.rotation import rpy_to_matrix
 
 from references import CONFIG
@@ -97,6 +98,27 @@ def test_hull_radii_are_the_first_exit(case):
     for k in range(0, len(hull.directions), 3):
         ref, step = _dense_exit(model, hull.center, hull.directions[k], 1.5 * hull.radii[k] + 1e-3)
         assert abs(hull.radii[k] - ref) <= step + 1e-6, (k, hull.radii[k], ref)
+
+
+def test_hull_radii_stop_at_the_first_exit_where_rays_leave_and_come_back():
+    """A workspace not star-shaped from the centre (forces 1 N to 1000 N, no load): every ray that comes back
+    inside after its first exit stops at that exit, against dense marching with the (LP-checked) test."""
+    base = not_star_robot()
+    m = base.num_cables
+    loads = Feasibility(np.full(m, 1.0), np.full(m, 1000.0), 0.0, np.zeros(3), np.array([0.0, 0.0, -9.81]),
+                        np.zeros((3, 2)), np.zeros((3, 2)))
+    robot = make_robot("not_star8_forces", base.anchors, base.platform, base.pattern, loads)
+    model = build_feasible_model(robot, center=build_model(base).hull.center, subdivisions=2)
+    hull = model.hull
+    assert hull.center_inside
+    comes_back = 0
+    for k in range(len(hull.directions)):
+        reach = 3.0 * hull.radii[k] + 1e-3
+        ref, step = _dense_exit(model, hull.center, hull.directions[k], reach)
+        assert abs(hull.radii[k] - ref) <= step + 1e-6, (k, hull.radii[k], ref)
+        s = np.linspace(hull.radii[k], reach, 2001)
+        comes_back += bool(model.contains(hull.center + s[:, None] * hull.directions[k]).any())
+    assert comes_back >= 5, comes_back  # the case means something
 
 
 @pytest.mark.parametrize("case", ["spatial8", "planar4"])
