@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 
@@ -36,13 +37,41 @@ def build_timed(args: dict) -> tuple[WorkspaceModel, float]:
     return model, time.perf_counter() - start
 
 
+def _demote(tid: int) -> None:
+    if os.sched_getscheduler(tid) != os.SCHED_OTHER:
+        os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+
+
 def background_policy() -> None:
     """Schedule every thread of this process SCHED_OTHER: a worker spawned by a node under SCHED_FIFO inherits
     FIFO, and would then hold a CPU for a whole build at the answering thread's priority (FIFO threads of one
     priority take no turns)."""
     for tid in (int(t) for t in os.listdir("/proc/self/task")):
-        if os.sched_getscheduler(tid) != os.SCHED_OTHER:
-            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+        _demote(tid)
+
+
+def background_thread() -> None:
+    """Put the calling (worker) thread one real-time priority below the answers when it runs SCHED_FIFO or RR.
+
+    A worker thread of a node under SCHED_FIFO inherits FIFO (or is raised with every thread by
+    `realtime_priority`), and at the answering thread's priority it would hold a CPU for a whole build. It must
+    not drop to SCHED_OTHER either: it shares the GIL with the answers, and a normal thread preempted by other
+    work while it holds the GIL keeps the answering thread waiting (measured under load: two to three times the
+    missed periods of the FIFO worker). One priority below, nothing but the answers preempts it. Called at the
+    start of each piece of background work, so a worker raised after it started is lowered again.
+    """
+    tid = threading.get_native_id()
+    policy = os.sched_getscheduler(tid)
+    if policy in (os.SCHED_FIFO, os.SCHED_RR):
+        priority = os.sched_getparam(tid).sched_priority
+        if priority > 1:
+            os.sched_setscheduler(tid, policy, os.sched_param(priority - 1))
+
+
+def in_background_thread(fn, *args):
+    """fn(*args), the calling (worker) thread first put below the answers (`background_thread`)."""
+    background_thread()
+    return fn(*args)
 
 
 def _warm_worker() -> None:
@@ -85,7 +114,11 @@ class BackgroundRecompute:
         if self._future is not None:
             return False
         self._future_epoch = self.epoch
-        self._future = self._pool.submit(build_timed, self.tracker.build_args(rotation))
+        args = self.tracker.build_args(rotation)
+        if self.worker == "thread":
+            self._future = self._pool.submit(in_background_thread, build_timed, args)
+        else:
+            self._future = self._pool.submit(build_timed, args)
         return True
 
     def take(self) -> WorkspaceModel | None:
