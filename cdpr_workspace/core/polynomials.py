@@ -112,14 +112,14 @@ def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, fir
     """
     ns = stencil.shape[0]
     nminors = subsets.shape[0]
-    values = np.empty((ns, nminors))
+    values = np.empty((nminors, ns))
     largest_column = minors_at_points(cs, bs, projection, code, dof, stencil, subsets, tables, first, values)
     nmono = vinv_t.shape[1]
     for s in range(nminors):
         for a in range(nmono):
             out[s, a] = 0.0
         for k in range(ns):
-            v = values[k, s]
+            v = values[s, k]
             for a in range(nmono):
                 out[s, a] += vinv_t[k, a] * v
     # identically zero minors: every sample value is negligible against the Hadamard bound
@@ -128,7 +128,7 @@ def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, fir
     for s in range(nminors):
         big = 0.0
         for k in range(ns):
-            big = max(big, abs(values[k, s]))
+            big = max(big, abs(values[s, k]))
         zero[s] = big <= STRUCTURAL_ZERO_TOL * bound
         if zero[s]:
             for a in range(nmono):

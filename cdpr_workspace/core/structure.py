@@ -104,34 +104,6 @@ def minors_of(mat, subsets, work, out):
 
 
 @njit(cache=True, nogil=True)
-def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, first, out):
-    """Minors at many scaled positions: out[p, s] for point p and subset s.
-
-    `tables`: the `MinorTables` of the matrix size (empty ones: every minor by its own LU), `first`
-    the basis tried first (see `first_basis`).  Returns the largest column norm met (the scale of
-    the Hadamard bound of every minor).
-    """
-    m = cs.shape[0]
-    mat = np.empty((dof, m))
-    work = np.empty((dof, dof))
-    lu = np.empty((dof, m))
-    rhs = np.empty((dof, max(m - dof, 1)))
-    largest = 0.0
-    for p in range(points.shape[0]):
-        fill_structure(cs, bs, projection, code, points[p], mat)
-        for j in range(m):
-            norm = 0.0
-            for i in range(dof):
-                norm += mat[i, j] * mat[i, j]
-            largest = max(largest, norm)
-        if tables.ks.shape[0] == 0:
-            minors_of(mat, subsets, work, out[p])
-        else:
-            minors_via_basis(mat, tables, subsets, first, lu, rhs, work, out[p])
-    return math.sqrt(largest)
-
-
-@njit(cache=True, nogil=True)
 def _orient(anchors, platform, rot, center, scale, rho, cs, bs):
     """cs_i = (a_i - R b_i - c0) / s and bs_i = R b_i / rho."""
     m, d = anchors.shape
@@ -357,9 +329,10 @@ def _minors_pivoted(mat, tables, subsets, first, lu, rhs, work, out):
     return -1
 
 
-@njit(cache=True, nogil=True, inline="always")  # inlined in `minors_at_points`; the pivoted path stays a call
+@njit(cache=True, nogil=True)
 def minors_via_basis(mat, tables, subsets, first, lu, rhs, work, out):
-    """All maximal minors of `mat` (n x m, m - n <= 2) from one solve with a basis of n columns.
+    """All maximal minors of `mat` (n x m, m - n <= 2) from one solve with a basis of n columns (one
+    matrix; `minors_at_points` runs the same steps for many matrices at once).
 
     Basis `first` (an index into `subsets`) is tried first, then `_minors_pivoted`.  `lu` is n x m scratch, `rhs`
     n x (m - n), `work` n x n.  Returns the index of the basis used, -1 for one LU per minor.
@@ -367,6 +340,164 @@ def minors_via_basis(mat, tables, subsets, first, lu, rhs, work, out):
     if _minors_from_basis(mat, tables, subsets, first, lu, rhs, out):
         return first
     return _minors_pivoted(mat, tables, subsets, first, lu, rhs, work, out)
+
+
+@njit(cache=True, nogil=True)
+def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, first, out):
+    """Minors at many scaled positions: out[s, p] for subset s and point p.
+
+    `tables`: the `MinorTables` of the matrix size (empty ones: every minor by its own LU), `first`
+    the basis tried first (see `first_basis`).  With tables, the solve through basis `first` runs for
+    every point at once (`_basis_solves`); a point where that basis is ill-conditioned takes
+    `_minors_pivoted`.  Returns the largest column norm met (the scale of the Hadamard bound of every
+    minor).
+    """
+    m = cs.shape[0]
+    npts = points.shape[0]
+    mat = np.empty((dof, m))
+    work = np.empty((dof, dof))
+    lu = np.empty((dof, m))
+    rhs = np.empty((dof, max(m - dof, 1)))
+    single = np.empty(subsets.shape[0])
+    if tables.ks.shape[0] == 0:
+        largest = 0.0
+        for p in range(npts):
+            fill_structure(cs, bs, projection, code, points[p], mat)
+            for j in range(m):
+                norm = 0.0
+                for i in range(dof):
+                    norm += mat[i, j] * mat[i, j]
+                largest = max(largest, norm)
+            minors_of(mat, subsets, work, single)
+            for s in range(subsets.shape[0]):
+                out[s, p] = single[s]
+        return math.sqrt(largest)
+    cols = np.empty((dof, m, npts))  # the basis columns then the others, of every point (point innermost)
+    scratch = np.empty((3, npts))  # determinant, Hadamard bound of the basis block, row factors
+    largest = _gather_columns(cs, bs, projection, code, points, subsets[first], tables.nonbasic[first], mat,
+                              cols, scratch[1])
+    _basis_solves(cols, dof, scratch[0], scratch[2])
+    _minors_of_solves(cols, tables, first, scratch[0], out)
+    for p in range(npts):
+        if not (abs(scratch[0, p]) > BASIS_CONDITION_TOL * scratch[1, p]):  # as `_minors_from_basis` decides
+            fill_structure(cs, bs, projection, code, points[p], mat)
+            _minors_pivoted(mat, tables, subsets, first, lu, rhs, work, single)
+            for s in range(subsets.shape[0]):
+                out[s, p] = single[s]
+    return largest
+
+
+@njit(cache=True, nogil=True)
+def _gather_columns(cs, bs, projection, code, points, basis, nonbasic, mat, cols, bound):
+    """cols[:, :, p] = the structure matrix at point p, columns `basis` then `nonbasic`; bound[p] = the
+    product of the basis columns' norms (`_minors_from_basis`'s).  Returns the largest column norm."""
+    n, m = mat.shape
+    extra = nonbasic.shape[0]
+    largest = 0.0
+    for p in range(points.shape[0]):
+        fill_structure(cs, bs, projection, code, points[p], mat)
+        for j in range(m):
+            norm = 0.0
+            for i in range(n):
+                norm += mat[i, j] * mat[i, j]
+            largest = max(largest, norm)
+        prod = 1.0
+        for j in range(n):
+            col = basis[j]
+            norm = 0.0
+            for i in range(n):
+                v = mat[i, col]
+                norm += v * v
+                cols[i, j, p] = v
+            prod *= math.sqrt(norm)
+        bound[p] = prod
+        for j in range(extra):
+            col = nonbasic[j]
+            for i in range(n):
+                cols[i, n + j, p] = mat[i, col]
+    return math.sqrt(largest)
+
+
+@njit(cache=True, nogil=True)
+def _basis_solves(cols, n, det, factor):
+    """For every point p: `linalg.eliminate` of the basis block cols[:, :n, p] with the other columns
+    as right-hand sides, then `linalg.back_substitute`: the same operations on each point's numbers,
+    run with the point innermost so that every point's step goes at once.  det[p] is the block's
+    determinant, 0.0 at a zero pivot (that point's columns are then garbage: `minors_at_points`
+    recomputes it).  `factor` (points) is scratch."""
+    ncols = cols.shape[1]
+    npts = cols.shape[2]
+    for p in range(npts):
+        det[p] = 1.0
+    for k in range(n):
+        for p in range(npts):
+            pr = k
+            best = abs(cols[k, k, p])
+            for i in range(k + 1, n):
+                v = abs(cols[i, k, p])
+                if v > best:
+                    best = v
+                    pr = i
+            if best == 0.0:
+                det[p] = 0.0
+                cols[k, k, p] = 1.0  # any nonzero pivot: this point is recomputed anyway
+                continue
+            if pr != k:
+                for j in range(k, ncols):
+                    t = cols[k, j, p]
+                    cols[k, j, p] = cols[pr, j, p]
+                    cols[pr, j, p] = t
+                det[p] = -det[p]
+            det[p] *= cols[k, k, p]
+        pivot = cols[k, k]
+        for i in range(k + 1, n):
+            row = cols[i]
+            for p in range(npts):
+                factor[p] = row[k, p] / pivot[p]
+            for j in range(k + 1, ncols):
+                upper = cols[k, j]
+                lower = row[j]
+                for p in range(npts):
+                    lower[p] -= factor[p] * upper[p]
+    for j in range(n, ncols):
+        for i in range(n - 1, -1, -1):
+            acc = cols[i, j]
+            for c in range(i + 1, n):
+                a = cols[i, c]
+                x = cols[c, j]
+                for p in range(npts):
+                    acc[p] -= a[p] * x[p]
+            diag = cols[i, i]
+            for p in range(npts):
+                acc[p] = acc[p] / diag[p]
+
+
+@njit(cache=True, nogil=True)
+def _minors_of_solves(cols, tables, b, det, out):
+    """out[s, p] = minor s at point p from the solves of `_basis_solves` through basis b
+    (`_minors_from_basis`'s formulas: C = cols[:, n:, p])."""
+    n = cols.shape[0]
+    npts = cols.shape[2]
+    ks, rows, cc, signs = tables.ks, tables.rows, tables.cols, tables.signs
+    for s in range(ks.shape[1]):
+        k = ks[b, s]
+        dest = out[s]
+        if k == 0:
+            for p in range(npts):
+                dest[p] = det[p]
+        elif k == 1:
+            sign = signs[b, s]
+            x = cols[rows[b, s, 0], n + cc[b, s, 0]]
+            for p in range(npts):
+                dest[p] = sign * det[p] * x[p]
+        else:
+            sign = signs[b, s]
+            x00 = cols[rows[b, s, 0], n + cc[b, s, 0]]
+            x11 = cols[rows[b, s, 1], n + cc[b, s, 1]]
+            x01 = cols[rows[b, s, 0], n + cc[b, s, 1]]
+            x10 = cols[rows[b, s, 1], n + cc[b, s, 0]]
+            for p in range(npts):
+                dest[p] = sign * det[p] * (x00[p] * x11[p] - x01[p] * x10[p])
 
 
 def first_basis(robot, stencil: np.ndarray) -> int:

@@ -9,10 +9,13 @@ from cdpr_workspace.core.patterns import MotionPattern
 from cdpr_workspace.core.polynomials import basis_for
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.structure import (
+    PATTERN_CODE,
     _minors_from_basis,
     basis_minor_tables,
+    basis_tables_for,
     first_basis,
     minor_subsets,
+    minors_at_points,
     minors_via_basis,
     oriented_columns,
     structure_matrix_uncompiled,
@@ -87,6 +90,31 @@ def test_seed_robot_stencil_takes_the_pivoted_basis_and_matches_determinants():
     assert any(b > 0 for b in used) and all(b >= 0 for b in used), used
     assert chosen > 0 and all(b == chosen for b in used_chosen), used_chosen
     assert first_basis(load_robot(CONFIG / "../test/data/robots/r7.yaml"), basis_for(MotionPattern.R3T3).stencil) == 0
+
+
+@pytest.mark.parametrize("name, first", [("ipanema1.yaml", 0), ("ipanema1.yaml", None), ("spatial8.yaml", 0),
+                                         ("../test/data/robots/r7.yaml", 0)])
+def test_minors_at_many_points_equal_one_determinant_per_block(name, first):
+    """The solves of every point at once: IPAnema 1 with its first five columns as basis takes the pivoted
+    path at the points where they are nearly dependent, and every point's minors still equal determinants."""
+    robot = load_robot(CONFIG / name)
+    n, m = robot.pattern.dof, robot.num_cables
+    subsets = minor_subsets(m, n)
+    rng = np.random.default_rng(7)
+    points = np.vstack([basis_for(robot.pattern).stencil, rng.uniform(-1.0, 1.0, size=(11, 3))])
+    first = first_basis(robot, points) if first is None else first
+    rot = np.eye(3)
+    cs, bs, projection = oriented_columns(robot, rot)
+    out = np.full((len(subsets), len(points)), np.nan)
+    largest = minors_at_points(cs, bs, projection, PATTERN_CODE[robot.pattern], n, points, subsets,
+                               basis_tables_for(m, n), first, out)
+    columns = 0.0
+    for p, u in enumerate(points):
+        a = structure_matrix_uncompiled(robot, rot, u)
+        columns = max(columns, np.linalg.norm(a, axis=0).max())
+        direct = _direct(a, subsets)
+        assert np.allclose(out[:, p], direct, rtol=1e-9, atol=1e-11 * np.abs(direct).max()), (p, first)
+    assert largest == pytest.approx(columns, rel=1e-12)
 
 
 @pytest.mark.parametrize("seed", range(5))
