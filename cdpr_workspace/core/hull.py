@@ -26,7 +26,7 @@ from .rays import first_crossing, ray_coefficients, ray_scratch, status_cache, t
 from .sphere import circle_directions, octahedron_sphere
 
 #: A ray first looks for its exit within this multiple of its neighbours' radii (see `hull_radii`).
-NEIGHBOUR_SLACK = 1.5
+NEIGHBOUR_SLACK = 1.1
 
 
 @njit(cache=True, nogil=True)

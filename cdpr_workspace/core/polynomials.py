@@ -115,13 +115,17 @@ def identify_kernel(cs, bs, projection, code, dof, stencil, subsets, tables, fir
     values = np.empty((nminors, ns))
     largest_column = minors_at_points(cs, bs, projection, code, dof, stencil, subsets, tables, first, values)
     nmono = vinv_t.shape[1]
+    acc = np.empty(nmono)  # a minor's sums, apart from `out` (which the compiler cannot prove unaliased)
     for s in range(nminors):
         for a in range(nmono):
-            out[s, a] = 0.0
+            acc[a] = 0.0
         for k in range(ns):
             v = values[s, k]
+            row = vinv_t[k]
             for a in range(nmono):
-                out[s, a] += vinv_t[k, a] * v
+                acc[a] += row[a] * v
+        for a in range(nmono):
+            out[s, a] = acc[a]
     # identically zero minors: every sample value is negligible against the Hadamard bound
     # (product of column norms, which are O(1) in the scaled frame)
     bound = largest_column ** dof

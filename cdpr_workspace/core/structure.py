@@ -393,6 +393,7 @@ def _gather_columns(cs, bs, projection, code, points, basis, nonbasic, mat, cols
     product of the basis columns' norms (`_minors_from_basis`'s).  Returns the largest column norm."""
     n, m = mat.shape
     extra = nonbasic.shape[0]
+    norms = np.empty(m)  # squared, each summed over the rows in order as `_minors_from_basis` sums it
     largest = 0.0
     for p in range(points.shape[0]):
         fill_structure(cs, bs, projection, code, points[p], mat)
@@ -400,16 +401,14 @@ def _gather_columns(cs, bs, projection, code, points, basis, nonbasic, mat, cols
             norm = 0.0
             for i in range(n):
                 norm += mat[i, j] * mat[i, j]
+            norms[j] = norm
             largest = max(largest, norm)
         prod = 1.0
         for j in range(n):
             col = basis[j]
-            norm = 0.0
+            prod *= math.sqrt(norms[col])
             for i in range(n):
-                v = mat[i, col]
-                norm += v * v
-                cols[i, j, p] = v
-            prod *= math.sqrt(norm)
+                cols[i, j, p] = mat[i, col]
         bound[p] = prod
         for j in range(extra):
             col = nonbasic[j]
