@@ -196,16 +196,23 @@ class IdentifyTables(NamedTuple):
 
 
 @njit(cache=True, nogil=True)
-def identify_at(tables, rot, cs, bs, projection, coeffs, zero):
-    """Fill what `identify` returns at rotation `rot` (3 x 3): cs, bs, projection (zero but for
-    2R3T), the coefficients and the structural zeros."""
+def identify_at(tables, rot):
+    """What `identify` returns at rotation `rot` (3 x 3), in new writable arrays: (cs, bs, projection (zero
+    but for 2R3T), the coefficients, the structural zeros).  Made here, not passed in: a call then
+    converts two arguments instead of seven, and Numba's allocations are cheaper than NumPy's."""
+    m, d = tables.anchors.shape
+    nminors = tables.subsets.shape[0]
+    cs = np.empty((m, d))
+    bs = np.empty((m, d))
+    projection = np.zeros((5, 6))
+    coeffs = np.empty((nminors, tables.vandermonde_inv_t.shape[1]))
+    zero = np.empty(nminors, dtype=np.bool_)
     _orient(tables.anchors, tables.platform, rot, tables.center, tables.scale, tables.rho, cs, bs)
     if tables.complement.shape[0] == 6:
         _project(rot, tables.complement, projection)
-    else:
-        projection[:, :] = 0.0
     identify_kernel(cs, bs, projection, tables.code, tables.dof, tables.stencil, tables.subsets, tables.minors,
                     tables.first_basis, tables.vandermonde_inv_t, coeffs, zero)
+    return cs, bs, projection, coeffs, zero
 
 
 _TABLES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -215,15 +222,7 @@ NO_COMPLEMENT = np.zeros((0, 0))
 NO_COMPLEMENT.setflags(write=False)
 
 
-def _outputs(tables: IdentifyTables, nmono: int) -> tuple:
-    """New writable arrays for what `identify_at` fills: cs, bs, projection, coefficients, zeros."""
-    m, d = tables.anchors.shape
-    nminors = tables.subsets.shape[0]
-    return (np.empty((m, d)), np.empty((m, d)), np.empty((5, 6)), np.empty((nminors, nmono)),
-            np.empty(nminors, dtype=np.bool_))
-
-
-def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray, Callable[..., None]]:
+def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray, Callable[..., tuple]]:
     """(kernel tables, basis, minor subsets, entry point of `identify_at` for them) of a robot, built
     on its first identification and kept as long as the robot lives: an orientation change then
     does no Python work but the call (`dispatch.entry_point`: the arguments `identify` passes
@@ -239,7 +238,7 @@ def identify_tables(robot) -> tuple[IdentifyTables, PolynomialBasis, np.ndarray,
                                 float(robot.moment_scale), complement, PATTERN_CODE[pattern], pattern.dof,
                                 basis.stencil, subsets, basis_tables_for(robot.num_cables, pattern.dof),
                                 first_basis(robot, basis.stencil), np.ascontiguousarray(basis.vandermonde_inv.T)))
-        kernel = entry_point(identify_at, tables, np.eye(3), *_outputs(tables, basis.size))
+        kernel = entry_point(identify_at, tables, np.eye(3))
         entry = _TABLES[robot] = (tables, basis, tables.subsets, kernel)  # read-only, as `identify` needs
     return entry
 
@@ -251,8 +250,7 @@ def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     rot = np.array(rotation, dtype=np.float64, order="C")
     if rot.shape != (3, 3):
         raise ValueError(f"rotation must be a 3 x 3 matrix, got shape {rot.shape}")
-    out = _outputs(tables, basis.size)
-    kernel(tables, rot, *out)
+    out = kernel(tables, rot)
     for arr in out:
         arr.setflags(write=False)  # new and read-only, as the basis and subsets are: nothing to freeze
     return frozen_of_read_only(BoundaryPolynomials, robot.pattern, basis, subsets, out[3], out[4], out[0], out[1],
