@@ -2,7 +2,8 @@
 eigen-decomposition of small symmetric matrices.
 
 The elimination serves the determinants (`structure.det_inplace`), the basis solve of
-`structure.minors_via_basis` and the Gauss-Newton steps of the distance projections; the
+`structure.minors_via_basis` and the Gauss-Newton steps of the distance projections
+(`structure._basis_solves` runs its very operations on the matrices of many points at once); the
 eigen-decomposition the trust-region radius of the certified distance (`distance.certify`), where
 LAPACK's `eigh` cost a workspace query and allocations per 3 x 3 matrix (1.7 us against 0.6 us).
 The elimination works in place and allocates nothing.
