@@ -354,12 +354,10 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, fir
     """
     m = cs.shape[0]
     npts = points.shape[0]
-    mat = np.empty((dof, m))
-    work = np.empty((dof, dof))
-    lu = np.empty((dof, m))
-    rhs = np.empty((dof, max(m - dof, 1)))
-    single = np.empty(subsets.shape[0])
     if tables.ks.shape[0] == 0:
+        mat = np.empty((dof, m))
+        work = np.empty((dof, dof))
+        single = np.empty(subsets.shape[0])
         largest = 0.0
         for p in range(npts):
             fill_structure(cs, bs, projection, code, points[p], mat)
@@ -374,12 +372,17 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, fir
         return math.sqrt(largest)
     cols = np.empty((dof, m, npts))  # the basis columns then the others, of every point (point innermost)
     scratch = np.empty((3, npts))  # determinant, Hadamard bound of the basis block, row factors
-    largest = _gather_columns(cs, bs, projection, code, points, subsets[first], tables.nonbasic[first], mat,
-                              cols, scratch[1])
+    largest = _gather_columns(cs, bs, projection, code, points, subsets[first], tables.nonbasic[first], cols,
+                              scratch[1])
     _basis_solves(cols, dof, scratch[0], scratch[2])
     _minors_of_solves(cols, tables, first, scratch[0], out)
     for p in range(npts):
         if not (abs(scratch[0, p]) > BASIS_CONDITION_TOL * scratch[1, p]):  # as `_minors_from_basis` decides
+            mat = np.empty((dof, m))  # allocated only where needed: most calls have no such point
+            work = np.empty((dof, dof))
+            lu = np.empty((dof, m))
+            rhs = np.empty((dof, max(m - dof, 1)))
+            single = np.empty(subsets.shape[0])
             fill_structure(cs, bs, projection, code, points[p], mat)
             _minors_pivoted(mat, tables, subsets, first, lu, rhs, work, single)
             for s in range(subsets.shape[0]):
@@ -388,32 +391,36 @@ def minors_at_points(cs, bs, projection, code, dof, points, subsets, tables, fir
 
 
 @njit(cache=True, nogil=True)
-def _gather_columns(cs, bs, projection, code, points, basis, nonbasic, mat, cols, bound):
+def _gather_columns(cs, bs, projection, code, points, basis, nonbasic, cols, bound):
     """cols[:, :, p] = the structure matrix at point p, columns `basis` then `nonbasic`; bound[p] = the
-    product of the basis columns' norms (`_minors_from_basis`'s).  Returns the largest column norm."""
-    n, m = mat.shape
+    product of the basis columns' norms (`_minors_from_basis`'s).  Returns the largest column norm.
+
+    The cables are put in that order once, so each point's matrix is filled in place."""
+    n = basis.shape[0]
+    m = cs.shape[0]
     extra = nonbasic.shape[0]
-    norms = np.empty(m)  # squared, each summed over the rows in order as `_minors_from_basis` sums it
+    order = np.empty(m, dtype=np.int64)
+    order[:n] = basis
+    order[n:] = nonbasic[:extra]
+    cs_in = np.empty_like(cs)
+    bs_in = np.empty_like(bs)
+    for j in range(m):
+        for r in range(cs.shape[1]):
+            cs_in[j, r] = cs[order[j], r]
+            bs_in[j, r] = bs[order[j], r]
     largest = 0.0
     for p in range(points.shape[0]):
-        fill_structure(cs, bs, projection, code, points[p], mat)
-        for j in range(m):
-            norm = 0.0
-            for i in range(n):
-                norm += mat[i, j] * mat[i, j]
-            norms[j] = norm
-            largest = max(largest, norm)
+        at = cols[:, :, p]
+        fill_structure(cs_in, bs_in, projection, code, points[p], at)
         prod = 1.0
-        for j in range(n):
-            col = basis[j]
-            prod *= math.sqrt(norms[col])
+        for j in range(m):
+            norm = 0.0  # summed over the rows in order, as `_minors_from_basis` sums it
             for i in range(n):
-                cols[i, j, p] = mat[i, col]
+                norm += at[i, j] * at[i, j]
+            largest = max(largest, norm)
+            if j < n:
+                prod *= math.sqrt(norm)
         bound[p] = prod
-        for j in range(extra):
-            col = nonbasic[j]
-            for i in range(n):
-                cols[i, n + j, p] = mat[i, col]
     return math.sqrt(largest)
 
 
