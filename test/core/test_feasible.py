@@ -121,6 +121,42 @@ def test_hull_radii_stop_at_the_first_exit_where_rays_leave_and_come_back():
     assert comes_back >= 5, comes_back  # the case means something
 
 
+#: Centres 3e-5 to 1e-4 m inside the boundary of the not-star-shaped robot (found in review): from them some
+#: near-tangent rays run out of evaluations at level 5.
+NEAR_BOUNDARY_CENTRES = ([2.362116603461046, 0.9344983261321139, 1.1710889575313375],
+                         [1.8621510181201155, 1.054502966221942, 1.4476694917562545],
+                         [1.6367517802059903, 0.7643137330625966, 1.5007062010808978])
+
+
+def test_rays_out_of_evaluations_are_said_and_give_no_boundary_points():
+    """A ray that runs out of evaluations reports a lower bound of its radius: flagged, said in the hull's
+    message, and its vertex is not a seed of the distance search (which takes seeds as boundary points). Every
+    seed is a membership change across its ray (checked at +-1e-6 m), and a flagged radius is at most the
+    dense-marching exit."""
+    base = not_star_robot()
+    m = base.num_cables
+    loads = Feasibility(np.full(m, 1.0), np.full(m, 1000.0), 0.0, np.zeros(3), np.array([0.0, 0.0, -9.81]),
+                        np.zeros((3, 2)), np.zeros((3, 2)))
+    robot = make_robot("not_star8_forces", base.anchors, base.platform, base.pattern, loads)
+    flagged = 0
+    for centre in NEAR_BOUNDARY_CENTRES:
+        model = build_feasible_model(robot, center=centre, subdivisions=5)
+        hull = model.hull
+        assert hull.center_inside
+        seeds = model.seed_points
+        unit = (seeds - hull.center) / np.linalg.norm(seeds - hull.center, axis=1)[:, None]
+        assert model.contains(seeds - 1e-6 * unit).all() and not model.contains(seeds + 1e-6 * unit).any()
+        short = np.flatnonzero(model.exhausted)
+        flagged += len(short)
+        assert len(seeds) == len(hull.radii) - len(short)  # every ray bounded here: only those are left out
+        if len(short):
+            assert "ran out of evaluations" in hull.message
+        for k in short:
+            ref, step = _dense_exit(model, hull.center, hull.directions[k], 1.5 * hull.radii[k] + 1e-3)
+            assert hull.radii[k] <= ref + step, (k, hull.radii[k], ref)
+    assert flagged > 0  # the path is exercised
+
+
 @pytest.mark.parametrize("case", ["spatial8", "planar4"])
 def test_volume_matches_monte_carlo(case):
     """Star-shaped workspaces: the converged hull volume equals a Monte Carlo estimate within 0.5 %."""

@@ -340,14 +340,14 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     """Outside: a radius (at most `limit`) within which no point is in closure, from the surfaces'
     factors (`factors.linear_factors`; factors: (atoms, surface_atoms, shift pairs, scaled point)).
 
-    Off the factors' zero sets (a null set, which holds no point of the open closure set), a
-    point's surface signs are the query point's with those of every surface holding an odd
-    number of the factors that changed sign (its flip set F) reversed.  Each factor a gets the
+    Off the factors' zero sets (a null set: an open closure set that meets the ball meets it off
+    them too), a point's surface signs are the query point's with those of every surface holding
+    an odd number of the factors that changed sign (its flip set F) reversed.  Each factor a gets the
     radius r_a within which it keeps its sign (`quadratic_radius`, exact for planes and quadric
     quotients); a point whose flip set is F is at least max over a in F of r_a away, and for two
     factors of F at least their `pair_radius` (where both changed sign, every convex combination
-    of the two did), exactly so for two planes (`_plane_pair`).  So the bound is the smallest such distance over the flip sets F whose
-    signs the closure test accepts, over the FREE_FACTORS factors of smallest radius (the others
+    of the two did), exactly so for two planes (`_plane_pair`).  So the bound is the smallest
+    such distance over the flip sets F whose signs the closure test accepts, over the FREE_FACTORS factors of smallest radius (the others
     keep their signs up to the next radius, which caps that bound); at least the rows' bound
     (`_factored_rows`), which needs no cap."""
     atoms, surface_atoms, shift, u = factors

@@ -47,6 +47,8 @@ class FeasibleModel:
     tables: WrenchTables
     hull: Hull
     kind: str = "feasible"
+    #: Rays of the hull that ran out of evaluations (`rays.hull_radii`): radii that are lower bounds only.
+    exhausted: np.ndarray | None = None
 
     @property
     def dim(self) -> int:
@@ -78,11 +80,14 @@ class FeasibleModel:
 
     @functools.cached_property
     def seed_points(self) -> np.ndarray:
-        """Hull vertices that are boundary points (rays not capped), one per row (m)."""
+        """Hull vertices that are boundary points (rays neither capped nor out of evaluations), one per row (m)."""
         if not self.hull.center_inside:
             return np.zeros((0, self.dim))
         cap = UNBOUNDED_RADIUS * self.robot.frame_scale * (1.0 - 1e-12)
-        return np.ascontiguousarray(self.hull.vertices[self.hull.radii < cap])
+        keep = self.hull.radii < cap
+        if self.exhausted is not None:
+            keep &= ~self.exhausted
+        return np.ascontiguousarray(self.hull.vertices[keep])
 
 
 def build_feasible_model(robot: Robot, rotation=None, center=None, subdivisions: int = DEFAULT_SUBDIVISIONS,
@@ -111,18 +116,23 @@ def build_feasible_model(robot: Robot, rotation=None, center=None, subdivisions:
             return FeasibleModel(robot, rot, tables, hull)
     cap = UNBOUNDED_RADIUS * robot.frame_scale
     radii = np.empty(directions.shape[0])
+    exhausted = np.zeros(directions.shape[0], dtype=np.bool_)
     hull_radii(tables, np.ascontiguousarray(center_m, dtype=float), directions, neighbours, cap,
-               ray_resolution(directions), radii, np.zeros(1, dtype=np.int64))
+               ray_resolution(directions), radii, exhausted, np.zeros(2, dtype=np.int64))
     bounded = bool(np.all(radii < cap))
     message = f"{how}; wrench-feasible hull, the part of the workspace star-shaped from the centre"
     if not bounded:
         message += f"; some rays never left the workspace and were capped at {cap:.3g} m"
+    if exhausted.any():
+        message += (f"; {int(exhausted.sum())} rays ran out of evaluations near a tangent boundary: their radii "
+                    "are lower bounds there (the hull and its volume are too small), and their vertices are not used "
+                    "as boundary points")
     if mesh is None:
         hull = measure_planar(center_m, directions, radii, bounded, message)
     else:
         volume = functools.partial(_quadrature_volume_m3, mesh, radii)  # a partial: the model pickles
         hull = measure_spatial(center_m, directions, radii, mesh, bounded, message, volume)
-    return FeasibleModel(robot, rot, tables, hull)
+    return FeasibleModel(robot, rot, tables, hull, exhausted=exhausted)
 
 
 def _quadrature_volume_m3(mesh, radii: np.ndarray) -> tuple[float, str]:

@@ -13,11 +13,12 @@ from the bracket's root (or the margin's trend) and the last back length; a leap
 join is followed by a step to the front's end.  All rays start beyond the centre's certified ball.
 
 Near the boundary the certified length shrinks with the margin, so the front would crawl.
-So an uncertified gap of at most `resolution` times the distance from the origin (and THIN)
+So an uncertified gap of the larger of `resolution` times the distance from the origin and THIN
 is allowed after each certified interval: only a region thinner than that along a ray can be
 passed unseen.  The hull passes a tenth of its rays' angular spacing, so such a region would
 also fit between neighbouring rays; a gap that ends beyond the root brackets it, and Illinois
-solves it.
+solves it.  A ray that runs out of evaluations (MAX_EVALUATIONS) reports the end of its certified
+stretch, a lower bound of its radius that is no boundary point, and says so (`hull_radii`).
 """
 
 from __future__ import annotations
@@ -31,9 +32,9 @@ from .margin import ball_margin, ball_radius, capacity_margin, new_scratch, ray_
 
 #: Roots are solved, and thin regions resolved, to this length (m).
 ROOT_TOL = 1e-6
-#: Uncertified gaps are never longer than this (m), nor than `resolution` times the distance travelled.
+#: Uncertified gaps are at most the larger of this (m) and `resolution` times the distance travelled.
 THIN = 1e-5
-#: Predicted roots are probed this much beyond the prediction (relative), so they bracket.
+#: A neighbour's radius is probed this much beyond (relative), so that it brackets the root.
 OVERSHOOT = 1.1
 #: Without a predicted root, a probe ahead of the front goes this many certified lengths on.
 LEAP = 1.8
@@ -68,7 +69,8 @@ def first_exit(t, origin, e, start, limit, hint, resolution, scratch, point, cou
     front is the last certified point s (margin m_s, forward length r: [0, s + r] certified);
     a bracket (lo, m_lo > 0; hi, m_hi <= 0) is narrowed with the plain margin to AIM_TOL of the
     gap, which places the leaps, and solved to ROOT_TOL once the front has come within a gap of
-    hi (so the root in it is the first).  counts[0] += margin evaluations.
+    hi (so the root in it is the first).  counts[0] += margin evaluations; out of evaluations it
+    returns the end of its certified stretch (a lower bound, no boundary point) and counts[1] += 1.
     """
     m_s = ray_margin(t, _at(origin, e, start, point), e, scratch)
     spent = 1
@@ -107,6 +109,7 @@ def first_exit(t, origin, e, start, limit, hint, resolution, scratch, point, cou
             return 0.5 * (lo + hi)
         if spent >= MAX_EVALUATIONS:
             counts[0] += spent
+            counts[1] += 1
             return covered
         if hint < np.inf:  # first probe: a neighbour's radius, a little beyond
             x = hint * OVERSHOOT
@@ -173,11 +176,13 @@ def first_exit(t, origin, e, start, limit, hint, resolution, scratch, point, cou
 
 
 @njit(cache=True, nogil=True)
-def hull_radii(t, center, directions, neighbours, cap, resolution, radii, counts):
+def hull_radii(t, center, directions, neighbours, cap, resolution, radii, exhausted, counts):
     """Radius (m) of the first exit from the wrench-feasible set along every direction from `center`.
 
     neighbours[k]: two earlier rays next to ray k (-1: none); their radii are the first probe.
     Rays that reach `cap` get cap (unbounded in that direction).  `resolution`: see `first_exit`.
+    exhausted[k]: ray k ran out of evaluations (its radius a lower bound, not a boundary point).
+    counts: (margin evaluations, exhausted rays).
     """
     d = center.shape[0]
     scratch = new_scratch(t)
@@ -188,6 +193,7 @@ def hull_radii(t, center, directions, neighbours, cap, resolution, radii, counts
         for j in range(d):
             e[j] = directions[k, j]
         limit = min(cap, box_exit(t.lower, t.upper, center, e))
+        exhausted[k] = False
         if start >= limit:
             radii[k] = limit
             continue
@@ -198,4 +204,6 @@ def hull_radii(t, center, directions, neighbours, cap, resolution, radii, counts
             hint = 0.5 * (radii[a] + radii[b])
         elif a >= 0:
             hint = radii[a]
+        before = counts[1]
         radii[k] = first_exit(t, center, e, start, limit, hint, resolution, scratch, point, counts)
+        exhausted[k] = counts[1] > before
