@@ -50,15 +50,7 @@ def feasible_run(tree: pathlib.Path) -> dict:
         build_feasible_model(robot, center=center, subdivisions=4)
         times.append(time.perf_counter() - start)
     res["wfw_hull_ms_m8_k4"] = float(statistics.median(times[2:])) * 1e3
-    hull = model.hull
-    points = [hull.center + rng.uniform(0.1, 1.3) * (v - hull.center)
-              for v in hull.vertices[rng.integers(len(hull.vertices), size=200)]]
-    feasible_distance(model, points[0])
-    times = []
-    for p in points:
-        start = time.perf_counter()
-        feasible_distance(model, p)
-        times.append(time.perf_counter() - start)
+    times = distance_times(feasible_distance, model, rng, 200)
     res.update({f"wfw_distance_us_p{q}": float(np.percentile(times, q) * 1e6) for q in (50, 99)})
     rots = [rpy_to_matrix(0.0, 0.0, 0.001 * k) for k in range(20)]
     times = []
@@ -68,6 +60,21 @@ def feasible_run(tree: pathlib.Path) -> dict:
         times.append(time.perf_counter() - start)
     res["wfw_recompute_ms"] = float(statistics.median(times[2:])) * 1e3
     return res
+
+
+def distance_times(distance, model, rng, count: int) -> list:
+    """Seconds of `distance(model, p)` at `count` points between the hull centre and 1.3 times its vertices
+    (bench/run.py's points), after one warm call."""
+    hull = model.hull
+    points = [hull.center + rng.uniform(0.1, 1.3) * (v - hull.center)
+              for v in hull.vertices[rng.integers(len(hull.vertices), size=count)]]
+    distance(model, points[0])
+    times = []
+    for p in points:
+        start = time.perf_counter()
+        distance(model, p)
+        times.append(time.perf_counter() - start)
+    return times
 
 
 def one_run(tree: pathlib.Path, feasible: bool = False) -> dict:
@@ -103,17 +110,7 @@ def one_run(tree: pathlib.Path, feasible: bool = False) -> dict:
     rots = [rpy_to_matrix(0.0, 0.0, 0.001 * k) for k in range(20)]
     turn = iter(range(10 ** 9))
     # the distance points of bench/run.py (its r7 model, seed 0, 2000 points)
-    r7_model = build_model(r7)
-    hull = r7_model.hull
-    rng = np.random.default_rng(0)
-    points = [hull.center + rng.uniform(0.1, 1.3) * (v - hull.center)
-              for v in hull.vertices[rng.integers(len(hull.vertices), size=2000)]]
-    signed_distance(r7_model, points[0])
-    times = []
-    for p in points:
-        start = time.perf_counter()
-        signed_distance(r7_model, p)
-        times.append(time.perf_counter() - start)
+    times = distance_times(signed_distance, build_model(r7), np.random.default_rng(0), 2000)
     distance = {f"certified_distance_us_p{q}_r7": float(np.percentile(times, q) * 1e6) for q in (50, 99)}
     return {**distance, "coeff_us_2r3t_m7": median(lambda: identify(ipanema, eye), 200) * 1e6,
             "coeff_us_3r3t_m7": median(lambda: identify(r7, eye), 200) * 1e6,
