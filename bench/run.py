@@ -265,6 +265,19 @@ def host_stalls(seconds: float = 5.0) -> dict:
             "host_stalls": len(stalls)}
 
 
+def host_stalls_all_cores(seconds: float = 5.0) -> dict:
+    """`host_stalls` on every core at once (one busy loop each), the worst core reported: a host that holds the
+    VM up only while all its cores are busy shows here and not in `host_stalls` (2026-12-21, 17:25: one loop
+    1.3 ms a second, two at once 29 and 48 ms, stalls up to 38 ms), and the node keeps both cores busy."""
+    import multiprocessing
+
+    cores = os.cpu_count() or 1
+    with multiprocessing.get_context("fork").Pool(cores) as pool:
+        runs = pool.map(host_stalls, [seconds] * cores)
+    return {"host_stall_all_cores_ms_per_s": max(r["host_stall_ms_per_s"] for r in runs),
+            "host_stall_all_cores_max_ms": max(r["host_stall_max_ms"] for r in runs)}
+
+
 def machine() -> dict:
     cpu = "unknown"
     try:
@@ -336,9 +349,9 @@ def main() -> int:
     res.update(core_cases(args.quick))
     res.update(feasible_cases(args.quick))
     if not args.no_node:
-        res.update({f"before_node_{k}": v for k, v in host_stalls().items()})
+        res.update({f"before_node_{k}": v for k, v in {**host_stalls(), **host_stalls_all_cores()}.items()})
         res.update(node_cases(3.0 if args.quick else 12.0))
-        res.update({f"after_node_{k}": v for k, v in host_stalls().items()})
+        res.update({f"after_node_{k}": v for k, v in {**host_stalls(), **host_stalls_all_cores()}.items()})
     from load import report
 
     report(res, args.json)
