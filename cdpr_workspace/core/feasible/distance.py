@@ -138,6 +138,15 @@ def _nearest_seeds(seeds, position, count, dirs, out):
     return math.sqrt(keys[0]), rows
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _aligned(normal, scale, direction):
+    """Whether scale * normal (a unit vector) is ALIGNED with the unit `direction`: the nearest point's test."""
+    dot = 0.0
+    for j in range(direction.shape[0]):
+        dot += scale * normal[j] * direction[j]
+    return dot > 1.0 - ALIGNED
+
+
 @njit(cache=True, nogil=True)
 def _pattern_search(t, position, value, normal, best, rate, scratch, probe, trial, out):
     """Directions around the best one, on a shrinking ring, while they lead to nearer boundary points.
@@ -145,10 +154,7 @@ def _pattern_search(t, position, value, normal, best, rate, scratch, probe, tria
     Only when the boundary normal at the best point does not point back at the query (an edge
     or corner, where the normal iteration stalls).  Returns the best distance; updates out.
     """
-    dot = 0.0
-    for j in range(3):
-        dot += normal[j] * out[1, j]
-    if dot > 1.0 - ALIGNED:
+    if _aligned(normal, 1.0, out[1]):
         return best
     e1 = np.zeros(3)
     e1[0 if abs(out[1, 0]) < 0.9 else 1] = 1.0
@@ -268,12 +274,8 @@ def distance_kernel(t, position, seeds, reach, out):
         if level != level:  # (a seed or a face of `bounds`: its level is not known yet)
             level = _level(t, q, rate, scratch)
         norm = _gradient(t, q, level, rate, scratch, probe, grad)
-        if small and norm > 0.0:
-            dot = 0.0
-            for j in range(d):
-                dot += sign * grad[j] / norm * e[j]
-            if dot > 1.0 - ALIGNED:
-                break  # converged, and the normal there points back at the query: no pattern search either
+        if small and norm > 0.0 and _aligned(grad, sign / norm, e):
+            break  # converged, and the normal there points back at the query: no pattern search either
     if best < np.inf and d == 3 and norm > 0.0:
         best = _pattern_search(t, position, value, sign * grad / norm, best, rate, scratch, probe, e, out)
     if best == np.inf:

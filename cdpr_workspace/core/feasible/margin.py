@@ -308,7 +308,8 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                 for a in range(size):
                     sa = support[a]
                     reach += abs(e[a]) * half[sa]
-                    bound += abs(e[a]) * radii[sa]
+                    if group == 0:  # the skip test below, for the margin alone
+                        bound += abs(e[a]) * radii[sa]
                 for x in range(off):
                     i = outside[x]
                     acc = 0.0
