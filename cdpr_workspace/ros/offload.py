@@ -18,7 +18,7 @@ from typing import Any, Callable
 
 from rclpy.task import Future
 
-from ..runtime.background import in_background_thread
+from ..runtime.background import answering_policy, in_background_thread
 
 
 class Offload:
@@ -41,7 +41,7 @@ class Offload:
                 result.set_result(work.result())
             self._wake.trigger()  # the executor wakes and resumes the awaiting task
 
-        self._pool.submit(in_background_thread, fn, *args).add_done_callback(done)
+        self._pool.submit(in_background_thread, answering_policy(), fn, *args).add_done_callback(done)
         return await result
 
     def close(self) -> None:

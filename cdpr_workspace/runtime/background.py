@@ -50,27 +50,32 @@ def background_policy() -> None:
         _demote(tid)
 
 
-def background_thread() -> None:
-    """Put the calling (worker) thread one real-time priority below the answers when it runs SCHED_FIFO or RR.
+def answering_policy() -> tuple[int, int]:
+    """(policy, priority) of the calling thread: taken where work is handed to a worker (`in_background_thread`)."""
+    tid = threading.get_native_id()
+    return os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority
+
+
+def background_thread(answering: tuple[int, int]) -> None:
+    """Put the calling (worker) thread one real-time priority below the `answering` thread's (policy, priority).
 
     A worker thread of a node under SCHED_FIFO inherits FIFO (or is raised with every thread by
     `realtime_priority`), and at the answering thread's priority it would hold a CPU for a whole build. It must
     not drop to SCHED_OTHER either: it shares the GIL with the answers, and a normal thread preempted by other
     work while it holds the GIL keeps the answering thread waiting (measured under load: two to three times the
-    missed periods of the FIFO worker). One priority below, nothing but the answers preempts it. Called at the
-    start of each piece of background work, so a worker raised after it started is lowered again.
+    missed periods of the FIFO worker). One priority below, nothing but the answers preempts it. An answering
+    thread at SCHED_OTHER (or FIFO 1) gets a worker of its own policy and priority. Called at the start of each
+    piece of background work, relative to the thread that handed it over, so it never drifts.
     """
-    tid = threading.get_native_id()
-    policy = os.sched_getscheduler(tid)
-    if policy in (os.SCHED_FIFO, os.SCHED_RR):
-        priority = os.sched_getparam(tid).sched_priority
-        if priority > 1:
-            os.sched_setscheduler(tid, policy, os.sched_param(priority - 1))
+    policy, priority = answering
+    if policy in (os.SCHED_FIFO, os.SCHED_RR) and priority > 1:
+        priority -= 1
+    os.sched_setscheduler(threading.get_native_id(), policy, os.sched_param(priority))
 
 
-def in_background_thread(fn, *args):
-    """fn(*args), the calling (worker) thread first put below the answers (`background_thread`)."""
-    background_thread()
+def in_background_thread(answering: tuple[int, int], fn, *args):
+    """fn(*args), the calling (worker) thread first put below the `answering` thread (`background_thread`)."""
+    background_thread(answering)
     return fn(*args)
 
 
@@ -116,7 +121,7 @@ class BackgroundRecompute:
         self._future_epoch = self.epoch
         args = self.tracker.build_args(rotation)
         if self.worker == "thread":
-            self._future = self._pool.submit(in_background_thread, build_timed, args)
+            self._future = self._pool.submit(in_background_thread, answering_policy(), build_timed, args)
         else:
             self._future = self._pool.submit(build_timed, args)
         return True

@@ -111,6 +111,9 @@ def test_the_worker_thread_runs_below_the_answering_thread():
         while worker.take() is None and time.monotonic() < end:
             time.sleep(0.001)
         assert worker.last_build_s > 0.0
+        assert worker.request(quaternion_to_matrix(*_yaw(0.2)))  # a second build: one below, not two
+        while worker.take() is None and time.monotonic() < end:
+            time.sleep(0.001)
         new = [int(t) for t in set(os.listdir("/proc/self/task")) - before if int(t) != main]
         assert new, "the worker thread was not found"
         for tid in new:
