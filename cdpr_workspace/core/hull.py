@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from .frozen import freeze_fields, restore_frozen
-from .rays import first_crossing, ray_coefficients, ray_scratch, status_cache, taylor_shift
+from .rays import first_crossing, ray_coefficients, ray_scratch, shifted_columns, status_cache
 from .sphere import circle_directions, octahedron_sphere
 
 #: A ray first looks for its exit within this multiple of its neighbours' radii (see `hull_radii`).
@@ -30,18 +30,19 @@ NEIGHBOUR_SLACK = 1.1
 
 
 @njit(cache=True, nogil=True)
-def hull_radii(shifted, tree, degree_start, directions, neighbours, surface_index, sign, radii):
-    """Radius (scaled units) of the first closure exit along every direction from the origin of `shifted`.
+def hull_radii(columns, tree, degree_start, directions, neighbours, surface_index, sign, radii):
+    """Radius (scaled units) of the first closure exit along every direction from the origin of `columns`
+    (the surfaces Taylor-shifted there, one row per monomial: `rays.columns_of`).
 
     neighbours[k] are two earlier rays next to ray k (-1: none).  Their radii bound where this
     exit is likely, so the ray first looks within NEIGHBOUR_SLACK times the larger, where
     most polynomials are shown root-free without being solved (see `rays.first_crossing`);
     only when nothing is found there is it solved to any range.  Same radii either way.
     """
-    ray, mono, roots, owner, values = ray_scratch(shifted.shape[0], tree.shape[0])
+    ray, mono, roots, owner, values = ray_scratch(columns.shape[1], tree.shape[0])
     cache = status_cache()
     for k in range(directions.shape[0]):
-        ray_coefficients(shifted, tree, degree_start, directions[k], mono, ray)
+        ray_coefficients(columns, tree, degree_start, directions[k], mono, ray)
         limit = np.inf
         a = neighbours[k, 0]
         b = neighbours[k, 1]
@@ -104,9 +105,8 @@ class Hull:
 
 @njit(cache=True, nogil=True)
 def _cast_from(coeffs, shift, tree, degree_start, directions, neighbours, surface_index, sign, u0, radii):
-    shifted = np.empty_like(coeffs)
-    taylor_shift(coeffs, shift, u0, shifted)
-    hull_radii(shifted, tree, degree_start, directions, neighbours, surface_index, sign, radii)
+    hull_radii(shifted_columns(coeffs, shift, u0), tree, degree_start, directions, neighbours, surface_index, sign,
+               radii)
 
 
 def cast_hull(surfaces, basis, u0: np.ndarray, directions: np.ndarray, neighbours: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ from numba import njit
 
 from .boxes import box_exit
 from .hull import NEIGHBOUR_SLACK
-from .rays import first_crossing, ray_coefficients, ray_scratch, status_cache, taylor_shift
+from .rays import first_crossing, ray_coefficients, ray_scratch, shifted_columns, status_cache
 from .volume_full import seen_volume
 
 #: Refinement stops when the estimated error of the plain sum of the finest cones is below this
@@ -62,18 +62,18 @@ class HullVolume:
 
 
 @njit(cache=True, nogil=True)
-def cast_rays(shifted, tree, degree_start, directions, limits, surface_index, sign, lower, upper, radii):
-    """First closure exit along each direction from the origin of `shifted`, looking within limits[k] first,
+def cast_rays(columns, tree, degree_start, directions, limits, surface_index, sign, lower, upper, radii):
+    """First closure exit along each direction from the origin of `columns` (`hull.hull_radii`), looking within limits[k] first,
     capped where the ray leaves the box [lower, upper] (relative to the origin; +-inf: no box).
 
     A ray with no exit before its limit is solved to any range (same radius either way;
     see `rays.first_crossing`).
     """
-    ray, mono, roots, owner, values = ray_scratch(shifted.shape[0], tree.shape[0])
+    ray, mono, roots, owner, values = ray_scratch(columns.shape[1], tree.shape[0])
     cache = status_cache()
     origin = np.zeros(directions.shape[1])
     for k in range(directions.shape[0]):
-        ray_coefficients(shifted, tree, degree_start, directions[k], mono, ray)
+        ray_coefficients(columns, tree, degree_start, directions[k], mono, ray)
         t = first_crossing(ray, surface_index, sign, True, roots, owner, values, limits[k], cache)[0]
         if t == np.inf and limits[k] < np.inf:
             t = first_crossing(ray, surface_index, sign, True, roots, owner, values, np.inf, cache)[0]
@@ -225,7 +225,7 @@ def refined_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray,
     rays capped at the faces of the box `clip` (scaled) when given."""
     tree = _Tree(mesh, radii)
     lower, upper = (np.full(3, -np.inf), np.full(3, np.inf)) if clip is None else (clip[0] - u0, clip[1] - u0)
-    shifted = None
+    columns = None
     budget = min(REFINE_RAY_FACTOR * mesh.directions.shape[0], MAX_REFINE_RAYS)
     extra = 0
     while True:
@@ -240,12 +240,11 @@ def refined_volume(surfaces, basis, u0: np.ndarray, mesh, radii: np.ndarray,
         count = int(np.searchsorted(np.cumsum(share[order]), MARK_SHARE * error)) + 1
         count = min(count, order.size, max(1, (budget - extra) // 3))
         new_dirs, ends = tree.split(order[:count])
-        if shifted is None:
-            shifted = np.empty_like(surfaces.coeffs)
-            taylor_shift(surfaces.coeffs, basis.shift, u0, shifted)
+        if columns is None:
+            columns = shifted_columns(surfaces.coeffs, basis.shift, u0)
         new_radii = np.empty(new_dirs.shape[0])
         limits = NEIGHBOUR_SLACK * np.maximum(tree.radii[ends[:, 0]], tree.radii[ends[:, 1]])
-        cast_rays(shifted, basis.tree, basis.degree_start, new_dirs, limits, surfaces.index,
+        cast_rays(columns, basis.tree, basis.degree_start, new_dirs, limits, surfaces.index,
                   surfaces.sign, lower, upper, new_radii)
         if not np.all(np.isfinite(new_radii)):  # a refinement ray that never left: keep the plain sum
             return HullVolume(fine, np.inf, False, extra + new_dirs.shape[0])

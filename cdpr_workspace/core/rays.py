@@ -52,25 +52,46 @@ def taylor_shift(coeffs, shift, u0, out):
             out[s, b] += w * coeffs[s, a]
 
 
-@njit(cache=True, nogil=True, inline="always")
-def ray_coefficients(shifted, tree, degree_start, direction, mono, out):
-    """out[s, j]: coefficient of t^j of polynomial s along the ray with this direction.
+@njit(cache=True, nogil=True)
+def columns_of(shifted, out):
+    """out (nmono x nsurf) = shifted (nsurf x nmono) transposed: the layout `ray_coefficients` reads, where
+    every monomial's coefficients of all surfaces are one contiguous row."""
+    for s in range(shifted.shape[0]):
+        for k in range(shifted.shape[1]):
+            out[k, s] = shifted[s, k]
 
-    `tree` is the basis' monomial tree (see `monomials.monomial_tree`), `mono` scratch.  The
-    basis is graded (`monomials.degree_starts`), so each coefficient is a sum over one contiguous
-    range of monomials; it is accumulated in monomial order with the surfaces innermost, so the
-    sums of all surfaces advance together instead of one dependent chain after another.
+
+@njit(cache=True, nogil=True)
+def shifted_columns(coeffs, shift, u0):
+    """The surfaces `coeffs` Taylor-shifted to u0 (`taylor_shift`), in the layout `ray_coefficients` reads."""
+    shifted = np.empty(coeffs.shape)
+    taylor_shift(coeffs, shift, u0, shifted)
+    columns = np.empty((coeffs.shape[1], coeffs.shape[0]))
+    columns_of(shifted, columns)
+    return columns
+
+
+@njit(cache=True, nogil=True, inline="always")
+def ray_coefficients(columns, tree, degree_start, direction, mono, out):
+    """out[j, s]: coefficient of t^j of polynomial s along the ray with this direction.
+
+    `columns` are the Taylor-shifted coefficients with one row per monomial (`columns_of`), `tree`
+    the basis' monomial tree (see `monomials.monomial_tree`), `mono` scratch.  The basis is graded
+    (`monomials.degree_starts`), so each coefficient is a sum over one contiguous range of
+    monomials; it is accumulated in monomial order with the surfaces innermost and contiguous (in
+    `columns` and in `out`), so the sums of all surfaces advance together, in vector registers.
     """
     monomial_values(tree, direction, mono)
-    nsurf = shifted.shape[0]
-    for s in range(nsurf):
-        for j in range(4):
-            out[s, j] = 0.0
+    nsurf = columns.shape[1]
     for j in range(4):
+        row = out[j]
+        for s in range(nsurf):
+            row[s] = 0.0
         for k in range(degree_start[j], degree_start[j + 1]):
             w = mono[k]
+            coeffs = columns[k]
             for s in range(nsurf):
-                out[s, j] += shifted[s, k] * w
+                row[s] += coeffs[s] * w
 
 
 @njit(cache=True, nogil=True)
@@ -214,11 +235,11 @@ def status_at(ray, t, surface_index, sign, values, cache=None):
     With a `status_cache` (valid for these closure tables only) the same answer, the closure test
     run once per sign pattern.
     """
-    nsurf = ray.shape[0]
+    nsurf = ray.shape[1]
     key = 0
     keyed = nsurf <= STATUS_CACHE_SURFACES
     for s in range(nsurf):
-        v = ((ray[s, 3] * t + ray[s, 2]) * t + ray[s, 1]) * t + ray[s, 0]
+        v = ((ray[3, s] * t + ray[2, s]) * t + ray[1, s]) * t + ray[0, s]
         values[s] = v
         if v > 0.0:
             key |= 1 << s
@@ -269,7 +290,7 @@ def root_free(c0, c1, c2, c3, limit):
 @njit(cache=True, nogil=True)
 def ray_scratch(nsurfaces, nmono):
     """Work arrays of `ray_coefficients` and `first_crossing` for one caster: (ray, mono, roots, owner, values)."""
-    return (np.empty((nsurfaces, 4)), np.empty(nmono), np.empty(3 * nsurfaces + 3),
+    return (np.empty((4, nsurfaces)), np.empty(nmono), np.empty(3 * nsurfaces + 3),
             np.empty(3 * nsurfaces + 3, dtype=np.int64), np.empty(nsurfaces))
 
 
@@ -285,15 +306,15 @@ def first_crossing(ray, surface_index, sign, status0, roots, owner, values, limi
     are per-surface scratch), `values` nsurfaces.  `surface_index`, `sign`: the closure tables
     over the surfaces (`surfaces.BoundarySurfaces`); `cache`: an optional `status_cache` for them.
     """
-    nsurfaces = ray.shape[0]
+    nsurfaces = ray.shape[1]
     count = 0
     base = roots.shape[0] - 3
     tmp = roots[base:]
     bounded = limit < np.inf
     for s in range(nsurfaces):
-        if bounded and root_free(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], limit):
+        if bounded and root_free(ray[0, s], ray[1, s], ray[2, s], ray[3, s], limit):
             continue  # no root of this surface before the limit
-        k = real_roots(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], tmp)
+        k = real_roots(ray[0, s], ray[1, s], ray[2, s], ray[3, s], tmp)
         for i in range(k):
             if tmp[i] > 0.0:
                 insert_sorted(roots, owner, count, tmp[i], s)

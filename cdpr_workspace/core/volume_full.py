@@ -25,10 +25,12 @@ from numba import njit
 from .monomials import ShiftPairs
 from .rays import (
     ROOT_MERGE_TOL,
+    columns_of,
     first_crossing,
     ray_coefficients,
     ray_scratch,
     real_roots,
+    shifted_columns,
     status_at,
     status_cache,
     taylor_shift,
@@ -86,18 +88,20 @@ def _axis_pairs(basis, axis: int) -> ShiftPairs:
 
 
 @njit(cache=True, nogil=True)
-def line_roots(tables, origin, length, ray, roots):
+def line_roots(tables, origin, length, cubics, ray, roots):
     """Sorted roots in (0, length) of every surface along the segment origin + t e_axis, after a 0.
 
-    Fills `ray` (nsurf x 4) with the line's cubics and roots[:count] (`roots` is 3 nsurf + 4 long,
-    its last three values scratch); returns count.
+    Fills `cubics` (nsurf x 4) with the line's cubics, `ray` (4 x nsurf) with the same in the layout
+    of `rays.status_at`, and roots[:count] (`roots` is 3 nsurf + 4 long, its last three values
+    scratch); returns count.
     """
-    taylor_shift(tables.coeffs, tables.shift, origin, ray)
+    taylor_shift(tables.coeffs, tables.shift, origin, cubics)
+    columns_of(cubics, ray)
     roots[0] = 0.0
     count = 1
     tmp = roots[roots.shape[0] - 3:]
-    for s in range(ray.shape[0]):
-        k = real_roots(ray[s, 0], ray[s, 1], ray[s, 2], ray[s, 3], tmp)
+    for s in range(cubics.shape[0]):
+        k = real_roots(cubics[s, 0], cubics[s, 1], cubics[s, 2], cubics[s, 3], tmp)
         for i in range(k):
             t = tmp[i]
             if 0.0 < t < length:
@@ -138,15 +142,15 @@ def next_run(tables, ray, roots, count, length, start, values, cache, run):
 
 
 @njit(cache=True, nogil=True)
-def line_intervals(tables, origin, length, ray, roots, values, cache, out):
+def line_intervals(tables, origin, length, cubics, ray, roots, values, cache, out):
     """Closure intervals of the segment origin + t e_axis, t in (0, length).
 
-    `ray` (nsurf x 4), `roots` (3 nsurf + 4) and `values` (nsurf) are scratch, `cache` a
+    `cubics` (nsurf x 4), `ray` (4 x nsurf), `roots` (3 nsurf + 4) and `values` (nsurf) are scratch, `cache` a
     `rays.status_cache` for these closure tables.  Fills
     out[0] = total closure length, out[1] = integral of t over it, out[2], out[3] = start
     and end of the longest closure interval (both 0 when there is none).
     """
-    count = line_roots(tables, origin, length, ray, roots)
+    count = line_roots(tables, origin, length, cubics, ray, roots)
     run = np.empty(2)
     total = 0.0
     moment = 0.0
@@ -170,12 +174,13 @@ def line_intervals(tables, origin, length, ray, roots, values, cache, out):
 def scan_lines_kernel(tables, origins, length, out):
     """line_intervals of the segments origins[i] + t e_axis, t in (0, length), into out[i]."""
     nsurf = tables.coeffs.shape[0]
-    ray = np.empty((nsurf, 4))
+    cubics = np.empty((nsurf, 4))
+    ray = np.empty((4, nsurf))
     roots = np.empty(3 * nsurf + 4)
     values = np.empty(nsurf)
     cache = status_cache()
     for line in range(origins.shape[0]):
-        line_intervals(tables, origins[line], length, ray, roots, values, cache, out[line])
+        line_intervals(tables, origins[line], length, cubics, ray, roots, values, cache, out[line])
 
 
 class Sight(NamedTuple):
@@ -183,7 +188,7 @@ class Sight(NamedTuple):
     the closure tables (`rays.first_crossing`)."""
 
     u0: np.ndarray
-    shifted: np.ndarray
+    columns: np.ndarray  # (nmono x nsurf) the surfaces Taylor-shifted to u0 (`rays.columns_of`)
     tree: np.ndarray
     degree_start: np.ndarray
     surface_index: np.ndarray
@@ -202,7 +207,7 @@ def _seen(sight, q, e, ray, mono, roots, owner, values, cache):
         return True
     for j in range(q.shape[0]):
         e[j] /= d
-    ray_coefficients(sight.shifted, sight.tree, sight.degree_start, e, mono, ray)
+    ray_coefficients(sight.columns, sight.tree, sight.degree_start, e, mono, ray)
     t = first_crossing(ray, sight.surface_index, sight.sign, True, roots, owner, values, d * (1.0 + SEEN_TOL),
                        cache)[0]
     return t >= d * (1.0 - SEEN_TOL)
@@ -213,16 +218,17 @@ def seen_lines_kernel(tables, sight, origins, axis, length, out):
     """Per line i: out[i, 0] its closure length, out[i, 1] 1.0 when both ends and the middle of every
     closure interval on it are seen from the centre (else 0.0)."""
     nsurf = tables.coeffs.shape[0]
-    line = np.empty((nsurf, 4))
+    cubics = np.empty((nsurf, 4))
+    line = np.empty((4, nsurf))
     line_roots_ = np.empty(3 * nsurf + 4)
     line_values = np.empty(nsurf)
-    ray, mono, roots, owner, values = ray_scratch(sight.shifted.shape[0], sight.tree.shape[0])
+    ray, mono, roots, owner, values = ray_scratch(sight.columns.shape[1], sight.tree.shape[0])
     run = np.empty(2)
     cache = status_cache()  # the lines and the casts share the closure tables
     q = np.empty(origins.shape[1])
     e = np.empty(origins.shape[1])
     for i in range(origins.shape[0]):
-        count = line_roots(tables, origins[i], length, line, line_roots_)
+        count = line_roots(tables, origins[i], length, cubics, line, line_roots_)
         total = 0.0
         seen = True
         k = 0
@@ -353,10 +359,8 @@ def seen_volume(surfaces, basis, box: tuple[np.ndarray, np.ndarray], u0: np.ndar
     dim = lo.shape[0]
     axis = dim - 1
     origins = line_origins(lo, hi, axis, int(lines or (DEFAULT_LINES if dim == 3 else DEFAULT_LINES_PLANAR)))
-    shifted = np.empty_like(surfaces.coeffs)
-    taylor_shift(surfaces.coeffs, basis.shift, u0, shifted)
-    sight = Sight(np.ascontiguousarray(u0, dtype=float), shifted, basis.tree, basis.degree_start, surfaces.index,
-                  surfaces.sign)
+    sight = Sight(np.ascontiguousarray(u0, dtype=float), shifted_columns(surfaces.coeffs, basis.shift, u0), basis.tree,
+                  basis.degree_start, surfaces.index, surfaces.sign)
     out = np.empty((origins.shape[0], 2))
     seen_lines_kernel(line_tables(surfaces, basis, axis), sight, origins, axis, float(hi[axis] - lo[axis]), out)
     cell_area = float(np.prod(np.delete(hi - lo, axis)))

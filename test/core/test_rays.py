@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cdpr_workspace.core.model import build_model
-from cdpr_workspace.core.rays import first_crossing, ray_coefficients, real_roots, taylor_shift
+from cdpr_workspace.core.rays import first_crossing, ray_coefficients, real_roots, shifted_columns
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.sphere import octahedron_sphere
 
@@ -17,8 +17,7 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
     basis = model.polys.basis
     coeffs, tree, degree_start = model.surfaces.coeffs, basis.tree, basis.degree_start
     n = coeffs.shape[0]
-    shifted = np.empty_like(coeffs)
-    ray = np.empty((n, 4))
+    ray = np.empty((4, n))
     mono = np.empty(tree.shape[0])
     roots = np.empty(3 * n + 3)
     owner = np.empty(3 * n + 3, dtype=np.int64)
@@ -28,10 +27,10 @@ def test_bounded_crossing_equals_the_unbounded_one_below_the_limit():
     compared = 0
     for _ in range(30):
         p = model.to_scaled(model.hull.center + rng.uniform(-1.5, 1.5, size=3))
-        taylor_shift(coeffs, basis.shift, np.ascontiguousarray(p), shifted)
+        columns = shifted_columns(coeffs, basis.shift, np.ascontiguousarray(p))
         status = bool(model.contains(model.robot.frame_center + p * model.robot.frame_scale)[0])
         for d in dirs:
-            ray_coefficients(shifted, tree, degree_start, d, mono, ray)
+            ray_coefficients(columns, tree, degree_start, d, mono, ray)
             t_all, s_all = first_crossing(ray, model.surfaces.index, model.surfaces.sign, status, roots, owner, values, np.inf)
             for limit in (0.02, 0.1, 0.4):
                 t, s = first_crossing(ray, model.surfaces.index, model.surfaces.sign, status, roots, owner, values, limit)
@@ -101,10 +100,10 @@ def test_status_cache_gives_the_closure_test_of_every_sign_pattern():
     values = np.empty(28)
     patterns = rng.choice([-1.0, 1.0], size=(40, 28))
     for trial in range(3 * STATUS_CACHE_SLOTS):
-        ray = np.zeros((28, 4))
-        ray[:, 0] = patterns[trial % 40] * rng.uniform(0.5, 2.0, 28) if trial % 3 else rng.normal(size=28)
+        ray = np.zeros((4, 28))
+        ray[0] = patterns[trial % 40] * rng.uniform(0.5, 2.0, 28) if trial % 3 else rng.normal(size=28)
         if trial % 7 == 0:
-            ray[rng.integers(28), 0] = 0.0  # on a surface: no sign pattern
+            ray[0, rng.integers(28)] = 0.0  # on a surface: no sign pattern
         got = status_at(ray, 0.0, index, sign, values, cache)
-        assert got == is_closure(ray[:, 0].copy(), index, sign), trial
+        assert got == is_closure(ray[0].copy(), index, sign), trial
     assert np.sum(cache[0] >= 0) > 40  # random patterns filled it beyond the repeated ones

@@ -37,7 +37,7 @@ from numba import njit
 from ..closure import PINCH_TOL, is_closure, min_cable_length
 from ..dispatch import entry_point
 from ..model import check_position
-from ..rays import taylor_shift
+from ..rays import columns_of, taylor_shift
 from ..sphere import circle_directions, octahedron_sphere
 from .certify import GAP_TARGET, certify
 from .project import faces_edges_corners, nodal_curves
@@ -117,6 +117,7 @@ def scaled_distance(tables, scan_dirs, u, out_dir, stats):
     caster, proj = make_scratch(tables, dim)
     shifted = caster.shifted
     taylor_shift(tables.coeffs, tables.shift, u, shifted)
+    columns_of(shifted, caster.columns)
     nsurf = shifted.shape[0]
     values = np.empty(nsurf)
     for s in range(nsurf):

@@ -25,7 +25,7 @@ NEAREST_SEEDS = 4
 @njit(cache=True, nogil=True, inline="always")
 def cast(caster, direction, inside, limit):
     """First boundary crossing (t, surface) before `limit` along one direction from the query point."""
-    ray_coefficients(caster.shifted, caster.tree, caster.degree_start, direction, caster.mono, caster.ray)
+    ray_coefficients(caster.columns, caster.tree, caster.degree_start, direction, caster.mono, caster.ray)
     return first_crossing(caster.ray, caster.surface_index, caster.side_sign, inside, caster.roots, caster.owner,
                           caster.values, limit)
 

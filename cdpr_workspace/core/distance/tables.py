@@ -119,11 +119,12 @@ class Caster(NamedTuple):
     a kernel counts a reference of each member."""
 
     shifted: np.ndarray        # (nsurf, nmono) surface coefficients Taylor-shifted to the query point
+    columns: np.ndarray        # (nmono, nsurf) the same, one row per monomial (`rays.columns_of`)
     tree: np.ndarray
     degree_start: np.ndarray
     surface_index: np.ndarray
     side_sign: np.ndarray
-    ray: np.ndarray            # (nsurf, 4) univariate coefficients along one ray
+    ray: np.ndarray            # (4, nsurf) univariate coefficients along one ray
     mono: np.ndarray           # (nmono,) monomials of one direction
     roots: np.ndarray          # (3 nsurf + 3,) roots along a ray (`rays.first_crossing`)
     owner: np.ndarray          # (3 nsurf + 3,) int64, surface of each root
@@ -147,9 +148,9 @@ class Projector(NamedTuple):
 def make_scratch(tables, dim):
     """(Caster, Projector) of one query: allocated once, reused by every phase."""
     nsurf, nmono = tables.coeffs.shape
-    caster = Caster(np.empty((nsurf, nmono)), tables.tree, tables.degree_start, tables.surface_index,
-                    tables.side_sign, np.empty((nsurf, 4)), np.empty(nmono), np.empty(3 * nsurf + 3),
-                    np.empty(3 * nsurf + 3, dtype=np.int64), np.empty(nsurf))
+    caster = Caster(np.empty((nsurf, nmono)), np.empty((nmono, nsurf)), tables.tree, tables.degree_start,
+                    tables.surface_index, tables.side_sign, np.empty((4, nsurf)), np.empty(nmono),
+                    np.empty(3 * nsurf + 3), np.empty(3 * nsurf + 3, dtype=np.int64), np.empty(nsurf))
     projector = Projector(np.empty(nmono), np.empty((nmono, dim)), np.empty(dim), np.empty((3, dim)), np.empty(3),
                           np.empty((3, 3)), np.empty((3, 1)), np.empty(dim))
     return caster, projector
