@@ -240,7 +240,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     sum_{i not in J} f_half_i sign(c.a_i) c.extra_i (`group` components), unit c (norms of the groups for
     |.| when group > 1); subsets that span no facet get +inf slacks.
     """
-    jordan, coord, gram, radii, half, nonbasis, work, perm, e, support, inside, outside = scratch
+    jordan, coord, gram, radii, half, nonbasis, work, perm, e, support, inside, outside, on_c, mag_c, cable_of = scratch
     n, m = cols.shape
     q = t.w_gen.shape[1]
     if not reduce_to_basis(cols, t, extra, group * m, jordan, coord, gram):
@@ -251,6 +251,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     for i in range(m):
         if coord[i] >= 0:
             half[coord[i]] = t.f_half[i]
+            cable_of[coord[i]] = i
         else:
             nonbasis[free] = i
             free += 1
@@ -339,26 +340,33 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                 if group > 0:
                     facets[row, 0] = (reach + dot) * inv_norm
                     facets[row, 1] = (reach - dot) * inv_norm
+                    # c.a_i (unscaled) and the size of its terms: 0 on J (the held cables, the basis cables off
+                    # the support); e_a at the support's cables; summed for the cables off J and off B
+                    magnitude = 0.0
+                    for a in range(size):
+                        magnitude += abs(e[a])
+                    for i in range(m):
+                        on_c[i] = 0.0
+                        mag_c[i] = 0.0
+                    for a in range(size):
+                        i = cable_of[support[a]]
+                        on_c[i] = e[a]
+                        mag_c[i] = magnitude
+                    for x in range(off):
+                        i = outside[x]
+                        on = 0.0
+                        mag = 0.0
+                        for a in range(size):
+                            v = e[a] * jordan[support[a], i]
+                            on += v
+                            mag += abs(v)
+                        on_c[i] = on
+                        mag_c[i] = mag
                     spread = 0.0
                     taut = 0.0
                     for i in range(m):
-                        on = 0.0  # c.a_i (unscaled), taken as 0 (a cable of J) unless its sign is certain
-                        mag = 0.0
-                        if coord[i] >= 0:  # a basis cable: c.a_i = e_a at its coordinate a, on J off the support
-                            for a in range(size):
-                                mag += abs(e[a])
-                                if support[a] == coord[i]:
-                                    on = e[a]
-                        else:
-                            held_cable = False
-                            for r in range(held):
-                                held_cable = held_cable or inside[r] == i
-                            if not held_cable:
-                                for a in range(size):
-                                    v = e[a] * jordan[support[a], i]
-                                    on += v
-                                    mag += abs(v)
-                        on_facet = abs(on) <= SIGN_TOL * mag  # on J, or too near it to trust the sign
+                        on = on_c[i]
+                        on_facet = abs(on) <= SIGN_TOL * mag_c[i]  # on J, or too near it to trust the sign
                         signed = f_half[i] if on > 0.0 else -f_half[i]
                         norm2 = 0.0
                         for g in range(group):
@@ -383,18 +391,19 @@ def new_scratch(t):
     """Scratch of the margin kernels: (cols, lengths, inner, extra, facets, pairs).
 
     inner is the scratch of `margin_of_columns`: (jordan, coord, gram, radii, half, nonbasis, work, perm, e,
-    support, inside, outside); extra holds up to d m rate columns, facets one row per cable subset (see
-    `margin_of_columns`), pairs two (slack, rate) rows per subset.
+    support, inside, outside, on_c, mag_c, cable_of); extra holds up to d m rate columns, facets one row per
+    cable subset (see `margin_of_columns`), pairs two (slack, rate) rows per subset.
     """
     n = t.w_mid.shape[0]
     m, d = t.exits.shape
     q = t.w_gen.shape[1]
-    inner = (np.empty((n, m + 1 + q + d * m + n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n),
-             np.empty(n), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n),
-             np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(m, dtype=np.int64))
     subsets = 0  # C(m, n - 1), as margin_of_columns enumerates them
     for h in range(t.held_start.shape[0] - 1):
         subsets += (t.held_start[h + 1] - t.held_start[h]) * (t.support_start[h + 2] - t.support_start[h + 1])
+    inner = (np.empty((n, m + 1 + q + d * m + n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n),
+             np.empty(n), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n),
+             np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(m, dtype=np.int64), np.empty(m),
+             np.empty(m), np.empty(n, dtype=np.int64))
     return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 4 + 2 * d)),
             np.empty((2 * subsets, 2)))
 
