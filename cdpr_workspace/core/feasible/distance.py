@@ -292,14 +292,17 @@ def feasible_distance(model, position) -> DistanceResult:
     Positive inside.  On an empty workspace (no feasible centre) nothing can be verified from
     outside: distance -inf, found False.
     """
-    dim = model.robot.dim
+    robot = model.robot
+    dim = robot.dim
     pos = np.asarray(position, dtype=np.float64)
     if pos.shape != (dim,):
-        pos = check_position(model.robot, position)
-    if not np.all(np.isfinite(pos)):
-        check_position(model.robot, pos)
+        pos = check_position(robot, position)
+    offset = 0.0  # |pos - the frame's centre|^2 (nan when pos is not finite)
+    for j in range(dim):
+        offset += (float(pos[j]) - float(robot.frame_center[j])) ** 2
+    if not math.isfinite(offset):
+        check_position(robot, pos)
     out = np.zeros((2, dim))
-    reach = 2.0 * float(np.max(model.robot.anchors.max(axis=0) - model.robot.anchors.min(axis=0))) + \
-        float(np.linalg.norm(pos - model.robot.frame_center))
+    reach = 4.0 * robot.frame_scale + math.sqrt(offset)  # twice the anchors' largest extent, and the offset
     lower, upper, inside, found = distance_kernel(model.tables, pos, model.seed_points, reach, out)
     return DistanceResult(lower, bool(inside), out[0], out[1], bool(found), upper)
