@@ -12,7 +12,8 @@ the boundary of Z when positive, a negative number when some wrench is out of re
 
 Certificates (per facet, directional).  Moving by r along a direction, the columns move by
 da_i = r a_i' + R_i with the exact rates a_i' (`column_rates`, `column_jacobians`) and
-|R_i| <= stretch_i 3 r^2 / (2 (l_i - r)^2) (|u''| <= 3 / l^2 for a unit vector towards a fixed point).
+|R_i| <= stretch_i C r^2 / (2 (l_i - r)^2), C = `UNIT_CURVATURE` (for the unit vector u towards a fixed point at
+distance l, moving along a line at an angle theta to u, |u''|^2 = sin^2 theta (1 + 3 cos^2 theta) / l^4 <= C^2 / l^4).
 Keeping feasibility: the support of Z is h_Z(c) = sum_i g_i(c.a_i), g_i(x) = f_mid_i x + f_half_i |x|
 convex, so h_Z'(c) >= h_Z(c) + sum_i s_i c.da_i for subgradients s_i of g_i at c.a_i.  On a cell of the
 arrangement {c : c.a_i = 0} (the signs of every c.a_i fixed) the s_i are fixed too (f_min or f_max), so
@@ -49,6 +50,11 @@ BASIS_TOL = 1e-9
 SIGN_TOL = 1e-9
 #: Shorter cables (m) make the pose singular: margin 0, no certificate.
 MIN_CABLE = 1e-9
+#: |u''| <= UNIT_CURVATURE / l^2 for the unit vector u from a point moving along a line to a fixed one at distance
+#: l: |u''|^2 l^4 = sin^2 (1 + 3 cos^2) of the angle between them, at most 4 / 3 (at cos^2 = 1 / 3).
+UNIT_CURVATURE = 2.0 / math.sqrt(3.0)
+#: The remainder of the columns' Taylor expansion is at most sum_i f_max_i stretch_i REMAINDER r^2 / (l_i - r)^2.
+REMAINDER = 0.5 * UNIT_CURVATURE
 #: A certified length is solved to this relative tolerance (from below), in at most this many steps.
 LENGTH_TOL = 1e-2
 MAX_ITERATIONS_LENGTH = 12
@@ -448,11 +454,11 @@ def margins_at(t, points, margins, inside):
 
 @njit(cache=True, nogil=True, inline="always")
 def _remainder(t, r, lengths):
-    """Bound (N) of the second-order part of the drift after moving r (m): sum f_max stretch 3 r^2 / (2 (l - r)^2)."""
+    """Bound (N) of the second-order part of the drift after moving r (m): sum f_max stretch REMAINDER r^2 / (l - r)^2."""
     acc = 0.0
     for i in range(lengths.shape[0]):
         x = r / (max(lengths[i], MIN_CABLE) - r)
-        acc += t.f_max[i] * t.stretch[i] * 1.5 * x * x
+        acc += t.f_max[i] * t.stretch[i] * REMAINDER * x * x
     return acc
 
 
@@ -481,7 +487,7 @@ def certified_length(t, pairs, count, lengths):
     for i in range(lengths.shape[0]):
         length = max(lengths[i], MIN_CABLE)
         hi = min(hi, length)
-        curve += 1.5 * t.f_max[i] * t.stretch[i] / (length * length)
+        curve += REMAINDER * t.f_max[i] * t.stretch[i] / (length * length)
     hi *= 0.999
     for k in range(count):  # each row's slack - r rate - curve r^2 must stay positive: its root bounds r
         slack, rate = pairs[k, 0], pairs[k, 1]
@@ -529,7 +535,7 @@ def negative_ray_length(t, scratch, sign):
 
     The mirrored bound keeps a negative slack negative: slack(r) <= slack + r (spread +- drift) + the
     remainder, and for r <= q l_min each r / (l_i - r) <= r / ((1 - q) l_i), so the remainder is at most
-    K_q r^2 with K_q = sum 1.5 f_max stretch / ((1 - q) l_i)^2.  The quadratic is solved in closed form for
+    K_q r^2 with K_q = sum REMAINDER f_max stretch / ((1 - q) l_i)^2.  The quadratic is solved in closed form for
     q = 1/2, 1/4, 1/10 and every facet side with a negative slack; the longest valid r is kept.
     """
     _, lengths, _, _, facets, _ = scratch
@@ -538,7 +544,7 @@ def negative_ray_length(t, scratch, sign):
     for i in range(lengths.shape[0]):
         length = max(lengths[i], MIN_CABLE)
         shortest = min(shortest, length)
-        k += 1.5 * t.f_max[i] * t.stretch[i] / (length * length)
+        k += REMAINDER * t.f_max[i] * t.stretch[i] / (length * length)
     best = 0.0
     for s in range(facets.shape[0]):
         if facets[s, 0] == np.inf:
