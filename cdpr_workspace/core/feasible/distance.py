@@ -2,8 +2,8 @@
 
 `distance` is never larger than the true signed distance and `distance_upper` never smaller:
 
-- inside, `distance` is the radius of the ball the facets' slacks certify (`margin.ball_radius`,
-  and the `bounds` faces), `distance_upper` the distance to a verified boundary point (a sign
+- inside, `distance` is the radius of the ball the facets' slacks certify (`certificate.certified_radius`,
+  each facet following its own normal, at least `margin.ball_radius`'s; and the `bounds` faces), `distance_upper` the distance to a verified boundary point (a sign
   change of the margin bracketed and solved to `rays.ROOT_TOL`);
 - outside, `distance` is minus the distance to a verified boundary point, `distance_upper` minus
   the radius of the ball the (negative) margin certifies infeasible (or the distance to `bounds`).
@@ -27,6 +27,7 @@ from ..boxes import box_margin
 from ..distance import DistanceResult
 from ..model import check_position
 from ..ordering import insert_sorted
+from .certificate import certified_radius, new_certificate_scratch
 from .illinois import illinois_point, illinois_update
 from .margin import MIN_CABLE, ball_margin, ball_radius, capacity_margin, new_scratch
 from .rays import ROOT_TOL
@@ -278,6 +279,9 @@ def distance_kernel(t, position, seeds, reach, out):
             break  # converged, and the normal there points back at the query: no pattern search either
     if best < np.inf and d == 3 and norm > 0.0:
         best = _pattern_search(t, position, value, sign * grad / norm, best, rate, scratch, probe, e, out)
+    if inside and margin > 0.0:  # facet by facet, each following its normal (up to the nearest verified point)
+        certified = max(certified, min(box, certified_radius(t, position, margin, certified, min(best, box), 1.0,
+                                                             new_certificate_scratch(t))))
     if best == np.inf:
         out[0, :] = position
         return (certified if inside else -np.inf), (np.inf if inside else -certified), inside, False
