@@ -4,7 +4,8 @@
 
 For N random interior points (the robot's search box, kept when the model calls them feasible) it
 prints the median and p90 of distance_upper / distance, the fraction with distance >= distance_upper
-- 1 mm, and the median time of `feasible_distance` (us).
+- 1 mm, the times of `feasible_distance` (p50, p99, us), and the median ratio and that fraction again for the
+points within NEAR of the boundary.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ from cdpr_workspace.core.robot import load_robot
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 ROBOTS = ("spatial8", "ipanema1_wirex8", "planar4", "suspended8")
+#: Points whose verified distance is below this (m) are also counted apart: where a controller needs its margin.
+NEAR = 0.02
 
 
 def figures(name: str, points: int, seed: int) -> dict:
@@ -31,14 +34,18 @@ def figures(name: str, points: int, seed: int) -> dict:
     cand = rng.uniform(lo, hi, size=(40 * points, robot.dim))
     pts = cand[model.contains(cand)][:points]
     feasible_distance(model, pts[0])
-    ratios, close, times = [], [], []
+    ratios, close, times, near = [], [], [], []
     for p in pts:
         t0 = time.perf_counter()
         res = feasible_distance(model, p)
         times.append(time.perf_counter() - t0)
         ratios.append(res.distance_upper / res.distance if res.distance > 0 else np.inf)
         close.append(res.distance >= res.distance_upper - 1e-3)
+        near.append(res.distance_upper < NEAR)
+    ratios, close, near = np.array(ratios), np.array(close), np.array(near)
     return {"robot": name, "points": len(pts), "median": float(np.median(ratios)),
+            "near": int(near.sum()), "near_median": float(np.median(ratios[near])) if near.any() else np.nan,
+            "near_within_1mm": float(np.mean(close[near])) if near.any() else np.nan,
             "p90": float(np.percentile(ratios, 90)), "within_1mm": float(np.mean(close)),
             "us_p50": 1e6 * float(np.median(times)), "us_p99": 1e6 * float(np.percentile(times, 99))}
 
@@ -52,7 +59,8 @@ def main() -> None:
         f = figures(name, args.points, args.seed)
         print(f"{f['robot']:16s} n={f['points']:4d}  verified/certified median {f['median']:.3f}  p90 {f['p90']:.3f}"
               f"  certified >= verified - 1 mm: {f['within_1mm']:.3f}  time p50 {f['us_p50']:.0f} us"
-              f"  p99 {f['us_p99']:.0f} us")
+              f"  p99 {f['us_p99']:.0f} us\n{'':16s} nearer than {NEAR * 1e3:.0f} mm: n={f['near']}  median "
+              f"{f['near_median']:.3f}  within 1 mm: {f['near_within_1mm']:.3f}")
 
 
 if __name__ == "__main__":

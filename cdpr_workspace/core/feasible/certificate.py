@@ -22,7 +22,8 @@ order of the slack with the facet's moving normal (the cables on J enter through
 Bounds on the ball of radius r, for cable i at a distance <= r: length >= l_i - r, |a_i'| <= stretch_i /
 (l_i - r), |a_i''| <= C stretch_i / (l_i - r)^2 (C = 2 / sqrt 3: |u''|^2 = sin^2 (1 + 3 cos^2) / l^4 for the unit
 vector towards a fixed point), ||B|| <= ||T|| <= ||T||_F = sqrt(1 + trace G^-1) (G = A_J^T A_J); each rate is
-also bounded by its exact value at p (a Frobenius norm) plus r times the second-derivative bound.  Then
+also bounded by its value at p (a bound of the spectral norm of its exact Jacobian, from the Gram matrix) plus r
+times the second-derivative bound.  Then
 ||K - I|| <= kappa = r |(|T a_j'|)_j| < 1 keeps det K > 0 and ||K^-1|| <= 1 / (1 - kappa), |rho| <= r |(|c.a_j'|)_j|,
 |y| <= r |y'|, Y >= phi - r |c^T Dw| - r^2 sum_i |lambda_i| C stretch_i / (2 (l_i - r)^2), so
     G >= phi - r |c^T Dw| - r^2 [sum_i |lambda_i| C stretch_i / (2 (l_i - r)^2) + |rho'| |y'| / (1 - kappa)]
@@ -62,7 +63,7 @@ CABLE_FRACTION = 0.999
 @njit(cache=True, nogil=True)
 def new_certificate_scratch(t):
     """Scratch of `certified_radius`: per query (cols, lengths, jac, u0, index, aj, gram, inv, dots, on, v0, z0, z1,
-    alam, tda, gcn, gb), per subset s (rows: idx, tnorm, dual, normal, lam0, lam1, gc, gcn, tg, cg), per side
+    alam, tda, gcn, gb, gm, yq), per subset s (rows: idx, tnorm, dual, normal, lam0, lam1, gc, gcn, rspec, tg, cg), per side
     (phi, gw, estimate)."""
     n = t.w_mid.shape[0]
     m, d = t.exits.shape
@@ -73,12 +74,33 @@ def new_certificate_scratch(t):
         subsets = subsets * (m - a) // (a + 1)
     query = (np.empty((n, m)), np.empty(m), np.empty((n, d * m)), np.empty(n), np.empty(k, dtype=np.int64),
              np.empty((n, k)), np.empty((k, k)), np.empty((k, k)), np.empty(m), np.empty(m, dtype=np.int64),
-             np.empty(n), np.empty(k), np.empty(k), np.empty(m), np.empty(k), np.empty(k), np.empty((m, k, d)))
+             np.empty(n), np.empty(k), np.empty(k), np.empty(m), np.empty(k), np.empty(k), np.empty((m, k, d)),
+             np.empty((d, d)), np.empty((k, d)))
     rows = (np.empty((subsets, k), dtype=np.int64), np.empty(subsets), np.empty((subsets, n, k)),
             np.empty((subsets, n)), np.empty((subsets, m)), np.empty((subsets, m)), np.empty((subsets, m, d)),
-            np.empty((subsets, k)), np.empty((subsets, q)), np.empty((subsets, q)))
+            np.empty((subsets, k)), np.empty(subsets), np.empty((subsets, q)), np.empty((subsets, q)))
     sides = (np.empty(2 * subsets), np.empty(2 * subsets), np.empty(2 * subsets))
     return query, rows, sides
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _spectral(gm, d):
+    """Upper bound of the spectral norm of a matrix M from its d x d Gram matrix gm = M^T M (d <= 3): exact for
+    d <= 2, else the square root of the smaller of Gershgorin's bound and the trace."""
+    if d == 1:
+        return math.sqrt(gm[0, 0])
+    if d == 2:
+        half = 0.5 * (gm[0, 0] - gm[1, 1])
+        return math.sqrt(max(0.0, 0.5 * (gm[0, 0] + gm[1, 1]) + math.sqrt(half * half + gm[0, 1] ** 2)))
+    best = 0.0
+    trace = 0.0
+    for i in range(d):
+        row = 0.0
+        for j in range(d):
+            row += abs(gm[i, j])
+        best = max(best, row)
+        trace += gm[i, i]
+    return math.sqrt(min(best, trace))
 
 
 @njit(cache=True, nogil=True)
@@ -95,15 +117,16 @@ def lipschitz_radius(t, margin, lengths):
 
 
 @njit(cache=True, nogil=True)
-def _facet_terms(t, r, gw, tnorm, index, tda, gcn, tby, alam, tg, cg, lengths):
+def _facet_terms(t, r, gw, tnorm, index, tda, gcn, rspec, tby, alam, tg, cg, lengths):
     """(rate, second, flips) of the lower bound phi - r rate - r^2 second - flips of G on the ball of radius r
     (module docstring); second = inf when K may turn singular.  Each grows with r.
 
-    gw = |c^T Dw|, tda_k = |T Da_jk|_F, gcn_k = |c^T Da_jk|, tby = |B^T Dw|_F at p (inf where not computed: the
-    coarser bounds through ||T|| |a'| are used)."""
+    gw = |c^T Dw|, tda_k >= ||T Da_jk||, gcn_k = |c^T Da_jk|, rspec >= ||(c^T Da_jk)_k||, tby >= ||B^T Dw|| at p
+    (spectral norms; inf where not computed: the coarser bounds through ||T|| |a'| are used)."""
     k = index.shape[0]
     kappa2 = 0.0  # (||K - I||_F / r)^2
-    rows2 = 0.0  # (|c^T A_J(x)| / r)^2
+    rows2 = 0.0  # (|c^T A_J(x)| / r)^2, row by row
+    curves2 = 0.0
     grow = 1.0  # prod (1 + r delta_k) over the cables of J
     for c in range(k):
         j = index[c]
@@ -115,7 +138,9 @@ def _facet_terms(t, r, gw, tnorm, index, tda, gcn, tby, alam, tg, cg, lengths):
         grow *= 1.0 + r * delta
         row = min(s / length, gcn[c] + r * curve)
         rows2 += row * row
+        curves2 += curve * curve
     kappa = r * math.sqrt(kappa2)
+    rows = min(math.sqrt(rows2), rspec + r * math.sqrt(curves2))
     lin = 0.0
     quad = 0.0
     for i in range(lengths.shape[0]):
@@ -126,7 +151,7 @@ def _facet_terms(t, r, gw, tnorm, index, tda, gcn, tby, alam, tg, cg, lengths):
     if not kappa < 1.0:
         return rate, np.inf, (np.inf if tg.shape[0] > 0 else 0.0)
     drift = min(tnorm * lin, tby + r * tnorm * UNIT_CURVATURE * quad)  # |d (B^T w)| over the ball
-    second = 0.5 * UNIT_CURVATURE * quad + math.sqrt(rows2) * drift / (1.0 - kappa)
+    second = 0.5 * UNIT_CURVATURE * quad + rows * drift / (1.0 - kappa)
     flips = 0.0
     for g in range(tg.shape[0]):
         flips += max(0.0, tg[g] * (grow - 1.0) - abs(cg[g]))
@@ -134,9 +159,9 @@ def _facet_terms(t, r, gw, tnorm, index, tda, gcn, tby, alam, tg, cg, lengths):
 
 
 @njit(cache=True, nogil=True)
-def _bound_at(t, r, phi, gw, tnorm, index, tda, gcn, tby, alam, tg, cg, lengths, remainder):
+def _bound_at(t, r, phi, gw, tnorm, index, tda, gcn, rspec, tby, alam, tg, cg, lengths, remainder):
     """Whether the bound of G stays positive on the ball of radius r."""
-    rate, second, flips = _facet_terms(t, r, gw, tnorm, index, tda, gcn, tby, alam, tg, cg, lengths)
+    rate, second, flips = _facet_terms(t, r, gw, tnorm, index, tda, gcn, rspec, tby, alam, tg, cg, lengths)
     return _value(phi, r, rate, second, flips, remainder) > 0.0
 
 
@@ -158,7 +183,7 @@ def _root(phi, rate, second, flips):
 
 
 @njit(cache=True, nogil=True)
-def _facet_radius(t, cap, phi, gw, tnorm, index, tda, gcn, tby, alam, tg, cg, lengths, remainder):
+def _facet_radius(t, cap, phi, gw, tnorm, index, tda, gcn, rspec, tby, alam, tg, cg, lengths, remainder):
     """Largest r <= cap (from below) where phi - r rate - r^2 second - flips stays positive; cap when it does there.
 
     The terms grow with r, so the root with the terms frozen at an r above the answer is a certified radius,
@@ -168,14 +193,14 @@ def _facet_radius(t, cap, phi, gw, tnorm, index, tda, gcn, tby, alam, tg, cg, le
     lo = 0.0
     hi = cap
     for _ in range(RADIUS_STEPS):
-        rate, second, flips = _facet_terms(t, hi, gw, tnorm, index, tda, gcn, tby, alam, tg, cg, lengths)
+        rate, second, flips = _facet_terms(t, hi, gw, tnorm, index, tda, gcn, rspec, tby, alam, tg, cg, lengths)
         if _value(phi, hi, rate, second, flips, remainder) > 0.0:
             return hi
         if second == np.inf and remainder > 0.0:
             hi = 0.5 * (lo + hi)
             continue
         r = min(hi, _root(phi, rate, second * remainder if remainder > 0.0 else 0.0, flips)) * (1.0 - 1e-9)
-        rate, second, flips = _facet_terms(t, r, gw, tnorm, index, tda, gcn, tby, alam, tg, cg, lengths)
+        rate, second, flips = _facet_terms(t, r, gw, tnorm, index, tda, gcn, rspec, tby, alam, tg, cg, lengths)
         if _value(phi, r, rate, second, flips, remainder) > 0.0:
             lo = max(lo, r)
         if second == np.inf and remainder > 0.0:
@@ -262,8 +287,8 @@ def _subset(t, cols, jac, u0, index, work, s, rows):
     """Row s of the per-subset tables for the cables `index`: normal, dual basis, the weights lambda = lam0 +
     sigma lam1 of both sides, the normal's rates; returns (reach, drift): phi = reach - sigma drift; tnorm -1
     when the subset is degenerate."""
-    aj, gram, inv, dots, on, v0, z0, z1 = work
-    idx, tnorms, duals, normals, lam0, lam1, gcs, gcns, tgs, cgs = rows
+    aj, gram, inv, dots, on, v0, z0, z1, gm = work
+    idx, tnorms, duals, normals, lam0, lam1, gcs, gcns, rspecs, tgs, cgs = rows
     n, m = cols.shape
     k = index.shape[0]
     d = jac.shape[1] // m
@@ -339,6 +364,13 @@ def _subset(t, cols, jac, u0, index, work, s, rows):
         for e in range(d):
             acc += gcs[s, index[a], e] ** 2
         gcns[s, a] = math.sqrt(acc)
+    for e in range(d):
+        for f in range(d):
+            acc = 0.0
+            for a in range(k):
+                acc += gcs[s, index[a], e] * gcs[s, index[a], f]
+            gm[e, f] = acc
+    rspecs[s] = _spectral(gm, d)
     return reach, drift
 
 
@@ -353,10 +385,10 @@ def certified_radius(t, position, margin, fallback, cap, remainder, scratch):
     (the nearest facets first bring the answer down early, so most of the others pass one test at it).
     """
     query, rows, sides = scratch
-    cols, lengths, jac, u0, index, aj, gram, inv, dots, on, v0, z0, z1, alam, tda, gcn, gb = query
-    idx, tnorms, duals, normals, lam0, lam1, gcs, gcns, tgs, cgs = rows
+    cols, lengths, jac, u0, index, aj, gram, inv, dots, on, v0, z0, z1, alam, tda, gcn, gb, gm, yq = query
+    idx, tnorms, duals, normals, lam0, lam1, gcs, gcns, rspecs, tgs, cgs = rows
     phis, gws, estimates = sides
-    work = (aj, gram, inv, dots, on, v0, z0, z1)
+    work = (aj, gram, inv, dots, on, v0, z0, z1, gm)
     if not margin > 0.0:
         return 0.0
     n, m = cols.shape
@@ -416,8 +448,8 @@ def certified_radius(t, position, margin, fallback, cap, remainder, scratch):
         for a in range(k):
             tda[a] = np.inf
         tnorm = tnorms[s]
-        if _bound_at(t, cur, phi, gws[row], tnorm, idx[s], tda, gcns[s], np.inf, alam, tgs[s], cgs[s], lengths,
-                     remainder):
+        if _bound_at(t, cur, phi, gws[row], tnorm, idx[s], tda, gcns[s], rspecs[s], np.inf, alam, tgs[s], cgs[s],
+                     lengths, remainder):
             continue  # this side's radius is at least cur, even with the coarse rates of the dual basis
         if owner != s:  # the dual basis' rates: gb_i,a = Da_i^T b_a
             owner = s
@@ -429,22 +461,29 @@ def certified_radius(t, position, margin, fallback, cap, remainder, scratch):
                         for r in range(n):
                             acc += jac[r, d * i + e] * dual[r, a]
                         gb[i, a, e] = acc
-        for a in range(k):
+        for a in range(k):  # ||T Da_j||: rows c^T Da_j and b_b^T Da_j
             j = idx[s, a]
-            acc = 0.0
             for e in range(d):
-                acc += gcs[s, j, e] ** 2
-                for b in range(k):
-                    acc += gb[j, b, e] ** 2
-            tda[a] = math.sqrt(acc)
-        tby2 = 0.0
-        for e in range(d):
+                for f in range(d):
+                    acc = gcs[s, j, e] * gcs[s, j, f]
+                    for b in range(k):
+                        acc += gb[j, b, e] * gb[j, b, f]
+                    gm[e, f] = acc
+            tda[a] = _spectral(gm, d)
+        for e in range(d):  # ||B^T Dw||: rows sum_i lambda_i b_a^T Da_i
             for a in range(k):
                 acc2 = 0.0
                 for i in range(m):
                     acc2 += (lam0[s, i] + sigma * lam1[s, i]) * gb[i, a, e]
-                tby2 += acc2 * acc2
-        r_side = _facet_radius(t, cur, phi, gws[row], tnorm, idx[s], tda, gcns[s], math.sqrt(tby2), alam, tgs[s],
+                yq[a, e] = acc2
+        for e in range(d):
+            for f in range(d):
+                acc = 0.0
+                for a in range(k):
+                    acc += yq[a, e] * yq[a, f]
+                gm[e, f] = acc
+        tby = _spectral(gm, d)
+        r_side = _facet_radius(t, cur, phi, gws[row], tnorm, idx[s], tda, gcns[s], rspecs[s], tby, alam, tgs[s],
                                cgs[s], lengths, remainder)
         cur = min(cur, max(cheap, r_side))
         if cur <= cheap:
