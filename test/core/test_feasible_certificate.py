@@ -5,12 +5,13 @@ import pytest
 from feasible_references import lp_force_margin
 from test_feasible import CASES
 
-from cdpr_workspace.core.feasible.certificate import (
+from cdpr_workspace.core.feasible.certificate import certified_radius, new_certificate_scratch
+from cdpr_workspace.core.feasible.margin import (
     UNIT_CURVATURE,
-    certified_radius,
-    new_certificate_scratch,
+    ball_margin,
+    ball_radius,
+    new_scratch,
 )
-from cdpr_workspace.core.feasible.margin import ball_margin, ball_radius, new_scratch
 from cdpr_workspace.core.feasible.model import build_feasible_model, search_box
 from cdpr_workspace.core.robot import load_robot
 
@@ -86,6 +87,22 @@ def test_certified_balls_hold_only_feasible_points(case):
     assert len(bad) == 0, bad[:3]
 
 
+@pytest.mark.parametrize("case", ["spatial8", "planar4", "suspended8", "ipanema1_wirex8"])
+def test_certified_balls_near_the_boundary_hold_only_feasible_points(case):
+    """Where the certificate is tight (1e-4 to 1e-2 of a hull radius inside, certified close to the truth): every LP
+    sample of every ball is feasible."""
+    robot, rotation = _robot(case)
+    model = build_feasible_model(robot, rotation, subdivisions=2)
+    hull = model.hull
+    pick = np.random.default_rng(7).choice(len(hull.radii), size=POINTS, replace=False)
+    fractions = np.resize([0.99, 0.999, 0.9999], POINTS)
+    points = hull.center + fractions[:, None] * (hull.vertices[pick] - hull.center)
+    radii = _radii(model.tables, points, 1.0, fallback=True)[:, 0]
+    assert np.all(radii > 0.0)
+    bad = _infeasible_samples(robot, rotation, points, radii, 8)
+    assert len(bad) == 0, bad[:3]
+
+
 def test_dropping_the_remainder_lets_infeasible_points_in():
     """Mutation check: the first-order radius alone (remainder 0) overstates somewhere; the LP sees it."""
     robot, rotation = _robot("spatial8")
@@ -110,3 +127,30 @@ def test_unit_vector_curvature_bound():
         assert ratio <= 1.0 + 1e-5
         worst = max(worst, ratio)
     assert worst > 0.95
+
+
+@pytest.mark.parametrize("name", ["spatial8", "planar4"])
+def test_near_the_boundary_the_published_distance_is_the_tight_one(name):
+    """Points just inside the hull (0.99 of a vertex's radius, within TIGHT_WITHIN of the boundary): the published
+    inside distance is never above the dense marching distance (`test_feasible_distance`) and, with the
+    facet-following certificate, close to it (the ball alone gives 1.3 to 2.6 times less there)."""
+    from test_feasible_distance import _reference
+
+    from cdpr_workspace.core.feasible.distance import TIGHT_WITHIN, feasible_distance
+
+    robot = load_robot(CONFIG / f"{name}.yaml")
+    model = build_feasible_model(robot, subdivisions=2)
+    hull = model.hull
+    rng = np.random.default_rng(3)
+    ratios = []
+    for k in rng.choice(len(hull.radii), size=6, replace=False):
+        direction = hull.vertices[k] - hull.center
+        p = hull.center + 0.99 * direction
+        res = feasible_distance(model, p)
+        if not (res.inside and res.distance_upper <= TIGHT_WITHIN):
+            continue
+        ref = _reference(model, p, 2.0 * res.distance_upper)
+        assert res.distance <= ref + 1e-6
+        ratios.append(ref / res.distance)
+    assert len(ratios) >= 3
+    assert np.median(ratios) < 1.15, ratios

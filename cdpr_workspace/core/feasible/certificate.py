@@ -21,7 +21,8 @@ rho = 0, Y = phi (the facet's normalised slack) and the gradient of G = Y - rho^
 order of the slack with the facet's moving normal (the cables on J enter through lambda, at their own forces).
 Bounds on the ball of radius r, for cable i at a distance <= r: length >= l_i - r, |a_i'| <= stretch_i /
 (l_i - r), |a_i''| <= C stretch_i / (l_i - r)^2 (C = 2 / sqrt 3: |u''|^2 = sin^2 (1 + 3 cos^2) / l^4 for the unit
-vector towards a fixed point), ||B|| <= ||T|| <= ||T||_F = sqrt(1 + trace G^-1) (G = A_J^T A_J); each rate is
+vector towards a fixed point; the mixed second derivative D^2 u[e1, e2] has the same bound, which the
+rates' changes over the ball use), ||B|| <= ||T|| <= ||T||_F = sqrt(1 + trace G^-1) (G = A_J^T A_J); each rate is
 also bounded by its value at p (a bound of the spectral norm of its exact Jacobian, from the Gram matrix) plus r
 times the second-derivative bound.  Then
 ||K - I|| <= kappa = r |(|T a_j'|)_j| < 1 keeps det K > 0 and ||K^-1|| <= 1 / (1 - kappa), |rho| <= r |(|c.a_j'|)_j|,
@@ -31,13 +32,16 @@ times the second-derivative bound.  Then
 (the last term: a generator's sign may flip; the product bounds how far det[T A_J, T g_q] moves from c.g_q,
 and det K >= (1 - kappa)^k).  The second-order term has no ||T|| on the normal's own curvature: only the
 coupling of its rotation (rho) with the change of the forces on J (y) remains.  Each term grows with r, so the
-largest r with a positive right-hand side is found from below by bisection; near a smooth boundary
+largest r with a positive right-hand side is found from below (an iteration on the terms frozen at the last
+checked r, each accepted r checked); near a smooth boundary
 r -> phi / |c^T Dw|, the first-order distance to the moving facet.
-Facets degenerate at p, or whose bound is poor (a nearly dependent a_J: K may turn singular), keep a radius
+Facets whose bound is poor (a nearly dependent a_J: K may turn singular) keep a radius
 where the whole capacity margin M stays positive, for each facet's slack is at least M: the one `ball_radius`
 certified, or M's Lipschitz bound (for every unit c, h_Z(x)(c) - h_-W(c) >= M(p) - sum_i f_max_i |c.(a_i(x) -
 a_i(p))| >= M(p) - sum_i f_max_i stretch_i r / (l_i - r)).  So the radius is the min over facets and sides of
-max(that fallback, the facet's radius): every facet stays non-negative on the open ball.
+max(that fallback, the facet's radius): every facet stays non-negative on the open ball.  A subset degenerate at p
+(a pivot of A_J^T A_J below GRAM_TOL; also the subsets of a 2R3T robot whose cables share platform points, at
+every pose) or a non-positive slack makes the whole radius the fallback: `ball_radius`'s, as without this module.
 """
 
 from __future__ import annotations
@@ -47,12 +51,11 @@ import math
 import numpy as np
 from numba import njit
 
-from .margin import MIN_CABLE, column_jacobians, unit_columns
+from .margin import MIN_CABLE, UNIT_CURVATURE, column_jacobians, unit_columns
 
-#: |u''| <= UNIT_CURVATURE / l^2 for the unit vector u from a moving point to a fixed one at distance l.
-UNIT_CURVATURE = 2.0 / math.sqrt(3.0)
-#: A subset whose Cholesky pivot of A_J^T A_J falls below this (columns have norm >= 1) keeps the Lipschitz bound.
-GRAM_TOL = 1e-10
+#: A subset whose Cholesky pivot of A_J^T A_J falls below this (columns have norm >= 1) keeps the fallback: the
+#: derivation takes B^T A_J = I at p, and its rounding grows with 1 / pivot (3.6e-5 measured at a pivot of 1e-10).
+GRAM_TOL = 1e-6
 #: Radii are solved from below to this absolute tolerance (m) plus 1e-4 relative, in at most RADIUS_STEPS steps.
 RADIUS_TOL = 1e-7
 RADIUS_STEPS = 12

@@ -2,8 +2,9 @@
 
 `distance` is never larger than the true signed distance and `distance_upper` never smaller:
 
-- inside, `distance` is the radius of the ball the facets' slacks certify (`certificate.certified_radius`,
-  each facet following its own normal, at least `margin.ball_radius`'s; and the `bounds` faces), `distance_upper` the distance to a verified boundary point (a sign
+- inside, `distance` is the radius of the ball the facets' slacks certify (`margin.ball_radius`, and
+  within TIGHT_WITHIN of the boundary `certificate.certified_radius`, each facet following its own
+  normal; and the `bounds` faces), `distance_upper` the distance to a verified boundary point (a sign
   change of the margin bracketed and solved to `rays.ROOT_TOL`);
 - outside, `distance` is minus the distance to a verified boundary point, `distance_upper` minus
   the radius of the ball the (negative) margin certifies infeasible (or the distance to `bounds`).
@@ -32,6 +33,10 @@ from .illinois import illinois_point, illinois_update
 from .margin import MIN_CABLE, ball_margin, ball_radius, capacity_margin, new_scratch
 from .rays import ROOT_TOL
 
+#: Within this distance (m) of a verified boundary point, inside, the facet-following certificate tightens the
+#: ball's (`certificate`: near the boundary 1.0-1.05 of the truth against 1.3-2.6 for the ball alone; it costs
+#: about 110 us on 8 cables, and deeper inside it gains only 1.1-1.5x, where the margin is large anyway).
+TIGHT_WITHIN = 0.05
 #: Normal refinements of the boundary point; they stop once one gains less than REFINED (m) and the
 #: normal at the new point is ALIGNED with its direction (1 - cos below it; the pattern search's test too).
 REFINEMENTS = 8
@@ -279,7 +284,7 @@ def distance_kernel(t, position, seeds, reach, out):
             break  # converged, and the normal there points back at the query: no pattern search either
     if best < np.inf and d == 3 and norm > 0.0:
         best = _pattern_search(t, position, value, sign * grad / norm, best, rate, scratch, probe, e, out)
-    if inside and margin > 0.0:  # facet by facet, each following its normal (up to the nearest verified point)
+    if inside and margin > 0.0 and best <= TIGHT_WITHIN:  # facet by facet, each following its normal (up to best)
         certified = max(certified, min(box, certified_radius(t, position, margin, certified, min(best, box), 1.0,
                                                              new_certificate_scratch(t))))
     if best == np.inf:
