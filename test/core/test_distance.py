@@ -9,7 +9,7 @@ from cdpr_workspace.core.model import build_model
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.sphere import circle_directions
 
-from references import CONFIG
+from references import CONFIG, closure_reference, structure_matrix_metres
 
 
 def _fibonacci(n):
@@ -136,13 +136,26 @@ def test_no_false_crossing_where_two_minors_vanish_together(name, p):
 def test_exterior_kink_between_tangent_surfaces_is_reached(p):
     """IPAnema 1 far outside: minors sharing a factor meet tangentially and only the pattern
     search gets to the nearest point; with a fixed set of 16 polls it stopped 4.8 and 1.3 mm
-    short of the reference, now it is no farther than the reference."""
-    model = build_model(load_robot(CONFIG / "ipanema1.yaml"))
+    short of the reference, now it is no farther than the reference.  At the first point the
+    nearest point is a corner of the closure set that rays from the point meet only in a narrow
+    cone: the reference's rays stop 1.5 mm beyond it (0.4330 m), the answer (the ray towards the
+    nearest point of the certificate's polyhedron) reaches it (0.4315 m).  So the answer may be
+    below the reference, by at most 2 mm, and is a crossing of the independent closure test."""
+    robot = load_robot(CONFIG / "ipanema1.yaml")
+    model = build_model(robot)
     res = signed_distance(model, p)
     ref = reference_distance(model, np.array(p), np.random.default_rng(1))
     assert not res.inside
-    assert ref - 1e-3 <= -res.distance <= ref + 1e-4, (p, res.distance, ref)  # reached, and not trivially 0
-    assert -res.distance_upper <= ref + 1e-6, (p, res.distance_upper, ref)  # the certified bound is below
+    assert ref - 2e-3 <= -res.distance <= ref + 1e-4, (p, res.distance, ref)  # reached, and not trivially 0
+    assert -res.distance_upper <= -res.distance, (p, res.distance_upper, ref)  # the certified bound is below
+    dof = robot.pattern.dof
+    before = res.nearest - 2e-5 * res.direction
+    assert not closure_reference(structure_matrix_metres(robot, model.rotation, before), dof)
+    rng = np.random.default_rng(3)
+    dirs = np.vstack([res.direction, rng.normal(size=(400, 3))])
+    near = res.nearest + 2e-5 * dirs / np.linalg.norm(dirs, axis=1)[:, None]  # along the ray, or off it (grazing)
+    assert any(closure_reference(structure_matrix_metres(robot, model.rotation, q), dof)
+               for q in near)  # a genuine boundary point: the true distance is at most 2e-5 m more
 
 
 def test_every_form_of_the_position_gets_the_same_answer():

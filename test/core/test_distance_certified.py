@@ -173,11 +173,14 @@ def test_random_points_never_overstate(name):
     _random_points(name)
 
 
-#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): outside r7, IPAnema 1,
+#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): outside r7,
 #: suspended8 and the turned spatial8, at points far out.  The factored certificate took r7 from
-#: 1.4 m to 8.1 mm, IPAnema 1 from 1.6 m to 75 mm, suspended8 from 1.8 m to 273 mm; the turned
-#: spatial8 has no exact factor (its platform plane is not parallel to the anchors').
-MISSED_OUTSIDE = {"ipanema1": "75 mm", "r7": "8.1 mm", "spatial8": "1.1 m", "suspended8": "273 mm"}
+#: 1.4 m to 8.1 mm, IPAnema 1 from 1.6 m to 75 mm, suspended8 from 1.8 m to 273 mm; the flip sets'
+#: polyhedra of planes took IPAnema 1 (all its surfaces products of planes) to 0.37 mm and r7 to
+#: 2.1 mm (left: flip sets with a quotient factor); suspended8 has 18 factors nearer than the
+#: verified point, more than FREE_FACTORS; the turned spatial8 has no exact factor (its platform
+#: plane is not parallel to the anchors').
+MISSED_OUTSIDE = {"r7": "2.1 mm", "spatial8": "1.1 m", "suspended8": "273 mm"}
 
 
 def _marked(missed):
@@ -274,6 +277,29 @@ def test_edge_and_corner_points_seen_from_outside(name, p):
     _check(robot, model, np.array([p]), rng, samples=3000)
     res = signed_distance(model, p)
     assert not res.inside and res.distance_upper < 0.0
+
+
+#: IPAnema 1, outside: bench/run.py's points with the largest gaps before the factored certificate
+#: bounded the distance to each flip set's polyhedron of planes (1.4 to 20.6 mm; 19 mm at the second,
+#: whose nearest point the search had missed by 19 mm: the ray towards the polyhedron's nearest point
+#: finds it).
+IPANEMA_CELL_POINTS = [[3.735975, 3.143519, 0.446248], [1.148511, -0.081141, 1.650975],
+                       [-0.117836, -0.153501, -0.093909], [2.753817, 3.090327, 1.375213],
+                       [3.036933, 0.668155, -0.212327], [4.213229, 2.872576, 0.107943],
+                       [-0.187715, -0.213041, 1.585136], [2.894733, -0.203298, -0.199767],
+                       [2.47924, 2.730302, 1.673835]]
+
+
+def test_flip_set_polyhedra_close_the_gap_outside_ipanema1():
+    """Where three planes, or a kept one, shape the nearest closure cell: dense spheres of 3000
+    directions at three radii of each certified ball hold no closure point (the reference), the
+    verified point is a crossing, and the gap is at most 1 mm at each point."""
+    robot = ROBOTS["ipanema1"]()
+    model = build_model(robot)
+    rng = np.random.default_rng(12)
+    _, gaps_out = _check(robot, model, np.array(IPANEMA_CELL_POINTS), rng, samples=3000)
+    assert gaps_out.size == len(IPANEMA_CELL_POINTS)
+    assert np.all(gaps_out <= 1e-3), gaps_out
 
 
 def test_a_point_on_a_zero_length_cable_is_on_the_boundary():

@@ -55,6 +55,7 @@ from .cones import (
     remainders,
     tangents,
 )
+from .polyhedra import polyhedron_distance
 from .scan import cast
 
 #: Cones are subdivided until their bound is within this (metres) of the verified distance:
@@ -336,7 +337,8 @@ def _combined_radius(shifted, a, b, sa, sb, lam, combo, norms, quadratic_vars, d
 
 
 @njit(cache=True, nogil=True)
-def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degree_start, weights, limit, tol):
+def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degree_start, weights, limit, tol,
+                nearest):
     """Outside: a radius (at most `limit`) within which no point is in closure, from the surfaces'
     factors (`factors.linear_factors`; factors: (atoms, surface_atoms, shift pairs, scaled point)).
 
@@ -344,12 +346,16 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     them too), a point's surface signs are the query point's with those of every surface holding
     an odd number of the factors that changed sign (its flip set F) reversed.  Each factor a gets the
     radius r_a within which it keeps its sign (`quadratic_radius`, exact for planes and quadric
-    quotients); a point whose flip set is F is at least max over a in F of r_a away, and for two
-    factors of F at least their `pair_radius` (where both changed sign, every convex combination
-    of the two did), exactly so for two planes (`_plane_pair`).  So the bound is the smallest
-    such distance over the flip sets F whose signs the closure test accepts, over the FREE_FACTORS factors of smallest radius (the others
-    keep their signs up to the next radius, which caps that bound); at least the rows' bound
-    (`_factored_rows`), which needs no cap."""
+    quotients); a point whose flip set is F is at least max over a in F of r_a away, at least the
+    distance to the polyhedron of the planes (F's beyond them, the others' on the point's side:
+    `_plane_cell`, `polyhedra.polyhedron_distance`, exact when F flips planes only), and for a
+    quotient and another factor of F at least their `pair_radius` (where both changed sign,
+    every convex combination of the two did).  So the bound is the smallest such distance over
+    the flip sets F whose signs the closure test accepts, over the FREE_FACTORS factors of
+    smallest radius (the others keep their signs up to the next radius, which caps that bound:
+    the kept planes' sides hold within it too); at least the rows' bound (`_factored_rows`),
+    which needs no cap.  `nearest` gets the direction of the nearest point of the polyhedron of
+    the flip set that limits the bound (zero when none), for a ray: the search can miss it."""
     atoms, surface_atoms, shift, u = factors
     natoms = atoms.shape[0]
     nsurf = values.shape[0]
@@ -401,6 +407,13 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
                 flips[s] |= 1 << bit[a]
     pairs = np.full((nfree, nfree), -1.0)
     signs = np.empty(nsurf)
+    nplanes = 0
+    for a in range(natoms):
+        if planar[a]:
+            nplanes += 1
+    normals = np.empty((nplanes, dim))
+    offsets = np.empty(nplanes)
+    cell_dir = np.empty(dim)
     bound = cap
     for mask in range(1, 1 << nfree):
         top = 0
@@ -419,56 +432,55 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
             continue
         d = radii[order[top]]
         enough = min(bound, limit - tol)  # within the tolerance of the verified distance: no need for more
+        ncell = _plane_cell(shifted, planar, bit, mask, normals, offsets) if d < enough else 0
+        if ncell > 0:
+            d = max(d, polyhedron_distance(normals, offsets, ncell, cell_dir))
         for y in range(top, -1, -1):  # pairs of the farthest factors first: the likeliest to reach far
             for x in range(y - 1, -1, -1):
                 if d >= enough:
                     break
-                if (mask >> y) & 1 and (mask >> x) & 1:
-                    if pairs[x, y] < 0.0 and planar[order[x]] and planar[order[y]]:
-                        pairs[x, y] = min(enough, _plane_pair(shifted, order[x], order[y], dim))
-                    elif pairs[x, y] < 0.0:
-                        a = order[x]
-                        b = order[y]
+                a = order[x]
+                b = order[y]
+                if (mask >> y) & 1 and (mask >> x) & 1 and not (planar[a] and planar[b]):  # planes: in the cell
+                    if pairs[x, y] < 0.0:
                         pairs[x, y] = pair_radius(shifted, a, b, 1.0 if shifted[a, 0] > 0.0 else -1.0,
                                                   1.0 if shifted[b, 0] > 0.0 else -1.0, quadratic_vars, degree_start,
                                                   weights, enough, hess, toward, PAIR_BISECTIONS)
                     d = max(d, pairs[x, y])
-        bound = min(bound, d)
+        if d < bound:
+            bound = d
+            if ncell > 0:
+                nearest[:] = cell_dir
+            else:
+                nearest[:] = 0.0
     return max(bound, rows)
 
 
 @njit(cache=True, nogil=True)
-def _plane_pair(shifted, a, b, dim):
-    """Distance from the origin to where two planes (rows a, b of shifted, nonzero there) both
-    have the other sign than at the origin: the intersection of two half-spaces, exactly (one
-    constraint active, else both; parallel planes: the larger distance, a lower bound)."""
-    alpha = abs(shifted[a, 0])
-    beta = abs(shifted[b, 0])
-    sa = 1.0 if shifted[a, 0] > 0.0 else -1.0
-    sb = 1.0 if shifted[b, 0] > 0.0 else -1.0
-    gaa = 0.0
-    gbb = 0.0
-    gab = 0.0
-    for j in range(dim):
-        ga = sa * shifted[a, 1 + j]
-        gb = sb * shifted[b, 1 + j]
-        gaa += ga * ga
-        gbb += gb * gb
-        gab += ga * gb
-    if gaa == 0.0 or gbb == 0.0:
-        return np.inf  # a constant never changes sign
-    # the region: Ga . w <= -alpha and Gb . w <= -beta
-    if -alpha * gab / gaa <= -beta:  # the foot point on plane a is in the region
-        return alpha / math.sqrt(gaa)
-    if -beta * gab / gbb <= -alpha:
-        return beta / math.sqrt(gbb)
-    det = gaa * gbb - gab * gab
-    if det <= 1e-12 * gaa * gbb:
-        return max(alpha / math.sqrt(gaa), beta / math.sqrt(gbb))
-    # both active: w = la Ga + lb Gb with Ga . w = -alpha, Gb . w = -beta
-    la = (-alpha * gbb + beta * gab) / det
-    lb = (-beta * gaa + alpha * gab) / det
-    return math.sqrt(max(la * la * gaa + 2.0 * la * lb * gab + lb * lb * gbb, 0.0))
+def _plane_cell(shifted, planar, bit, mask, normals, offsets):
+    """The polyhedron holding the points whose flip set is `mask` (free factor k flipped when bit k
+    is set), from the planes alone: its rows normals . w <= offsets, the flipped planes' far sides
+    and the others' near sides (shifted: the factors at the point, nonzero there).  Returns the
+    number of rows, 0 when the mask flips no plane (the cell then holds the point)."""
+    dim = normals.shape[1]
+    row = 0
+    flipped = False
+    for a in range(shifted.shape[0]):
+        if not planar[a]:
+            continue
+        steep = 0.0
+        for j in range(dim):
+            steep += abs(shifted[a, 1 + j])
+        if steep == 0.0:
+            continue  # a nonzero constant: never changes sign
+        flip = bit[a] >= 0 and (mask >> bit[a]) & 1 == 1
+        flipped = flipped or flip
+        side = (1.0 if shifted[a, 0] > 0.0 else -1.0) * (1.0 if flip else -1.0)
+        for j in range(dim):
+            normals[row, j] = side * shifted[a, 1 + j]
+        offsets[row] = -side * shifted[a, 0]
+        row += 1
+    return row if flipped else 0
 
 
 @njit(cache=True, nogil=True)
@@ -667,6 +679,13 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
             break  # refined as far as it goes
     r = max(status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting), cells)
     if not inside and r < best_t - tol:
+        toward[:] = 0.0
         r = max(r, flip_radius(factors, values, index, side_sign, quadratic_vars, caster.degree_start, weights,
-                               best_t, tol))
+                               best_t, tol, toward))
+        if r < best_t - tol and np.any(toward != 0.0):
+            t, hit = cast(caster, toward, inside, best_t)  # the limiting cell's nearest point: closer than the best?
+            stats[0] += 1
+            if t < best_t:
+                best_t, best_s = t, hit
+                best_dir[:] = toward
     return min(r, best_t) * (1.0 - ROUNDING_MARGIN), best_t, best_s
