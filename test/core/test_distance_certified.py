@@ -173,14 +173,14 @@ def test_random_points_never_overstate(name):
     _random_points(name)
 
 
-#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): outside r7,
-#: suspended8 and the turned spatial8, at points far out.  The factored certificate took r7 from
-#: 1.4 m to 8.1 mm, IPAnema 1 from 1.6 m to 75 mm, suspended8 from 1.8 m to 273 mm; the flip sets'
-#: polyhedra of planes took IPAnema 1 (all its surfaces products of planes) to 0.37 mm and r7 to
-#: 2.1 mm (left: flip sets with a quotient factor); suspended8 has 18 factors nearer than the
-#: verified point, more than FREE_FACTORS; the turned spatial8 has no exact factor (its platform
-#: plane is not parallel to the anchors').
-MISSED_OUTSIDE = {"r7": "2.1 mm", "spatial8": "1.1 m", "suspended8": "273 mm"}
+#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): outside suspended8
+#: and the turned spatial8, at points far out.  The factored certificate took r7 from 1.4 m to
+#: 8.1 mm, IPAnema 1 from 1.6 m to 75 mm, suspended8 from 1.8 m to 273 mm; the flip sets' polyhedra
+#: of planes took IPAnema 1 (all its surfaces products of planes) to 0.37 mm and r7 to 2.1 mm, their
+#: pairs with r7's cubic factors to 0.80 mm.  suspended8 has 18 factors nearer than the verified
+#: point, more than FREE_FACTORS; the turned spatial8 has no exact factor (its platform plane is
+#: not parallel to the anchors').
+MISSED_OUTSIDE = {"spatial8": "1.1 m", "suspended8": "273 mm"}
 
 
 def _marked(missed):
@@ -279,26 +279,29 @@ def test_edge_and_corner_points_seen_from_outside(name, p):
     assert not res.inside and res.distance_upper < 0.0
 
 
-#: IPAnema 1, outside: bench/run.py's points with the largest gaps before the factored certificate
-#: bounded the distance to each flip set's polyhedron of planes (1.4 to 20.6 mm; 19 mm at the second,
-#: whose nearest point the search had missed by 19 mm: the ray towards the polyhedron's nearest point
-#: finds it).
-IPANEMA_CELL_POINTS = [[3.735975, 3.143519, 0.446248], [1.148511, -0.081141, 1.650975],
-                       [-0.117836, -0.153501, -0.093909], [2.753817, 3.090327, 1.375213],
-                       [3.036933, 0.668155, -0.212327], [4.213229, 2.872576, 0.107943],
-                       [-0.187715, -0.213041, 1.585136], [2.894733, -0.203298, -0.199767],
-                       [2.47924, 2.730302, 1.673835]]
+#: Outside points where the flip sets' polyhedra of planes close the gap.  IPAnema 1: bench/run.py's
+#: points with the largest gaps before (1.4 to 20.6 mm; 19 mm at the second, whose nearest point
+#: the search had missed: the ray towards the polyhedron's nearest point finds it).  r7: points of
+#: `_queries` where a cubic factor and planes shape the nearest flip set (gaps 1.7 to 4.1 mm before
+#: the pair of the polyhedron's separating plane and the cubic, 0.5 mm after).
+CELL_POINTS = {
+    "ipanema1": [[3.735975, 3.143519, 0.446248], [1.148511, -0.081141, 1.650975], [-0.117836, -0.153501, -0.093909],
+                 [2.753817, 3.090327, 1.375213], [3.036933, 0.668155, -0.212327], [4.213229, 2.872576, 0.107943],
+                 [-0.187715, -0.213041, 1.585136], [2.894733, -0.203298, -0.199767], [2.47924, 2.730302, 1.673835]],
+    "r7": [[2.623633, 3.111484, 2.114937], [3.319648, 2.371837, 2.188403], [2.479175, 3.034989, 2.012574],
+           [0.965451, 3.01072, 2.007196]],
+}
 
 
-def test_flip_set_polyhedra_close_the_gap_outside_ipanema1():
-    """Where three planes, or a kept one, shape the nearest closure cell: dense spheres of 3000
-    directions at three radii of each certified ball hold no closure point (the reference), the
-    verified point is a crossing, and the gap is at most 1 mm at each point."""
-    robot = ROBOTS["ipanema1"]()
+@pytest.mark.parametrize("name", list(CELL_POINTS))
+def test_flip_set_polyhedra_close_the_gap_outside(name):
+    """Dense spheres of 3000 directions at three radii of each certified ball hold no closure point
+    (the reference), the verified point is a crossing, and the gap is at most 1 mm at each point."""
+    robot = ROBOTS[name]()
     model = build_model(robot)
     rng = np.random.default_rng(12)
-    _, gaps_out = _check(robot, model, np.array(IPANEMA_CELL_POINTS), rng, samples=3000)
-    assert gaps_out.size == len(IPANEMA_CELL_POINTS)
+    _, gaps_out = _check(robot, model, np.array(CELL_POINTS[name]), rng, samples=3000)
+    assert gaps_out.size == len(CELL_POINTS[name])
     assert np.all(gaps_out <= 1e-3), gaps_out
 
 

@@ -349,8 +349,9 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     quotients); a point whose flip set is F is at least max over a in F of r_a away, at least the
     distance to the polyhedron of the planes (F's beyond them, the others' on the point's side:
     `_plane_cell`, `polyhedra.polyhedron_distance`, exact when F flips planes only), and for a
-    quotient and another factor of F at least their `pair_radius` (where both changed sign,
-    every convex combination of the two did).  So the bound is the smallest such distance over
+    quotient and another factor of F, or the plane that separates the polyhedron from the point
+    (`_cell_pair`), at least their `pair_radius` (where both changed sign, every convex
+    combination of the two did).  So the bound is the smallest such distance over
     the flip sets F whose signs the closure test accepts, over the FREE_FACTORS factors of
     smallest radius (the others keep their signs up to the next radius, which caps that bound:
     the kept planes' sides hold within it too); at least the rows' bound (`_factored_rows`),
@@ -434,7 +435,13 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
         enough = min(bound, limit - tol)  # within the tolerance of the verified distance: no need for more
         ncell = _plane_cell(shifted, planar, bit, mask, normals, offsets) if d < enough else 0
         if ncell > 0:
-            d = max(d, polyhedron_distance(normals, offsets, ncell, cell_dir))
+            cell = polyhedron_distance(normals, offsets, ncell, cell_dir)
+            d = max(d, cell)
+            for k in range(top + 1):  # the cell's separating plane and each flipped quotient: a pair
+                a = order[k]
+                if d < enough and cell > 0.0 and (mask >> k) & 1 and not planar[a]:
+                    d = max(d, _cell_pair(shifted, a, cell, cell_dir, quadratic_vars, degree_start, weights, enough,
+                                          hess, toward))
         for y in range(top, -1, -1):  # pairs of the farthest factors first: the likeliest to reach far
             for x in range(y - 1, -1, -1):
                 if d >= enough:
@@ -454,6 +461,20 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
             else:
                 nearest[:] = 0.0
     return max(bound, rows)
+
+
+@njit(cache=True, nogil=True)
+def _cell_pair(shifted, a, cell, cell_dir, quadratic_vars, degree_start, weights, limit, hess, toward):
+    """`pair_radius` of factor a (row of shifted) and the plane cell - cell_dir . w, which is
+    positive at the point and at most 0 on the polyhedron of `polyhedra.polyhedron_distance`
+    (bound `cell`, direction `cell_dir`): where the flip set holds, both are <= 0."""
+    rows = np.zeros((2, shifted.shape[1]))
+    rows[0, 0] = cell
+    for j in range(cell_dir.shape[0]):
+        rows[0, 1 + j] = -cell_dir[j]
+    rows[1, :] = shifted[a, :]
+    return pair_radius(rows, 0, 1, 1.0, 1.0 if shifted[a, 0] > 0.0 else -1.0, quadratic_vars, degree_start, weights,
+                       limit, hess, toward, PAIR_BISECTIONS)
 
 
 @njit(cache=True, nogil=True)

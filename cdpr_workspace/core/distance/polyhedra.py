@@ -131,7 +131,9 @@ def _nnls(e, k, u):
 def polyhedron_distance(normals, offsets, k, toward):
     """A certified lower bound on the distance from the origin to {w : normals[i] . w <= offsets[i],
     i < k} (0 when the origin may be in it; huge when the polyhedron is certainly empty), and
-    `toward` = the unit direction of its nearest point (zero when none).  The normals must be nonzero."""
+    `toward` = the unit direction of its nearest point (zero when none), -N^T lam normalised: every
+    point w of the polyhedron has toward . w >= the bound (a separating plane, up to rounding).
+    The normals must be nonzero."""
     dim = normals.shape[1]
     e = np.empty((dim + 1, k))
     relaxed = np.empty(k)
