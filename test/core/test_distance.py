@@ -147,7 +147,7 @@ def test_exterior_kink_between_tangent_surfaces_is_reached(p):
     ref = reference_distance(model, np.array(p), np.random.default_rng(1))
     assert not res.inside
     assert ref - 2e-3 <= -res.distance <= ref + 1e-4, (p, res.distance, ref)  # reached, and not trivially 0
-    assert -res.distance_upper <= -res.distance, (p, res.distance_upper, ref)  # the certified bound is below
+    assert -res.distance_upper <= ref + 1e-6, (p, res.distance_upper, ref)  # below the reference (an upper bound)
     dof = robot.pattern.dof
     before = res.nearest - 2e-5 * res.direction
     assert not closure_reference(structure_matrix_metres(robot, model.rotation, before), dof)

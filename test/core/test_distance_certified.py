@@ -349,3 +349,40 @@ def test_linear_factors_are_planes_where_the_reference_minors_vanish(name):
                 assert np.all(d_on <= 1e-9 * d_off.max()), (a, s, q, d_on.max(), d_off.max())
                 assert np.median(d_off) > 1e-6 * d_off.max()
     assert planes >= 2
+
+
+@pytest.mark.parametrize("name", ["ipanema1", "r7"])
+def test_flip_bound_uncapped_is_below_every_verified_boundary_point(name):
+    """`certify.flip_radius` alone, at a limit far beyond the verified distance: `certify` caps its bound there,
+    which would hide an overstated polyhedron distance wherever the search finds the nearest point.  Below the
+    distance to the verified boundary point (itself a crossing of the reference) at every outside point, and
+    within 1 % of it at several (a bound 1 % too large fails here)."""
+    from cdpr_workspace.core.distance.certify import flip_radius
+    from cdpr_workspace.core.rays import taylor_shift
+
+    robot = ROBOTS[name]()
+    model = build_model(robot)
+    tables = named_tables(model.query_tables)
+    rng = np.random.default_rng(31)
+    points = _queries(model, rng, 1200)
+    points = points[~closure_batch(robot, model.rotation, points)][:400]
+    shifted = np.empty(tables.coeffs.shape)
+    toward = np.zeros(robot.dim)
+    tight = 0
+    for p in points:
+        res = signed_distance(model, p)
+        if res.inside or not res.found:
+            continue
+        reach = -res.distance
+        after = closure_batch(robot, model.rotation, [p + (reach + h) * res.direction for h in STEPS_AFTER])
+        if not after.any():  # a grazing ray: the crossing is off it, within STEP
+            assert closure_batch(robot, model.rotation, res.nearest + STEP * _directions(rng, 400, robot.dim)).any()
+            reach += STEP
+        u = np.ascontiguousarray((p - tables.frame_center) / tables.frame_scale)
+        taylor_shift(tables.coeffs, tables.shift, u, shifted)
+        bound = flip_radius((tables.atom_coeffs, tables.surface_atoms, tables.shift, u), shifted[:, 0].copy(),
+                            tables.surface_index, tables.side_sign, tables.quadratic_vars, tables.degree_start,
+                            tables.tensor_weights, 10.0, 0.0, toward) * tables.frame_scale
+        assert bound <= reach + ROUND, (p, bound, reach)
+        tight += bound >= 0.99 * reach
+    assert tight >= 5, tight
