@@ -64,6 +64,15 @@ def signed_distance_of(model, position, stats=None):
     return signed_distance(model, position, stats)
 
 
+def prepared(model):
+    """`model` with nothing left to build on first use: its converged volume measured and one signed distance
+    queried at its centre, which builds the distance tables (13 ms on IPAnema 1, `WorkspaceModel.query_tables`).
+    Run where a model is built off the control path, so that its first answers wait for none of it."""
+    model.hull.volume
+    signed_distance_of(model, model.hull.center)
+    return model
+
+
 def full_volume_of(model, lines: int | None = None) -> FullVolume:
     """The whole workspace's measure (`volume_full`) of either kind of model, clipped to the bounds when the
     robot has them (`volume_full`, `clipped`, `feasible.lines`)."""

@@ -29,7 +29,7 @@ from ..core.errors import CdprError, PoseError, RobotFileError
 from ..core.robot import load_robot
 from ..core.rotation import quaternion_to_matrix
 from ..core.volume_full import star_fraction
-from ..core.workspaces import KINDS, build_workspace_model, check_kind, full_volume_of
+from ..core.workspaces import KINDS, build_workspace_model, check_kind, full_volume_of, prepared
 from ..runtime import defaults
 from ..runtime.background import BackgroundRecompute
 from ..runtime.periods import ControlPeriods
@@ -200,9 +200,8 @@ class WorkspaceLogic:
                 center = parameters.center_value(changes.get("center", self.p["center"]))
                 level = int(changes.get("subdivisions", self.p["subdivisions"]))
                 kind = check_kind(changes.get("workspace", self.p["workspace"]))
-                model = build_workspace_model(kind, robot, self.tracker.model.rotation, center=center,
-                                              subdivisions=level)
-                model.hull.volume  # measured now, not at the diagnostics' first use in the control loop
+                model = prepared(build_workspace_model(kind, robot, self.tracker.model.rotation, center=center,
+                                                       subdivisions=level))  # nothing left for the control loop
                 if "center" in changes and center is not None and not model.hull.center_inside:
                     raise CdprError(f"center {list(center)} refused: {model.hull.message}")
                 self._pending = (robot, model, center, level, kind)

@@ -20,7 +20,7 @@ from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 import numpy as np
 
 from ..core.model import WorkspaceModel
-from ..core.workspaces import build_workspace_model
+from ..core.workspaces import build_workspace_model, prepared
 from .tracking import WorkspaceTracker
 from .warmup import warm_up
 
@@ -30,10 +30,9 @@ WORKERS = ("thread", "process")
 def build_timed(args: dict) -> tuple[WorkspaceModel, float]:
     """build_workspace_model(**args), its volume measured, and the seconds it took (run in the worker)."""
     start = time.perf_counter()
-    model = build_workspace_model(**args)
-    # the converged volume (the diagnostics report it) is refined here, not later on the answering thread,
-    # where its first use would hold up the control loop for about 10 ms
-    model.hull.volume
+    # the converged volume (the diagnostics report it) and the distance tables are built here, not later on
+    # the answering thread, where their first use held up the control loop for about 10 and 13 ms
+    model = prepared(build_workspace_model(**args))
     return model, time.perf_counter() - start
 
 

@@ -45,6 +45,9 @@ def test_old_model_answers_until_the_swap_and_the_swapped_model_is_the_inline_on
             answers.append(tracker.answer(pose, recompute=False))
             model = worker.take()
         assert all(a.model_behind and a.generation == 1 for a in answers)
+        # the worker built the distance tables too (its first query did): the answering thread's first answer
+        # with the new model does not (13 ms on IPAnema 1: the closure node missed about ten periods a swap)
+        assert "query_tables" in vars(model.base)  # spatial8 has bounds: its closure model is clipped
         tracker.swap(model)
         after = tracker.answer(pose, recompute=False)
         assert not after.model_behind and after.generation == 2
