@@ -16,7 +16,7 @@ from ..core.errors import PoseError
 from ..core.model import WorkspaceModel
 from ..core.robot import Robot
 from ..core.rotation import quaternion_to_matrix, rotation_angle_between
-from ..core.workspaces import build_workspace_model, check_kind, signed_distance_of
+from ..core.workspaces import build_workspace_model, check_kind, prepared, signed_distance_of
 from . import defaults
 
 
@@ -147,8 +147,9 @@ class WorkspaceTracker:
                 "center": self.center, "subdivisions": self.subdivisions}
 
     def build(self, rotation: np.ndarray) -> WorkspaceModel:
-        """A model of the current robot and settings at `rotation`, not yet swapped in."""
-        return build_workspace_model(**self.build_args(rotation))
+        """A model of the current robot and settings at `rotation`, not yet swapped in, with nothing left to build
+        at its first answer (`workspaces.prepared`)."""
+        return prepared(build_workspace_model(**self.build_args(rotation)))
 
     def swap(self, model: WorkspaceModel) -> None:
         """Make `model` the current one (a new generation)."""
@@ -184,6 +185,6 @@ class WorkspaceTracker:
         """Swap the kind of workspace atomically: the new model is built (or the error raised) first."""
         check_kind(kind)
         rotation = self.model.rotation if self.model is not None else np.eye(3)
-        model = build_workspace_model(**{**self.build_args(rotation), "kind": kind})
+        model = prepared(build_workspace_model(**{**self.build_args(rotation), "kind": kind}))
         self.workspace = kind
         self.swap(model)

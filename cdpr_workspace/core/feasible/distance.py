@@ -285,8 +285,8 @@ def distance_kernel(t, position, seeds, reach, out):
     if best < np.inf and d == 3 and norm > 0.0:
         best = _pattern_search(t, position, value, sign * grad / norm, best, rate, scratch, probe, e, out)
     if inside and margin > 0.0 and best <= TIGHT_WITHIN:  # facet by facet, each following its normal (up to best)
-        certified = max(certified, min(box, certified_radius(t, position, margin, certified, min(best, box), 1.0,
-                                                             new_certificate_scratch(t))))
+        certified = max(certified, certified_radius(t, position, margin, certified, min(best, box), 1.0,
+                                                    new_certificate_scratch(t)))  # at most its cap
     if best == np.inf:
         out[0, :] = position
         return (certified if inside else -np.inf), (np.inf if inside else -certified), inside, False
