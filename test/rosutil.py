@@ -18,8 +18,15 @@ class Harness:
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(node)
         self.executor.add_node(self.client)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+
+    def _spin(self):
+        # spin_once in a loop, not spin(): close() stops the loop and joins it before the executor is shut down,
+        # so the spin thread never waits on a guard condition that shutdown destroyed (an AttributeError in it)
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
 
     def wait_for(self, predicate, timeout=5.0) -> bool:
         end = time.monotonic() + timeout
@@ -30,7 +37,8 @@ class Harness:
         return predicate()
 
     def close(self):
-        self.executor.shutdown()
+        self._stop.set()
         self.thread.join(timeout=5.0)
+        self.executor.shutdown()
         self.client.destroy_node()
         self.node.destroy_node()
