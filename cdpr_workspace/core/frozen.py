@@ -9,6 +9,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from numba import types
+from numba.core.imputils import impl_ret_borrowed
+from numba.extending import intrinsic
 
 
 def read_only(value):
@@ -28,6 +31,21 @@ def read_only(value):
             return value
         return value._make(items) if hasattr(value, "_make") else tuple(items)
     return value
+
+
+@intrinsic
+def as_read_only(typingctx, array):
+    """`array` itself, typed read-only in a kernel: returned to Python it arrives as a NumPy array that is
+    not writeable (Numba boxes an array of a read-only type so), with no `setflags` call afterwards
+    (0.2 us each, five of them at every identification)."""
+    if not isinstance(array, types.Array):
+        return None
+    result = array.copy(readonly=True)
+
+    def codegen(context, builder, signature, args):
+        return impl_ret_borrowed(context, builder, result, args[0])
+
+    return result(array), codegen
 
 
 _FIELD_NAMES: dict[type, tuple[str, ...]] = {}

@@ -7,16 +7,23 @@ swap of a reference.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .boxes import in_box
-from .closure import clear_slack, closure_of_values, side_tables
+from .closure import (
+    PINCH_TOL,
+    clear_slack,
+    closure_of_values,
+    is_closure,
+    min_cable_length,
+    side_tables,
+)
 from .errors import PoseError
-from .frozen import freeze_fields, restore_frozen
+from .frozen import freeze_fields, frozen_of_read_only, read_only, restore_frozen
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
 from .hull_volume import mesh_volume, star_volume, volume_note
 from .polynomials import BoundaryPolynomials, evaluate_polynomials, identify
@@ -154,7 +161,8 @@ def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DE
     surfaces = distinct_surfaces(polys.coeffs, *side_tables(robot.num_cables, robot.pattern.dof))
     directions, mesh, _ = hull_directions(robot.dim, subdivisions, planar_rays)
     triangles = mesh.triangles if mesh is not None else np.zeros((0, 2), dtype=np.int64)
-    partial = WorkspaceModel(robot, rot, polys, surfaces, None)  # type: ignore[arg-type]
+    rot = read_only(rot)
+    partial = frozen_of_read_only(WorkspaceModel, robot, rot, polys, surfaces, None)  # every array read-only
     c0 = robot.frame_center
     if polys.rank_deficient:
         given = c0 if center is None else check_position(robot, center)
@@ -214,7 +222,8 @@ def hull_volume(surfaces, basis, u0, mesh, radii_scaled, scale, bounded, subdivi
 
 
 def _with_hull(model: WorkspaceModel, hull: Hull) -> WorkspaceModel:
-    return dataclasses.replace(model, hull=hull)
+    """`model` with `hull` (whose arrays, a frozen `Hull`'s, are read-only: nothing to freeze)."""
+    return frozen_of_read_only(WorkspaceModel, model.robot, model.rotation, model.polys, model.surfaces, hull)
 
 
 def scan_box(model: WorkspaceModel, bounds: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
@@ -227,6 +236,29 @@ def scan_box(model: WorkspaceModel, bounds: np.ndarray | None = None) -> tuple[n
     blo, bhi = ((v - robot.frame_center) / robot.frame_scale for v in bounds)
     lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
     return (lo, hi) if np.all(hi > lo) else None
+
+
+@njit(cache=True, nogil=True)
+def clear_inside(coeffs, tree, index, sign, cs, points, ok):
+    """ok[p]: scaled point p is inside (`WorkspaceModel.contains`, from the surfaces `coeffs`) and clear of
+    every surface: each one's value there is above CENTER_MARGIN times its largest coefficient (the
+    surfaces are the nonzero minors up to a factor: the same relative margins).  One evaluation of the
+    surfaces serves both tests."""
+    nsurf = coeffs.shape[0]
+    values = np.empty((points.shape[0], nsurf))
+    evaluate_polynomials(coeffs, tree, points, values)
+    scale = np.empty(nsurf)
+    for s in range(nsurf):
+        scale[s] = 0.0
+        for a in range(coeffs.shape[1]):
+            scale[s] = max(scale[s], abs(coeffs[s, a]))
+    for p in range(points.shape[0]):
+        clear = True
+        for s in range(nsurf):
+            if not (scale[s] > 0.0 and abs(values[p, s]) / scale[s] > CENTER_MARGIN):
+                clear = False
+                break
+        ok[p] = clear and is_closure(values[p], index, sign) and not min_cable_length(cs, points[p]) <= PINCH_TOL
 
 
 def choose_center(model: WorkspaceModel, bounds: np.ndarray | None = None) -> tuple[np.ndarray | None, str]:
@@ -253,16 +285,16 @@ def choose_center(model: WorkspaceModel, bounds: np.ndarray | None = None) -> tu
         centroid = next(c for c in (scan.centroid() for scan in scans) if c is not None)
         points = points[np.argsort(np.linalg.norm(points - centroid, axis=1), kind="stable")]
         cand = model.robot.frame_center + model.robot.frame_scale * np.vstack([centroid, points])
-        surfaces = model.surfaces.coeffs  # the nonzero minors up to a factor: same relative margins
-        scale = np.abs(surfaces).max(axis=1)
+        scaled = np.ascontiguousarray(model.to_scaled(cand))
+        ok = np.empty(cand.shape[0], dtype=np.bool_)
+        sf, basis = model.surfaces, model.polys.basis
         for start in range(0, cand.shape[0], CENTER_BATCH):  # nearest first: usually the first batch decides
-            batch = cand[start:start + CENTER_BATCH]
-            margin = np.min(np.abs(model._scaled_values(batch, surfaces)[1]) / scale, axis=1)
-            ok = (margin > CENTER_MARGIN) & model.contains(batch)
+            stop = start + CENTER_BATCH
+            clear_inside(sf.coeffs, basis.tree, sf.index, sf.sign, model.polys.cs, scaled[start:stop], ok[start:stop])
             if bounds is not None:
-                ok &= in_box(batch, bounds)
-            if np.any(ok):
-                return batch[int(np.argmax(ok))], ""
+                ok[start:stop] &= in_box(cand[start:stop], bounds)
+            if np.any(ok[start:stop]):
+                return cand[start + int(np.argmax(ok[start:stop]))], ""
     lo, hi = (v * model.robot.frame_scale + model.robot.frame_center for v in closure_box(model.polys.cs))
     return None, (f"lines parallel to every axis through the box {np.round(lo, 3).tolist()} to "
                   f"{np.round(hi, 3).tolist()} m around the points a_i - R b_i, which holds the whole workspace")

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from .dispatch import entry_point
-from .frozen import freeze_fields, frozen_of_read_only, read_only, restore_frozen
+from .frozen import as_read_only, freeze_fields, frozen_of_read_only, read_only, restore_frozen
 from .monomials import (
     degree_starts,
     derivative_tables,
@@ -197,9 +197,10 @@ class IdentifyTables(NamedTuple):
 
 @njit(cache=True, nogil=True)
 def identify_at(tables, rot):
-    """What `identify` returns at rotation `rot` (3 x 3), in new writable arrays: (cs, bs, projection (zero
-    but for 2R3T), the coefficients, the structural zeros).  Made here, not passed in: a call then
-    converts two arguments instead of seven, and Numba's allocations are cheaper than NumPy's."""
+    """The arrays of `identify`'s result at rotation `rot` (3 x 3), new and read-only, in the field order
+    of `BoundaryPolynomials`: (the coefficients, the structural zeros, cs, bs, projection (zero but for
+    2R3T)).  Made here, not passed in: a call then converts two arguments instead of seven, and Numba's
+    allocations are cheaper than NumPy's."""
     m, d = tables.anchors.shape
     nminors = tables.subsets.shape[0]
     cs = np.empty((m, d))
@@ -212,7 +213,7 @@ def identify_at(tables, rot):
         _project(rot, tables.complement, projection)
     identify_kernel(cs, bs, projection, tables.code, tables.dof, tables.stencil, tables.subsets, tables.minors,
                     tables.first_basis, tables.vandermonde_inv_t, coeffs, zero)
-    return cs, bs, projection, coeffs, zero
+    return as_read_only(coeffs), as_read_only(zero), as_read_only(cs), as_read_only(bs), as_read_only(projection)
 
 
 _TABLES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -250,8 +251,5 @@ def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     rot = np.array(rotation, dtype=np.float64, order="C")
     if rot.shape != (3, 3):
         raise ValueError(f"rotation must be a 3 x 3 matrix, got shape {rot.shape}")
-    out = kernel(tables, rot)
-    for arr in out:
-        arr.setflags(write=False)  # new and read-only, as the basis and subsets are: nothing to freeze
-    return frozen_of_read_only(BoundaryPolynomials, robot.pattern, basis, subsets, out[3], out[4], out[0], out[1],
-                               out[2])
+    # new and read-only arrays, as the basis and subsets are: nothing to freeze
+    return frozen_of_read_only(BoundaryPolynomials, robot.pattern, basis, subsets, *kernel(tables, rot))

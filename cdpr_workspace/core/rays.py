@@ -71,6 +71,29 @@ def shifted_columns(coeffs, shift, u0):
     return columns
 
 
+#: Up to this many surfaces `ray_coefficients` sums surface by surface, unrolled (`_few_cubic_rays`): the
+#: vector loops over the surfaces pay a fixed cost per monomial (about 7 ns, 150 ns a ray of the spatial
+#: cubic basis), twice what unrolled sums of 7 to 9 surfaces take; from about 20 surfaces on they are faster.
+FEW_SURFACES = 16
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _few_cubic_rays(columns, mono, out):
+    """`ray_coefficients`' sums for the spatial cubic basis (monomials of degree j at 1, 3, 6, 10 places
+    from `degree_start[j]` = 0, 1, 4, 10), surface by surface: the same sums in the same order."""
+    m0, m1, m2, m3 = mono[0], mono[1], mono[2], mono[3]
+    m4, m5, m6, m7, m8, m9 = mono[4], mono[5], mono[6], mono[7], mono[8], mono[9]
+    for s in range(columns.shape[1]):
+        out[0, s] = 0.0 + columns[0, s] * m0
+        out[1, s] = 0.0 + columns[1, s] * m1 + columns[2, s] * m2 + columns[3, s] * m3
+        out[2, s] = (0.0 + columns[4, s] * m4 + columns[5, s] * m5 + columns[6, s] * m6 + columns[7, s] * m7
+                     + columns[8, s] * m8 + columns[9, s] * m9)
+        acc = 0.0
+        for k in range(10, 20):
+            acc += columns[k, s] * mono[k]
+        out[3, s] = acc
+
+
 @njit(cache=True, nogil=True, inline="always")
 def ray_coefficients(columns, tree, degree_start, direction, mono, out):
     """out[j, s]: coefficient of t^j of polynomial s along the ray with this direction.
@@ -79,10 +102,14 @@ def ray_coefficients(columns, tree, degree_start, direction, mono, out):
     the basis' monomial tree (see `monomials.monomial_tree`), `mono` scratch.  The basis is graded
     (`monomials.degree_starts`), so each coefficient is a sum over one contiguous range of
     monomials; it is accumulated in monomial order with the surfaces innermost and contiguous (in
-    `columns` and in `out`), so the sums of all surfaces advance together, in vector registers.
+    `columns` and in `out`), so the sums of all surfaces advance together, in vector registers; a
+    few surfaces of the spatial cubic basis are summed one by one instead (`FEW_SURFACES`).
     """
     monomial_values(tree, direction, mono)
     nsurf = columns.shape[1]
+    if nsurf <= FEW_SURFACES and degree_start[4] == 20:  # the spatial cubic basis
+        _few_cubic_rays(columns, mono, out)
+        return
     for j in range(4):
         row = out[j]
         for s in range(nsurf):

@@ -11,12 +11,13 @@ side).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from .frozen import freeze_fields, restore_frozen
+from .frozen import as_read_only, freeze_fields, frozen_of_read_only, restore_frozen
 
 #: Two minors are one surface when their unit-normalised coefficient rows differ by less
 #: than this (up to sign): far below the identification error of a genuinely different minor.
@@ -74,19 +75,43 @@ def group_minors(unit, norms, reps, of_minor, factor_sign):
     return count
 
 
-def distinct_surfaces(coeffs: np.ndarray, minor_index: np.ndarray, sign: np.ndarray) -> BoundarySurfaces:
-    """Group the minors (rows of `coeffs`) into surfaces and rewrite the closure tables."""
-    norms = np.linalg.norm(coeffs, axis=1)
-    unit = coeffs / np.where(norms > 0.0, norms, 1.0)[:, None]
-    nminors = coeffs.shape[0]
+@njit(cache=True, nogil=True)
+def surface_arrays(coeffs, minor_index, sign):
+    """The arrays of `distinct_surfaces`'s result (new, read-only, in field order), in one call.
+
+    The unit rows only decide the grouping (differences against SAME_SURFACE_TOL): the surfaces'
+    coefficients are copies of their first minor's."""
+    nminors, nmono = coeffs.shape
+    norms = np.empty(nminors)
+    unit = np.empty((nminors, nmono))
+    for s in range(nminors):
+        acc = 0.0
+        for a in range(nmono):
+            acc += coeffs[s, a] * coeffs[s, a]
+        norms[s] = math.sqrt(acc)
+        divisor = norms[s] if norms[s] > 0.0 else 1.0
+        for a in range(nmono):
+            unit[s, a] = coeffs[s, a] / divisor
     reps = np.zeros(nminors, dtype=np.int64)
     of_minor = np.empty(nminors, dtype=np.int64)
     factor_sign = np.empty(nminors)
     count = group_minors(unit, norms, reps, of_minor, factor_sign)
     # every minor vanishes: keep one zero surface (reps[0] = 0) so the tables stay well formed
-    arrays = (np.ascontiguousarray(coeffs[reps[:max(count, 1)]]),
-              np.ascontiguousarray(np.maximum(of_minor[minor_index], 0)),
-              np.ascontiguousarray(sign * factor_sign[minor_index]), of_minor)
-    for arr in arrays:
-        arr.setflags(write=False)  # new arrays, read-only: the frozen dataclass keeps them without a copy
-    return BoundarySurfaces(*arrays)
+    surfaces = np.empty((max(count, 1), nmono))
+    for k in range(surfaces.shape[0]):
+        for a in range(nmono):
+            surfaces[k, a] = coeffs[reps[k], a]
+    index = np.empty(minor_index.shape, dtype=np.int64)
+    signs = np.empty(sign.shape)
+    for j in range(minor_index.shape[0]):
+        for c in range(minor_index.shape[1]):
+            minor = minor_index[j, c]
+            index[j, c] = max(of_minor[minor], 0)
+            signs[j, c] = sign[j, c] * factor_sign[minor]
+    return as_read_only(surfaces), as_read_only(index), as_read_only(signs), as_read_only(of_minor)
+
+
+def distinct_surfaces(coeffs: np.ndarray, minor_index: np.ndarray, sign: np.ndarray) -> BoundarySurfaces:
+    """Group the minors (rows of `coeffs`) into surfaces and rewrite the closure tables."""
+    # new read-only arrays: the frozen dataclass keeps them without a copy
+    return frozen_of_read_only(BoundarySurfaces, *surface_arrays(coeffs, minor_index, sign))

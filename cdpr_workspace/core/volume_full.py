@@ -30,6 +30,7 @@ from .rays import (
     ray_coefficients,
     ray_scratch,
     real_roots,
+    root_free,
     shifted_columns,
     status_at,
     status_cache,
@@ -93,7 +94,8 @@ def line_roots(tables, origin, length, cubics, ray, roots):
 
     Fills `cubics` (nsurf x 4) with the line's cubics, `ray` (4 x nsurf) with the same in the layout
     of `rays.status_at`, and roots[:count] (`roots` is 3 nsurf + 4 long, its last three values
-    scratch); returns count.
+    scratch); returns count.  A cubic whose Bernstein bound shows no root in [0, length] (`rays.root_free`:
+    about 40 % of them on lines across the box) is not solved.
     """
     taylor_shift(tables.coeffs, tables.shift, origin, cubics)
     columns_of(cubics, ray)
@@ -101,6 +103,8 @@ def line_roots(tables, origin, length, cubics, ray, roots):
     count = 1
     tmp = roots[roots.shape[0] - 3:]
     for s in range(cubics.shape[0]):
+        if root_free(cubics[s, 0], cubics[s, 1], cubics[s, 2], cubics[s, 3], length):
+            continue
         k = real_roots(cubics[s, 0], cubics[s, 1], cubics[s, 2], cubics[s, 3], tmp)
         for i in range(k):
             t = tmp[i]

@@ -107,3 +107,28 @@ def test_status_cache_gives_the_closure_test_of_every_sign_pattern():
         got = status_at(ray, 0.0, index, sign, values, cache)
         assert got == is_closure(ray[0].copy(), index, sign), trial
     assert np.sum(cache[0] >= 0) > 40  # random patterns filled it beyond the repeated ones
+
+
+@pytest.mark.parametrize("name,few", [("../test/data/robots/r7.yaml", True), ("ipanema1.yaml", True),
+                                      ("spatial8.yaml", False)])
+def test_ray_coefficients_are_the_surfaces_along_the_ray(name, few):
+    """Both ways of summing (a few surfaces one by one, many in vector loops: `FEW_SURFACES`) give the
+    cubic in t whose values are the surfaces at u0 + t d, evaluated here from the basis exponents alone."""
+    from cdpr_workspace.core.rays import FEW_SURFACES
+
+    model = build_model(load_robot(CONFIG / name))
+    basis, coeffs = model.polys.basis, model.surfaces.coeffs
+    assert (coeffs.shape[0] <= FEW_SURFACES) == few
+    ray = np.empty((4, coeffs.shape[0]))
+    mono = np.empty(basis.tree.shape[0])
+    rng = np.random.default_rng(11)
+    ts = np.array([-0.7, 0.3, 0.9, 1.6])
+    for _ in range(40):
+        u0 = rng.uniform(-0.5, 0.5, size=3)
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        ray_coefficients(shifted_columns(coeffs, basis.shift, u0), basis.tree, basis.degree_start, d, mono, ray)
+        points = u0 + ts[:, None] * d
+        direct = np.prod(points[:, None, :] ** basis.exponents[None, :, :], axis=2) @ coeffs.T  # (t, surface)
+        along = np.vander(ts, 4, increasing=True) @ ray
+        assert np.allclose(along, direct, rtol=1e-10, atol=1e-10 * np.abs(direct).max())
