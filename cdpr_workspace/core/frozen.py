@@ -70,12 +70,14 @@ def freeze_fields(instance) -> None:
                 fields[name] = frozen
 
 
-def frozen_of_read_only(cls, *values):
-    """What `cls(*values)` gives, for a frozen dataclass whose `__post_init__` only freezes, when the
-    caller made every array in `values` (in field order) read-only itself: the instance without the
-    dataclass' writes and checks per field (3 us, a sixth of an identification at every orientation)."""
+def frozen_of_read_only(cls, **fields):
+    """What `cls(**fields)` gives, for a frozen dataclass whose `__post_init__` only freezes, when the
+    caller made every array in `fields` read-only itself: the instance without the dataclass' writes and
+    checks per field (3 us, a sixth of an identification at every orientation).  Names are not checked
+    (that costs a third of the call): each caller names every field, and a missing one fails on reading
+    it (`test_frozen` reads every field of a built model)."""
     instance = object.__new__(cls)
-    instance.__dict__.update(zip(_field_names(cls), values, strict=True))
+    instance.__dict__.update(fields)
     return instance
 
 

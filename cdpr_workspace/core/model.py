@@ -162,7 +162,8 @@ def build_model(robot: Robot, rotation=None, center=None, subdivisions: int = DE
     directions, mesh, _ = hull_directions(robot.dim, subdivisions, planar_rays)
     triangles = mesh.triangles if mesh is not None else np.zeros((0, 2), dtype=np.int64)
     rot = read_only(rot)
-    partial = frozen_of_read_only(WorkspaceModel, robot, rot, polys, surfaces, None)  # every array read-only
+    partial = frozen_of_read_only(WorkspaceModel, robot=robot, rotation=rot, polys=polys, surfaces=surfaces,
+                                  hull=None)  # every array read-only
     c0 = robot.frame_center
     if polys.rank_deficient:
         given = c0 if center is None else check_position(robot, center)
@@ -223,7 +224,8 @@ def hull_volume(surfaces, basis, u0, mesh, radii_scaled, scale, bounded, subdivi
 
 def _with_hull(model: WorkspaceModel, hull: Hull) -> WorkspaceModel:
     """`model` with `hull` (whose arrays, a frozen `Hull`'s, are read-only: nothing to freeze)."""
-    return frozen_of_read_only(WorkspaceModel, model.robot, model.rotation, model.polys, model.surfaces, hull)
+    return frozen_of_read_only(WorkspaceModel, robot=model.robot, rotation=model.rotation, polys=model.polys,
+                               surfaces=model.surfaces, hull=hull)
 
 
 def scan_box(model: WorkspaceModel, bounds: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:

@@ -197,9 +197,8 @@ class IdentifyTables(NamedTuple):
 
 @njit(cache=True, nogil=True)
 def identify_at(tables, rot):
-    """The arrays of `identify`'s result at rotation `rot` (3 x 3), new and read-only, in the field order
-    of `BoundaryPolynomials`: (the coefficients, the structural zeros, cs, bs, projection (zero but for
-    2R3T)).  Made here, not passed in: a call then converts two arguments instead of seven, and Numba's
+    """The arrays of `identify`'s result at rotation `rot` (3 x 3), new and read-only: (the coefficients,
+    the structural zeros, cs, bs, projection (zero but for 2R3T)).  Made here, not passed in: a call then converts two arguments instead of seven, and Numba's
     allocations are cheaper than NumPy's."""
     m, d = tables.anchors.shape
     nminors = tables.subsets.shape[0]
@@ -251,5 +250,6 @@ def identify(robot, rotation: np.ndarray) -> BoundaryPolynomials:
     rot = np.array(rotation, dtype=np.float64, order="C")
     if rot.shape != (3, 3):
         raise ValueError(f"rotation must be a 3 x 3 matrix, got shape {rot.shape}")
-    # new and read-only arrays, as the basis and subsets are: nothing to freeze
-    return frozen_of_read_only(BoundaryPolynomials, robot.pattern, basis, subsets, *kernel(tables, rot))
+    coeffs, zero, cs, bs, projection = kernel(tables, rot)  # new and read-only, as the basis and subsets are
+    return frozen_of_read_only(BoundaryPolynomials, pattern=robot.pattern, basis=basis, subsets=subsets,
+                               coeffs=coeffs, structural_zero=zero, cs=cs, bs=bs, projection=projection)

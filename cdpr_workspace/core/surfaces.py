@@ -77,7 +77,7 @@ def group_minors(unit, norms, reps, of_minor, factor_sign):
 
 @njit(cache=True, nogil=True)
 def surface_arrays(coeffs, minor_index, sign):
-    """The arrays of `distinct_surfaces`'s result (new, read-only, in field order), in one call.
+    """The arrays of `distinct_surfaces`'s result (new, read-only: coeffs, index, sign, of_minor), in one call.
 
     The unit rows only decide the grouping (differences against SAME_SURFACE_TOL): the surfaces'
     coefficients are copies of their first minor's."""
@@ -113,5 +113,5 @@ def surface_arrays(coeffs, minor_index, sign):
 
 def distinct_surfaces(coeffs: np.ndarray, minor_index: np.ndarray, sign: np.ndarray) -> BoundarySurfaces:
     """Group the minors (rows of `coeffs`) into surfaces and rewrite the closure tables."""
-    # new read-only arrays: the frozen dataclass keeps them without a copy
-    return frozen_of_read_only(BoundarySurfaces, *surface_arrays(coeffs, minor_index, sign))
+    surfaces, index, signs, of_minor = surface_arrays(coeffs, minor_index, sign)  # new and read-only
+    return frozen_of_read_only(BoundarySurfaces, coeffs=surfaces, index=index, sign=signs, of_minor=of_minor)

@@ -96,12 +96,13 @@ def test_frozen_of_read_only_is_the_constructors_instance(instances):
     from cdpr_workspace.core.frozen import frozen_of_read_only
 
     polys = instances["polys"]
-    values = [getattr(polys, f.name) for f in dataclasses.fields(polys)]
-    fast, built = frozen_of_read_only(type(polys), *values), type(polys)(*values)
+    values = {f.name: getattr(polys, f.name) for f in dataclasses.fields(polys)}
+    fast, built = frozen_of_read_only(type(polys), **values), type(polys)(**values)
     assert type(fast) is type(built)
     assert all(getattr(fast, f.name) is getattr(built, f.name) for f in dataclasses.fields(polys))
     assert fast.rank_deficient == built.rank_deficient
     with pytest.raises(dataclasses.FrozenInstanceError):
         fast.coeffs = None
-    with pytest.raises(ValueError):
-        frozen_of_read_only(type(polys), *values[:-1])  # every field, in order
+    values.pop("projection")
+    with pytest.raises(AttributeError):  # a field left out fails where it is read
+        _ = frozen_of_read_only(type(polys), **values).projection
