@@ -9,6 +9,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from numba import types
+from numba.core.imputils import impl_ret_borrowed
+from numba.extending import intrinsic
 
 
 def read_only(value):
@@ -28,6 +31,21 @@ def read_only(value):
             return value
         return value._make(items) if hasattr(value, "_make") else tuple(items)
     return value
+
+
+@intrinsic
+def as_read_only(typingctx, array):
+    """`array` itself, typed read-only in a kernel: returned to Python it arrives as a NumPy array that is
+    not writeable (Numba boxes an array of a read-only type so), with no `setflags` call afterwards
+    (0.2 us each, five of them at every identification)."""
+    if not isinstance(array, types.Array):
+        return None
+    result = array.copy(readonly=True)
+
+    def codegen(context, builder, signature, args):
+        return impl_ret_borrowed(context, builder, result, args[0])
+
+    return result(array), codegen
 
 
 _FIELD_NAMES: dict[type, tuple[str, ...]] = {}
@@ -52,12 +70,14 @@ def freeze_fields(instance) -> None:
                 fields[name] = frozen
 
 
-def frozen_of_read_only(cls, *values):
-    """What `cls(*values)` gives, for a frozen dataclass whose `__post_init__` only freezes, when the
-    caller made every array in `values` (in field order) read-only itself: the instance without the
-    dataclass' writes and checks per field (3 us, a sixth of an identification at every orientation)."""
+def frozen_of_read_only(cls, **fields):
+    """What `cls(**fields)` gives, for a frozen dataclass whose `__post_init__` only freezes, when the
+    caller made every array in `fields` read-only itself: the instance without the dataclass' writes and
+    checks per field (3 us, a sixth of an identification at every orientation).  Names are not checked
+    (that costs a third of the call): each caller names every field, and a missing one fails on reading
+    it (`test_frozen` reads every field of a built model)."""
     instance = object.__new__(cls)
-    instance.__dict__.update(zip(_field_names(cls), values, strict=True))
+    instance.__dict__.update(fields)
     return instance
 
 
