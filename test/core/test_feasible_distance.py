@@ -93,3 +93,23 @@ def test_empty_workspace_is_reported_not_zero():
     assert not model.valid and "empty" in model.hull.message and model.hull.volume == 0.0
     res = feasible_distance(model, np.array([2.0, 1.5, 1.25]))
     assert not res.inside and not res.found and res.distance == -np.inf
+
+
+def test_nearly_aligned_points_keep_the_coarse_rings():
+    """Two of the bench's spatial8 points where the search ends with the normal NEARLY_ALIGNED with its direction (so
+    the ring search runs its coarse rings only): they find a boundary point as near as dense LP marching's (a
+    search without those rings is 3.0 mm and 0.8 mm farther there, one that keeps only the first ring 0.6 mm at the
+    second), and the certified distance stays below it."""
+    robot = load_robot(CONFIG / "spatial8.yaml")
+    model = build_feasible_model(robot)
+    lo, hi = search_box(robot)
+    pts = np.array([[1.2829605910593158, 2.1109477849136358, 1.5701583425698782],
+                    [2.500505567303711, 1.7675257993292022, 1.25]])
+    assert lp_feasible(robot, np.eye(3), pts).all()
+    for p in pts:
+        res = feasible_distance(model, p)
+        ref = _reference(model, p, float(np.max(hi - lo)))
+        assert res.inside and res.found
+        assert res.distance <= ref + 1e-6 and res.distance_upper <= ref + 1e-4, (p, res, ref)
+        q, step = res.nearest, 1e-5 * res.direction
+        assert lp_feasible(robot, np.eye(3), np.array([q - step, q + step])).tolist() == [True, False]
