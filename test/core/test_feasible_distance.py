@@ -96,10 +96,10 @@ def test_empty_workspace_is_reported_not_zero():
 
 
 def test_nearly_aligned_points_keep_the_coarse_rings():
-    """Two of the bench's spatial8 points where the search ends with the normal NEARLY_ALIGNED with its direction (so
-    the ring search runs its coarse rings only): they find a boundary point as near as dense LP marching's (a
-    search without those rings is 3.0 mm and 0.8 mm farther there, one that keeps only the first ring 0.6 mm at the
-    second), and the certified distance stays below it."""
+    """Two of the bench's spatial8 points where the search ends with the normal within 1.4e-3 rad of its direction (so
+    the ring search runs its coarse rings only, to COARSE_END): they find a boundary point as near as dense LP
+    marching's (a search without those rings is 3.0 mm and 0.8 mm farther there, one that keeps only the first ring
+    0.6 mm at the second), and the certified distance stays below it."""
     robot = load_robot(CONFIG / "spatial8.yaml")
     model = build_feasible_model(robot)
     lo, hi = search_box(robot)

@@ -50,12 +50,11 @@ NEAREST_SEEDS = 4
 PATTERN_START = 0.1
 PATTERN_END = 2e-4
 PATTERN_POLLS = 8
-#: A normal NEARLY_ALIGNED with the direction (1 - cos below it: within 1.4e-3 rad) gets the coarse rings only, down
-#: to COARSE_END, unless one gains: a ring of angle theta there gains at most theta tan(1.4e-3) of the distance to first
-#: order, below 1 - POLL_GAIN for every finer ring.  (Such points are most of the pattern searches, where the normal
-#: iteration stalls on the roots' rounding: on the bench's 4000 points of spatial8 and suspended8 their fine rings cost
-#: 20 % of the evaluations and gained nothing; their coarse rings gained up to 3 mm at 6 of them.)
-NEARLY_ALIGNED = 1e-6
+#: The rings stop at the angle below which none can gain 1 - POLL_GAIN of the distance to first order on a smooth facet,
+#: (1 - POLL_GAIN) / tan(psi) for a normal at psi to the direction, but not above COARSE_END (the coarse rings find
+#: other parts of the boundary too), until a poll gains.  (Where the normal iteration stalls on the roots' rounding, psi
+#: is small: on the bench's 4000 points of spatial8 and suspended8 those finer rings cost a quarter of the evaluations
+#: and gained nothing.)
 COARSE_END = 0.02
 #: A poll counts when it finds the boundary nearer than this fraction of the best distance (one evaluation when not).
 POLL_GAIN = 0.9999
@@ -152,13 +151,12 @@ def _nearest_seeds(seeds, position, count, dirs, out):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _aligned(normal, scale, direction, tol=ALIGNED):
-    """Whether scale * normal (a unit vector) is aligned with the unit `direction` (1 - cos below tol): the nearest
-    point's test."""
+def _aligned(normal, scale, direction):
+    """Whether scale * normal (a unit vector) is ALIGNED with the unit `direction`: the nearest point's test."""
     dot = 0.0
     for j in range(direction.shape[0]):
         dot += scale * normal[j] * direction[j]
-    return dot > 1.0 - tol
+    return dot > 1.0 - ALIGNED
 
 
 @njit(cache=True, nogil=True)
@@ -166,12 +164,14 @@ def _pattern_search(t, position, value, normal, best, rate, scratch, probe, tria
     """Directions around the best one, on a shrinking ring, while they lead to nearer boundary points.
 
     Only when the boundary normal at the best point does not point back at the query (an edge
-    or corner, where the normal iteration stalls); down to COARSE_END only, until a poll gains, when
-    it is NEARLY_ALIGNED.  Returns the best distance; updates out.
+    or corner, where the normal iteration stalls); down to the angle COARSE_END describes, until a
+    poll gains.  Returns the best distance; updates out.
     """
     if _aligned(normal, 1.0, out[1]):
         return best
-    end = COARSE_END if _aligned(normal, 1.0, out[1], NEARLY_ALIGNED) else PATTERN_END
+    cos = normal[0] * out[1, 0] + normal[1] * out[1, 1] + normal[2] * out[1, 2]
+    tan = math.sqrt(max(0.0, 1.0 - cos * cos)) / cos if cos > 0.0 else np.inf
+    end = max(PATTERN_END, min(COARSE_END, (1.0 - POLL_GAIN) / tan))
     e1 = np.zeros(3)
     e1[0 if abs(out[1, 0]) < 0.9 else 1] = 1.0
     step = PATTERN_START
