@@ -50,6 +50,12 @@ NEAREST_SEEDS = 4
 PATTERN_START = 0.1
 PATTERN_END = 2e-4
 PATTERN_POLLS = 8
+#: The rings stop at the angle below which none can gain 1 - POLL_GAIN of the distance to first order on a smooth facet,
+#: (1 - POLL_GAIN) / tan(psi) for a normal at psi to the direction, but not above COARSE_END (the coarse rings find
+#: other parts of the boundary too), until a poll gains.  (Where the normal iteration stalls on the roots' rounding, psi
+#: is small: on the bench's 4000 points of spatial8 and suspended8 those finer rings cost a quarter of the evaluations
+#: and gained nothing.)
+COARSE_END = 0.02
 #: A poll counts when it finds the boundary nearer than this fraction of the best distance (one evaluation when not).
 POLL_GAIN = 0.9999
 #: Without a boundary point yet, a direction is first probed at this fraction of the search reach.
@@ -158,14 +164,18 @@ def _pattern_search(t, position, value, normal, best, rate, scratch, probe, tria
     """Directions around the best one, on a shrinking ring, while they lead to nearer boundary points.
 
     Only when the boundary normal at the best point does not point back at the query (an edge
-    or corner, where the normal iteration stalls).  Returns the best distance; updates out.
+    or corner, where the normal iteration stalls); down to the angle COARSE_END describes, until a
+    poll gains.  Returns the best distance; updates out.
     """
     if _aligned(normal, 1.0, out[1]):
         return best
+    cos = normal[0] * out[1, 0] + normal[1] * out[1, 1] + normal[2] * out[1, 2]
+    tan = math.sqrt(max(0.0, 1.0 - cos * cos)) / cos if cos > 0.0 else np.inf
+    end = max(PATTERN_END, min(COARSE_END, (1.0 - POLL_GAIN) / tan))
     e1 = np.zeros(3)
     e1[0 if abs(out[1, 0]) < 0.9 else 1] = 1.0
     step = PATTERN_START
-    while step > PATTERN_END:
+    while step > end:
         improved = False
         proj = e1[0] * out[1, 0] + e1[1] * out[1, 1] + e1[2] * out[1, 2]
         for j in range(3):
@@ -191,6 +201,7 @@ def _pattern_search(t, position, value, normal, best, rate, scratch, probe, tria
                     out[0, j] = position[j] + s * trial[j]
                     out[1, j] = trial[j]
                 improved = True
+                end = PATTERN_END
                 break
         if not improved:
             step *= 0.5
