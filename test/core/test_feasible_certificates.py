@@ -8,9 +8,12 @@ from feasible_references import lp_force_margin
 from test_feasible import CASES
 
 from cdpr_workspace.core.feasible.margin import (
+    LENGTH_TOL,
     _remainder,
+    _rows_lowest_somewhere,
     ball_margin,
     ball_radius,
+    certified_length,
     negative_ray_length,
     new_scratch,
     ray_length,
@@ -126,3 +129,74 @@ def test_unit_vector_remainder_bound():
         assert rem <= bound + 1e-12
         worst = max(worst, rem / max(bound, 1e-300))
     assert worst > 0.2  # the bound is not vacuous either
+
+
+def _rows_along(t, scratch, sign):
+    """The (slack, rate) rows `ray_length` solves, rebuilt here from the facet data `ray_margin` left."""
+    facets = scratch[4][scratch[4][:, 0] < np.inf]
+    taut, drift, turn = facets[:, 4], facets[:, 3], facets[:, 5]
+    return np.concatenate([np.c_[facets[:, 0], taut - sign * (drift + turn)], np.c_[facets[:, 1], taut + sign * (drift - turn)]])
+
+
+def _root_of_bound(t, rows, lengths):
+    """Independent reference: the zero of min_k (slack_k - r rate_k) - remainder(r) on (0, 0.999 l_min), by
+    bisection (the bound is concave and positive at 0, so it has one zero there), remainder written out here."""
+    def value(r):
+        rem = sum(t.f_max[i] * t.stretch[i] * 0.5 * (2.0 / np.sqrt(3.0)) * (r / (lengths[i] - r)) ** 2
+                  for i in range(len(lengths)))
+        return np.min(rows[:, 0] - r * rows[:, 1]) - rem
+
+    top = 0.999 * lengths.min()
+    if value(top) > 0.0:
+        return top
+    lo, hi = 0.0, top
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if value(mid) > 0.0 else (lo, mid)
+    return lo
+
+
+@pytest.mark.parametrize("case", ["spatial8", "suspended8", "ipanema1_2r3t"])
+def test_certified_length_is_the_root_of_its_bound_from_below(case):
+    """`certified_length` (with its row pruning and the square roots it skips) on the rows of real poses: never
+    beyond the first zero of the bound computed here independently, and within LENGTH_TOL of it; a 5 % longer
+    length (mutation) would be beyond it on most rows."""
+    robot, rotation = CASES[case]()
+    t = build_tables(robot, rotation)
+    scratch = new_scratch(t)
+    rng = np.random.default_rng(21)
+    ratios = []
+    for p, e in zip(_positions(robot, 300, 8), _unit(rng, 300, robot.dim)):
+        if ray_margin(t, p, e, scratch) <= 0.0:
+            continue
+        for sign in (1.0, -1.0):
+            rows = _rows_along(t, scratch, sign)
+            truth = _root_of_bound(t, rows, scratch[1])
+            length = certified_length(t, np.ascontiguousarray(rows), rows.shape[0], scratch[1])
+            assert length == ray_length(t, scratch, sign)
+            assert length <= truth * (1.0 + 1e-12)
+            ratios.append(length / truth)
+        if len(ratios) >= 80:
+            break
+    ratios = np.array(ratios)
+    assert len(ratios) >= 80 and ratios.min() > 1.0 - 2.0 * LENGTH_TOL
+    assert np.mean(1.05 * ratios > 1.0) > 0.5  # the check above would catch a 5 % overstatement
+
+
+def test_pruned_rows_keep_the_lowest_value_everywhere():
+    """`_rows_lowest_somewhere` keeps every row that is the minimum anywhere on [0, hi]: the minimum over the
+    kept rows equals numpy's minimum over all rows at dense r, bit for bit; it does drop rows."""
+    rng = np.random.default_rng(4)
+    dropped = 0
+    for _ in range(200):
+        count = int(rng.integers(1, 60))
+        rows = np.c_[rng.uniform(0.0, 10.0, count) ** 2, rng.normal(0.0, 20.0, count)]
+        hi = float(rng.uniform(0.01, 2.0))
+        work = rows.copy()
+        kept = _rows_lowest_somewhere(work, count, hi)
+        dropped += count - kept
+        r = np.concatenate([np.linspace(0.0, hi, 257), rng.uniform(0.0, hi, 64), [hi]])
+        full = np.min(rows[:, :1] - r[None, :] * rows[:, 1:], axis=0)
+        pruned = np.min(work[:kept, :1] - r[None, :] * work[:kept, 1:], axis=0)
+        assert np.array_equal(full, pruned)
+    assert dropped > 0
