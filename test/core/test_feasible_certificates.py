@@ -10,7 +10,6 @@ from test_feasible import CASES
 from cdpr_workspace.core.feasible.margin import (
     LENGTH_TOL,
     _remainder,
-    _rows_lowest_somewhere,
     ball_margin,
     ball_radius,
     certified_length,
@@ -158,9 +157,9 @@ def _root_of_bound(t, rows, lengths):
 
 @pytest.mark.parametrize("case", ["spatial8", "suspended8", "ipanema1_2r3t"])
 def test_certified_length_is_the_root_of_its_bound_from_below(case):
-    """`certified_length` (with its row pruning and the square roots it skips) on the rows of real poses: never
-    beyond the first zero of the bound computed here independently, and within LENGTH_TOL of it; a 5 % longer
-    length (mutation) would be beyond it on most rows."""
+    """`certified_length` on the rows `ray_length` solves at real poses: never beyond the zero of the bound
+    computed here independently, and within LENGTH_TOL of it; a 5 % longer length (mutation) would be beyond
+    it on most rows."""
     robot, rotation = CASES[case]()
     t = build_tables(robot, rotation)
     scratch = new_scratch(t)
@@ -182,21 +181,3 @@ def test_certified_length_is_the_root_of_its_bound_from_below(case):
     assert len(ratios) >= 80 and ratios.min() > 1.0 - 2.0 * LENGTH_TOL
     assert np.mean(1.05 * ratios > 1.0) > 0.5  # the check above would catch a 5 % overstatement
 
-
-def test_pruned_rows_keep_the_lowest_value_everywhere():
-    """`_rows_lowest_somewhere` keeps every row that is the minimum anywhere on [0, hi]: the minimum over the
-    kept rows equals numpy's minimum over all rows at dense r, bit for bit; it does drop rows."""
-    rng = np.random.default_rng(4)
-    dropped = 0
-    for _ in range(200):
-        count = int(rng.integers(1, 60))
-        rows = np.c_[rng.uniform(0.0, 10.0, count) ** 2, rng.normal(0.0, 20.0, count)]
-        hi = float(rng.uniform(0.01, 2.0))
-        work = rows.copy()
-        kept = _rows_lowest_somewhere(work, count, hi)
-        dropped += count - kept
-        r = np.concatenate([np.linspace(0.0, hi, 257), rng.uniform(0.0, hi, 64), [hi]])
-        full = np.min(rows[:, :1] - r[None, :] * rows[:, 1:], axis=0)
-        pruned = np.min(work[:kept, :1] - r[None, :] * work[:kept, 1:], axis=0)
-        assert np.array_equal(full, pruned)
-    assert dropped > 0

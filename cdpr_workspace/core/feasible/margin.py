@@ -370,25 +370,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                         mag_c[i] = mag
                     spread = 0.0
                     taut = 0.0
-                    if group == 1:  # the sums below for one rate column per cable, kept in registers (same order)
-                        drift = 0.0
-                        turn = 0.0
-                        for i in range(m):
-                            on = on_c[i]
-                            col = m + 1 + q + i
-                            acc = 0.0
-                            for a in range(size):
-                                acc += e[a] * jordan[support[a], col]
-                            drift += f_mid[i] * acc * inv_norm
-                            size_i = f_half[i] * abs(acc)
-                            spread += size_i
-                            if abs(on) <= SIGN_TOL * mag_c[i]:
-                                taut += size_i
-                            else:
-                                turn += (f_half[i] if on > 0.0 else -f_half[i]) * acc * inv_norm
-                        facets[row, 3] = drift
-                        facets[row, 5] = turn
-                    for i in range(m if group > 1 else 0):
+                    for i in range(m):
                         on = on_c[i]
                         on_facet = abs(on) <= SIGN_TOL * mag_c[i]  # on J, or too near it to trust the sign
                         signed = f_half[i] if on > 0.0 else -f_half[i]
@@ -490,42 +472,12 @@ def _lowest(t, pairs, count, r, lengths):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _rows_lowest_somewhere(pairs, count, hi):
-    """Moves to the front the (slack, rate) rows that can be the lowest somewhere on [0, hi]; returns how many.
-
-    On [0, hi] row k's value slack - r rate (rounded) lies between its values at 0 and at hi (rounding is
-    monotone), so a row whose lower end is above some row's upper end is never the minimum: `_lowest` over
-    the rows kept is the same number, bit for bit, at every r in [0, hi] (a row with a NaN is always kept).
-    """
-    ceiling = np.inf
-    for k in range(count):
-        slack = pairs[k, 0]
-        end = slack - hi * pairs[k, 1]
-        upper = slack if slack > end else end
-        if upper < ceiling:
-            ceiling = upper
-    kept = 0
-    for k in range(count):
-        slack = pairs[k, 0]
-        rate = pairs[k, 1]
-        end = slack - hi * rate
-        if not ((slack if slack < end else end) > ceiling):
-            pairs[kept, 0] = slack
-            pairs[kept, 1] = rate
-            kept += 1
-    return kept
-
-
-@njit(cache=True, nogil=True, inline="always")
 def certified_length(t, pairs, count, lengths):
     """Largest r found (from below) with every slack - r rate - remainder > 0; 0 when none is positive at r = 0.
 
     The function is concave, so a secant from a point where it is positive never overshoots far;
     each accepted r has been checked.  r stays below the shortest cable length, and below each row's root
-    with the remainder's quadratic lower bound (a bracket near the root even where rates are negative; a row
-    with a non-negative rate whose quadratic is still positive at the bracket's end skips its square root).
-    The iteration then runs on the rows that can be the lowest somewhere in the bracket only
-    (`_rows_lowest_somewhere`, which reorders `pairs`): the same values, so the same length, bit for bit.
+    with the remainder's quadratic lower bound (a bracket near the root even where rates are negative).
     """
     value = _lowest(t, pairs, count, 0.0, lengths)
     if not value > 0.0:
@@ -539,13 +491,10 @@ def certified_length(t, pairs, count, lengths):
     hi *= 0.999
     for k in range(count):  # each row's slack - r rate - curve r^2 must stay positive: its root bounds r
         slack, rate = pairs[k, 0], pairs[k, 1]
-        if rate >= 0.0 and slack - hi * (rate + curve * hi) > 0.0:
-            continue  # the concave quadratic is still positive at hi: its root lies beyond (no square root needed)
         if curve > 0.0:
             hi = min(hi, 2.0 * slack / (rate + math.sqrt(rate * rate + 4.0 * curve * slack)))
         elif rate > 0.0:
             hi = min(hi, slack / rate)
-    count = _rows_lowest_somewhere(pairs, count, hi)
     lo, v_lo = 0.0, value
     v_hi = _lowest(t, pairs, count, hi, lengths)
     if v_hi > 0.0:
