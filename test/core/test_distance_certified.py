@@ -178,9 +178,11 @@ def test_random_points_never_overstate(name):
 #: 8.1 mm, IPAnema 1 from 1.6 m to 75 mm, suspended8 from 1.8 m to 273 mm; the flip sets' polyhedra
 #: of planes took IPAnema 1 (all its surfaces products of planes) to 0.37 mm and r7 to 2.1 mm, their
 #: pairs with r7's cubic factors to 0.80 mm.  suspended8 has 18 factors nearer than the verified
-#: point, more than FREE_FACTORS; the turned spatial8 has no exact factor (its platform plane is
-#: not parallel to the anchors').
-MISSED_OUTSIDE = {"spatial8": "1.1 m", "suspended8": "273 mm"}
+#: point at its far points, more than FREE_FACTORS: the branch and bound over their flip sets took it
+#: from 273 mm (capped at the 11th factor) to 10.3 mm (46 mm at worst, where the nearest accepted flip
+#: sets flip 7 to 10 factors, mostly cubic quotients); the turned spatial8 has no exact factor (its
+#: platform plane is not parallel to the anchors').
+MISSED_OUTSIDE = {"spatial8": "1.1 m", "suspended8": "10.3 mm"}
 
 
 def _marked(missed):
@@ -351,12 +353,13 @@ def test_linear_factors_are_planes_where_the_reference_minors_vanish(name):
     assert planes >= 2
 
 
-@pytest.mark.parametrize("name", ["ipanema1", "r7"])
+@pytest.mark.parametrize("name", ["ipanema1", "r7", "suspended8"])
 def test_flip_bound_uncapped_is_below_every_verified_boundary_point(name):
     """`certify.flip_radius` alone, at a limit far beyond the verified distance: `certify` caps its bound there,
     which would hide an overstated polyhedron distance wherever the search finds the nearest point.  Below the
     distance to the verified boundary point (itself a crossing of the reference) at every outside point, and
-    within 1 % of it at several (a bound 1 % too large fails here)."""
+    within 1 % of it at several (a bound 1 % too large fails here).  On suspended8 (up to 25 factors within the
+    limit) this is the branch and bound over the flip sets, stopped by its node budget far out."""
     from cdpr_workspace.core.distance.certify import flip_radius
     from cdpr_workspace.core.rays import taylor_shift
 
@@ -382,7 +385,28 @@ def test_flip_bound_uncapped_is_below_every_verified_boundary_point(name):
         taylor_shift(tables.coeffs, tables.shift, u, shifted)
         bound = flip_radius((tables.atom_coeffs, tables.surface_atoms, tables.shift, u), shifted[:, 0].copy(),
                             tables.surface_index, tables.side_sign, tables.quadratic_vars, tables.degree_start,
-                            tables.tensor_weights, 10.0, 0.0, toward) * tables.frame_scale
+                            tables.tensor_weights, 10.0, 0.0, toward, np.zeros(5, dtype=np.int64)) * tables.frame_scale
         assert bound <= reach + ROUND, (p, bound, reach)
         tight += bound >= 0.99 * reach
     assert tight >= 5, tight
+
+
+#: suspended8: the outside points of the 2000 with the largest gaps while the flip sets were capped at
+#: FREE_FACTORS factors (18 factors nearer than the verified point; gaps 337 to 583 mm then).  The branch
+#: and bound over the flip sets closes all but the third to at most 1 mm (that one to 3.2 mm: the bound of its
+#: nearest accepted flip set, from single factors, pairs and planes, falls short).
+FAR_SUSPENDED = [[8.471525, 6.432794, 5.622486], [-8.450173, 6.370818, 5.512961], [8.359218, -6.305312, 5.747992],
+                 [-8.431072, -6.110429, 5.063416], [-7.932308, -6.19956, 5.070125], [-8.071131, 5.924077, 5.328274],
+                 [8.076831, 6.52597, 5.329044], [7.908443, 5.849794, 5.359041]]
+
+
+def test_flip_set_search_closes_the_far_suspended_points():
+    """Dense spheres of 3000 directions at three radii of each certified ball of the far suspended8 points hold
+    no closure point (the reference), the verified point is a crossing, and the gap is at most 1 mm at all but one
+    (a bound 1 % larger reaches past the verified crossing, along its direction, which the sphere holds)."""
+    robot = ROBOTS["suspended8"]()
+    model = build_model(robot)
+    rng = np.random.default_rng(13)
+    _, gaps_out = _check(robot, model, np.array(FAR_SUSPENDED), rng, samples=3000)
+    assert gaps_out.size == len(FAR_SUSPENDED)
+    assert np.sum(gaps_out <= 1e-3) >= len(FAR_SUSPENDED) - 1 and np.all(gaps_out <= 4e-3), gaps_out

@@ -72,9 +72,14 @@ PAIR_STEPS = 12
 GOLDEN = 0.6180339887498949
 #: Bisection steps on the trust-region multiplier (the radius to ~1e-12 relative).
 BISECTIONS = 60
-#: Factors whose sign patterns `flip_radius` enumerates at most (2^this patterns), and the
+#: Factors up to which `flip_radius` enumerates every flip set (2^this at most; past it, a branch
+#: and bound: measured on r7, whose points need at most this many, enumeration costs less), the
+#: factors its branch and bound assigns at most (bits of a mask), the flip sets it takes off its
+#: heap at most per query (a bound on the cost; the bound stays safe when it stops), and the
 #: bisections of its pair bounds (the radius to 1e-6 of the bracket: far below the tolerance).
 FREE_FACTORS = 10
+SEARCH_FACTORS = 62
+FLIP_NODES = 4096
 PAIR_BISECTIONS = 20
 
 
@@ -338,7 +343,7 @@ def _combined_radius(shifted, a, b, sa, sb, lam, combo, norms, quadratic_vars, d
 
 @njit(cache=True, nogil=True)
 def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degree_start, weights, limit, tol,
-                nearest):
+                nearest, stats):
     """Outside: a radius (at most `limit`) within which no point is in closure, from the surfaces'
     factors (`factors.linear_factors`; factors: (atoms, surface_atoms, shift pairs, scaled point)).
 
@@ -346,17 +351,15 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     them too), a point's surface signs are the query point's with those of every surface holding
     an odd number of the factors that changed sign (its flip set F) reversed.  Each factor a gets the
     radius r_a within which it keeps its sign (`quadratic_radius`, exact for planes and quadric
-    quotients); a point whose flip set is F is at least max over a in F of r_a away, at least the
-    distance to the polyhedron of the planes (F's beyond them, the others' on the point's side:
-    `_plane_cell`, `polyhedra.polyhedron_distance`, exact when F flips planes only), and for a
-    quotient and another factor of F, or the plane that separates the polyhedron from the point
-    (`_cell_pair`), at least their `pair_radius` (where both changed sign, every convex
-    combination of the two did).  So the bound is the smallest such distance over
-    the flip sets F whose signs the closure test accepts, over the FREE_FACTORS factors of
-    smallest radius (the others keep their signs up to the next radius, which caps that bound:
-    the kept planes' sides hold within it too); at least the rows' bound (`_factored_rows`),
-    which needs no cap.  `nearest` gets the direction of the nearest point of the polyhedron of
-    the flip set that limits the bound (zero when none), for a ray: the search can miss it."""
+    quotients); a point whose flip set is F is at least `_flip_set_bound` away (the farthest
+    factor of F, the polyhedron of the planes, pairs).  So the bound is the smallest such distance
+    over the flip sets F whose signs the closure test accepts, over the factors nearer than
+    `limit`: all their flip sets when they are at most FREE_FACTORS, else a branch and bound over
+    them (`_flip_search`), of SEARCH_FACTORS at most (the others keep their signs up to the next
+    radius, which caps that bound: the kept planes' sides hold within it too); at least the rows'
+    bound (`_factored_rows`), which needs no cap.  `nearest` gets the direction of the nearest
+    point of the polyhedron of the flip set that limits the bound (zero when none), for a ray:
+    the search can miss it.  stats[4] counts the flip sets (and search nodes) examined."""
     atoms, surface_atoms, shift, u = factors
     natoms = atoms.shape[0]
     nsurf = values.shape[0]
@@ -394,9 +397,9 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     while nfree < natoms and radii[order[nfree]] < limit:
         nfree += 1
     cap = limit
-    if nfree > FREE_FACTORS:
-        cap = radii[order[FREE_FACTORS]]
-        nfree = FREE_FACTORS
+    if nfree > SEARCH_FACTORS:
+        cap = radii[order[SEARCH_FACTORS]]
+        nfree = SEARCH_FACTORS
     bit = np.full(natoms, -1, dtype=np.int64)
     for k in range(nfree):
         bit[order[k]] = k
@@ -406,15 +409,17 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
             a = surface_atoms[s, k]
             if a >= 0 and bit[a] >= 0:
                 flips[s] |= 1 << bit[a]
-    pairs = np.full((nfree, nfree), -1.0)
-    signs = np.empty(nsurf)
     nplanes = 0
     for a in range(natoms):
         if planar[a]:
             nplanes += 1
-    normals = np.empty((nplanes, dim))
-    offsets = np.empty(nplanes)
-    cell_dir = np.empty(dim)
+    cells = (np.empty((nplanes, dim)), np.empty(nplanes), np.empty(dim), np.full((nfree, nfree), -1.0))
+    geometry = (shifted, planar, bit, order, radii, quadratic_vars, degree_start, weights, hess, toward)
+    if nfree > FREE_FACTORS:
+        bound = _flip_search(values, surface_index, side_sign, surface_atoms, flips, nfree, geometry, cells, cap,
+                             limit, tol, nearest, stats)
+        return max(bound, rows)
+    signs = np.empty(nsurf)
     bound = cap
     for mask in range(1, 1 << nfree):
         top = 0
@@ -422,45 +427,234 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
             top += 1
         if radii[order[top]] >= bound:
             break  # every later flip set holds a factor at least this far (radii ascend)
-        for s in range(nsurf):
-            odd = flips[s] & mask
-            parity = 0
-            while odd:
-                parity ^= odd & 1
-                odd >>= 1
-            signs[s] = -values[s] if parity else values[s]
+        stats[4] += 1
+        _flipped_signs(values, flips, mask, signs)
         if not is_closure(signs, surface_index, side_sign):
             continue
-        d = radii[order[top]]
-        enough = min(bound, limit - tol)  # within the tolerance of the verified distance: no need for more
-        ncell = _plane_cell(shifted, planar, bit, mask, normals, offsets) if d < enough else 0
-        if ncell > 0:
-            cell = polyhedron_distance(normals, offsets, ncell, cell_dir)
-            d = max(d, cell)
-            for k in range(top + 1):  # the cell's separating plane and each flipped quotient: a pair
-                a = order[k]
-                if d < enough and cell > 0.0 and (mask >> k) & 1 and not planar[a]:
-                    d = max(d, _cell_pair(shifted, a, cell, cell_dir, quadratic_vars, degree_start, weights, enough,
-                                          hess, toward))
-        for y in range(top, -1, -1):  # pairs of the farthest factors first: the likeliest to reach far
-            for x in range(y - 1, -1, -1):
-                if d >= enough:
-                    break
-                a = order[x]
-                b = order[y]
-                if (mask >> y) & 1 and (mask >> x) & 1 and not (planar[a] and planar[b]):  # planes: in the cell
-                    if pairs[x, y] < 0.0:
-                        pairs[x, y] = pair_radius(shifted, a, b, 1.0 if shifted[a, 0] > 0.0 else -1.0,
-                                                  1.0 if shifted[b, 0] > 0.0 else -1.0, quadratic_vars, degree_start,
-                                                  weights, enough, hess, toward, PAIR_BISECTIONS)
-                    d = max(d, pairs[x, y])
+        d, ncell = _flip_set_bound(mask, top, min(bound, limit - tol), geometry, cells)
         if d < bound:
             bound = d
             if ncell > 0:
-                nearest[:] = cell_dir
+                nearest[:] = cells[2]
             else:
                 nearest[:] = 0.0
     return max(bound, rows)
+
+
+@njit(cache=True, nogil=True)
+def _flipped_signs(values, flips, mask, signs):
+    """signs = values with those of the surfaces holding an odd number of the factors of `mask` reversed."""
+    for s in range(values.shape[0]):
+        odd = flips[s] & mask
+        parity = 0
+        while odd:
+            parity ^= odd & 1
+            odd >>= 1
+        signs[s] = -values[s] if parity else values[s]
+
+
+@njit(cache=True, nogil=True)
+def _flip_set_bound(mask, top, enough, geometry, cells):
+    """(d, rows of the cell): every point whose flip set is `mask` (its farthest factor `top`, free
+    factor k flipped when bit k is set) is at least d away: the radius of its farthest factor, the
+    distance to the polyhedron of the planes (F's beyond them, the others' on the point's side:
+    `_plane_cell`, `polyhedra.polyhedron_distance`, exact when F flips planes only, direction into
+    cells[2]), and for a quotient and another factor of F, or the plane that separates the
+    polyhedron from the point (`_cell_pair`), their `pair_radius` (where both changed sign, every
+    convex combination of the two did).  Refined only while d is below `enough`; pairs of factors
+    are kept in cells[3] (by bit, -1 before the first use)."""
+    shifted, planar, bit, order, radii, quadratic_vars, degree_start, weights, hess, toward = geometry
+    normals, offsets, cell_dir, pairs = cells
+    d = radii[order[top]]
+    ncell = _plane_cell(shifted, planar, bit, mask, normals, offsets, bit.shape[0]) if d < enough else 0
+    if ncell > 0:
+        cell = polyhedron_distance(normals, offsets, ncell, cell_dir)
+        d = max(d, cell)
+        for k in range(top + 1):  # the cell's separating plane and each flipped quotient: a pair
+            a = order[k]
+            if d < enough and cell > 0.0 and (mask >> k) & 1 and not planar[a]:
+                d = max(d, _cell_pair(shifted, a, cell, cell_dir, quadratic_vars, degree_start, weights, enough,
+                                      hess, toward))
+    for y in range(top, -1, -1):  # pairs of the farthest factors first: the likeliest to reach far
+        for x in range(y - 1, -1, -1):
+            if d >= enough:
+                break
+            a = order[x]
+            b = order[y]
+            if (mask >> y) & 1 and (mask >> x) & 1 and not (planar[a] and planar[b]):  # planes: in the cell
+                if pairs[x, y] < 0.0:
+                    pairs[x, y] = pair_radius(shifted, a, b, 1.0 if shifted[a, 0] > 0.0 else -1.0,
+                                              1.0 if shifted[b, 0] > 0.0 else -1.0, quadratic_vars, degree_start,
+                                              weights, enough, hess, toward, PAIR_BISECTIONS)
+                d = max(d, pairs[x, y])
+    return d, ncell
+
+
+@njit(cache=True, nogil=True)
+def _row_needs(surface_index, side_sign, surface_atoms, bit):
+    """Per row, the last free factor (bit) its one-signedness depends on: the highest bit of the
+    factors held by some but not all of its terms (one held by all reverses every term); -1 when
+    none, -2 for a row of identically zero minors (never one-signed)."""
+    nrows = surface_index.shape[0]
+    need = np.full(nrows, -1, dtype=np.int64)
+    count = np.zeros(bit.shape[0], dtype=np.int64)
+    for j in range(nrows):
+        nterms = 0
+        for c in range(surface_index.shape[1]):
+            if side_sign[j, c] != 0.0:
+                nterms += 1
+                for k in range(surface_atoms.shape[1]):
+                    a = surface_atoms[surface_index[j, c], k]
+                    if a >= 0:
+                        count[a] += 1
+        if nterms == 0:
+            need[j] = -2
+        for c in range(surface_index.shape[1]):
+            for k in range(surface_atoms.shape[1]):
+                a = surface_atoms[surface_index[j, c], k]
+                if a >= 0:
+                    if side_sign[j, c] != 0.0 and count[a] != nterms and bit[a] > need[j]:
+                        need[j] = bit[a]
+        for c in range(surface_index.shape[1]):
+            for k in range(surface_atoms.shape[1]):
+                a = surface_atoms[surface_index[j, c], k]
+                if a >= 0:
+                    count[a] = 0
+    return need
+
+
+@njit(cache=True, nogil=True)
+def _one_signed(values, flips, mask, surface_index, side_sign, j):
+    """Whether row j has all its terms strictly on one side under the flips of `mask` (then no
+    flip set that extends it is in closure)."""
+    pos = False
+    neg = False
+    for c in range(surface_index.shape[1]):
+        if side_sign[j, c] == 0.0:
+            continue
+        s = surface_index[j, c]
+        odd = flips[s] & mask
+        parity = 0
+        while odd:
+            parity ^= odd & 1
+            odd >>= 1
+        v = side_sign[j, c] * (-values[s] if parity else values[s])
+        if v > 0.0:
+            pos = True
+        elif v < 0.0:
+            neg = True
+        else:
+            return False
+    return pos != neg
+
+
+@njit(cache=True, nogil=True)
+def _flip_search(values, surface_index, side_sign, surface_atoms, flips, nfree, geometry, cells, cap, limit, tol,
+                 nearest, stats):
+    """`flip_radius` over many factors: best-first branch and bound over the flip sets.  A node
+    assigns the free factors below its depth k (flipped or kept, in order of radius); every
+    point whose flip set extends it is at least its relaxed distance away: the largest radius
+    of its flipped factors and the distance to the polyhedron of its assigned planes (the
+    unassigned ones dropped), both of which only grow down the tree.  A node is dropped when a
+    row whose one-signedness its factors decide is one-signed (no extension is in closure, as
+    in `_factored_rows`) or when its relaxed distance reaches the best bound; a complete
+    assignment the closure test accepts gives its `_flip_set_bound`.  After FLIP_NODES nodes
+    the bound is the smallest relaxed distance left open (still safe).  At most `cap`."""
+    shifted, planar, bit, order, radii = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
+    normals, offsets = cells[0], cells[1]
+    need = _row_needs(surface_index, side_sign, surface_atoms, bit)
+    for j in range(need.shape[0]):
+        if need[j] == -1 and _one_signed(values, flips, 0, surface_index, side_sign, j):
+            return cap  # a row no free factor can change: outside within the whole ball
+    size = 2 * FLIP_NODES + 2
+    heap_lb = np.empty(size)
+    heap_depth = np.empty(size, dtype=np.int64)
+    heap_mask = np.empty(size, dtype=np.int64)
+    heap_lb[0], heap_depth[0], heap_mask[0] = 0.0, 0, 0
+    n = 1
+    signs = np.empty(values.shape[0])
+    scratch = np.empty(nearest.shape[0])
+    bound = cap
+    nodes = 0
+    nearest[:] = 0.0
+    while n > 0:
+        lb, k, mask = heap_lb[0], heap_depth[0], heap_mask[0]
+        if lb >= bound:
+            break  # every open node is at least this far
+        if nodes >= FLIP_NODES:
+            bound = lb  # the nearest open node: no closer point is left unexamined
+            nearest[:] = 0.0
+            break
+        nodes += 1
+        stats[4] += 1
+        n -= 1
+        _heap_pop(heap_lb, heap_depth, heap_mask, n)
+        if k == nfree:
+            _flipped_signs(values, flips, mask, signs)
+            if mask == 0 or not is_closure(signs, surface_index, side_sign):
+                continue
+            top = 0
+            while mask >> (top + 1):
+                top += 1
+            d, ncell = _flip_set_bound(mask, top, min(bound, limit - tol), geometry, cells)
+            d = max(d, lb)
+            if d < bound:
+                bound = d
+                if ncell > 0:
+                    nearest[:] = cells[2]
+                else:
+                    nearest[:] = 0.0
+            continue
+        a = order[k]
+        for flip in range(2):
+            child = mask | (flip << k)
+            rejected = False
+            for j in range(need.shape[0]):
+                if need[j] == k and _one_signed(values, flips, child, surface_index, side_sign, j):
+                    rejected = True
+                    break
+            if rejected:
+                continue
+            clb = max(lb, radii[a]) if flip else lb
+            if planar[a] and clb < bound:
+                ncell = _plane_cell(shifted, planar, bit, child, normals, offsets, k + 1)
+                if ncell > 0:
+                    clb = max(clb, polyhedron_distance(normals, offsets, ncell, scratch))
+            if clb < bound:
+                _heap_push(heap_lb, heap_depth, heap_mask, n, clb, k + 1, child)
+                n += 1
+    return min(bound, cap)
+
+
+@njit(cache=True, nogil=True)
+def _heap_push(keys, depth, mask, n, key, k, m):
+    """Insert (key, k, m) into the binary min-heap of the first n entries."""
+    i = n
+    while i > 0:
+        parent = (i - 1) // 2
+        if keys[parent] <= key:
+            break
+        keys[i], depth[i], mask[i] = keys[parent], depth[parent], mask[parent]
+        i = parent
+    keys[i], depth[i], mask[i] = key, k, m
+
+
+@njit(cache=True, nogil=True)
+def _heap_pop(keys, depth, mask, n):
+    """Remove the top of the binary min-heap of n + 1 entries (n of them stay)."""
+    key, k, m = keys[n], depth[n], mask[n]
+    i = 0
+    while True:
+        child = 2 * i + 1
+        if child >= n:
+            break
+        if child + 1 < n and keys[child + 1] < keys[child]:
+            child += 1
+        if keys[child] >= key:
+            break
+        keys[i], depth[i], mask[i] = keys[child], depth[child], mask[child]
+        i = child
+    keys[i], depth[i], mask[i] = key, k, m
 
 
 @njit(cache=True, nogil=True)
@@ -478,11 +672,12 @@ def _cell_pair(shifted, a, cell, cell_dir, quadratic_vars, degree_start, weights
 
 
 @njit(cache=True, nogil=True)
-def _plane_cell(shifted, planar, bit, mask, normals, offsets):
+def _plane_cell(shifted, planar, bit, mask, normals, offsets, depth):
     """The polyhedron holding the points whose flip set is `mask` (free factor k flipped when bit k
     is set), from the planes alone: its rows normals . w <= offsets, the flipped planes' far sides
-    and the others' near sides (shifted: the factors at the point, nonzero there).  Returns the
-    number of rows, 0 when the mask flips no plane (the cell then holds the point)."""
+    and the others' near sides (shifted: the factors at the point, nonzero there); the free planes
+    of bit `depth` and on are left out (not assigned yet: `_flip_search`).  Returns the number of
+    rows, 0 when the mask flips no plane (the cell then holds the point)."""
     dim = normals.shape[1]
     row = 0
     flipped = False
@@ -492,8 +687,8 @@ def _plane_cell(shifted, planar, bit, mask, normals, offsets):
         steep = 0.0
         for j in range(dim):
             steep += abs(shifted[a, 1 + j])
-        if steep == 0.0:
-            continue  # a nonzero constant: never changes sign
+        if steep == 0.0 or bit[a] >= depth:
+            continue  # a nonzero constant: never changes sign; or not assigned
         flip = bit[a] >= 0 and (mask >> bit[a]) & 1 == 1
         flipped = flipped or flip
         side = (1.0 if shifted[a, 0] > 0.0 else -1.0) * (1.0 if flip else -1.0)
@@ -635,7 +830,7 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
     (`cells.cell_radius`), once: there the order in which terms change sign matters (two
     surfaces must change sign near an edge seen from outside; a zero set crosses the interior
     where another term has changed sign first), which radii of single surfaces cannot tell.
-    stats[4] counts the cones and cells evaluated.
+    stats[4] counts the cones, cells and flip sets evaluated.
     """
     shifted = caster.shifted
     nsurf = shifted.shape[0]
@@ -702,7 +897,7 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
     if not inside and r < best_t - tol:
         toward[:] = 0.0
         r = max(r, flip_radius(factors, values, index, side_sign, quadratic_vars, caster.degree_start, weights,
-                               best_t, tol, toward))
+                               best_t, tol, toward, stats))
         if r < best_t - tol and np.any(toward != 0.0):
             t, hit = cast(caster, toward, inside, best_t)  # the limiting cell's nearest point: closer than the best?
             stats[0] += 1
