@@ -86,7 +86,8 @@ def distance_kernel(packed_tables, scan_dirs, position, out, stats):
     Returns (signed distance, signed upper bound, inside, code): code 0 found, 1 no boundary in
     any direction (distance_upper +-inf), 2 position not finite.  out[0] = nearest boundary
     point, out[1] = unit direction to it.  stats (int64[5]) counts scan rays (and certificate
-    axis rays), projections, projection rays, pattern-search rays and certificate cones (cells, flip sets).
+    axis rays), projections, projection rays, pattern-search rays and the certificate's units of
+    work (cones, cells, flip sets and search nodes: `certify.certify`).
     """
     tables = named_tables(packed_tables)
     dim = position.shape[0]

@@ -343,7 +343,7 @@ def _combined_radius(shifted, a, b, sa, sb, lam, combo, norms, quadratic_vars, d
 
 @njit(cache=True, nogil=True)
 def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degree_start, weights, limit, tol,
-                nearest, stats):
+                floor, nearest, stats):
     """Outside: a radius (at most `limit`) within which no point is in closure, from the surfaces'
     factors (`factors.linear_factors`; factors: (atoms, surface_atoms, shift pairs, scaled point)).
 
@@ -357,9 +357,12 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     `limit`: all their flip sets when they are at most FREE_FACTORS, else a branch and bound over
     them (`_flip_search`), of SEARCH_FACTORS at most (the others keep their signs up to the next
     radius, which caps that bound: the kept planes' sides hold within it too); at least the rows'
-    bound (`_factored_rows`), which needs no cap.  `nearest` gets the direction of the nearest
-    point of the polyhedron of the flip set that limits the bound (zero when none), for a ray:
-    the search can miss it.  stats[4] counts the flip sets (and search nodes) examined."""
+    bound (`_factored_rows`), which needs no cap.  `floor`: a bound the caller already holds and
+    takes the max with; the flip sets stop as soon as they can no longer raise it (the result is
+    then at most the floor, which the caller's max replaces: safe, as later flip sets only lower
+    the bound).  `nearest` gets the direction of the nearest point of the polyhedron of the flip
+    set that limits the bound (zero when none), for a ray: the search can miss it.  stats[4]
+    counts the flip sets enumerated and the search nodes (see `certify`)."""
     atoms, surface_atoms, shift, u = factors
     natoms = atoms.shape[0]
     nsurf = values.shape[0]
@@ -392,6 +395,7 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     rows = _factored_rows(values, radii, surface_atoms, surface_index, side_sign, limit)
     if rows >= limit:
         return limit
+    floor = max(floor, rows)
     order = np.argsort(radii)
     nfree = 0
     while nfree < natoms and radii[order[nfree]] < limit:
@@ -417,7 +421,7 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     geometry = (shifted, planar, bit, order, radii, quadratic_vars, degree_start, weights, hess, toward)
     if nfree > FREE_FACTORS:
         bound = _flip_search(values, surface_index, side_sign, surface_atoms, flips, nfree, geometry, cells, cap,
-                             limit, tol, nearest, stats)
+                             limit, tol, floor, nearest, stats)
         return max(bound, rows)
     signs = np.empty(nsurf)
     bound = cap
@@ -438,6 +442,8 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
                 nearest[:] = cells[2]
             else:
                 nearest[:] = 0.0
+            if bound <= floor:
+                break  # later flip sets can only lower the bound: the floor stands
     return max(bound, rows)
 
 
@@ -550,7 +556,7 @@ def _one_signed(values, flips, mask, surface_index, side_sign, j):
 
 @njit(cache=True, nogil=True)
 def _flip_search(values, surface_index, side_sign, surface_atoms, flips, nfree, geometry, cells, cap, limit, tol,
-                 nearest, stats):
+                 floor, nearest, stats):
     """`flip_radius` over many factors: best-first branch and bound over the flip sets.  A node
     assigns the free factors below its depth k (flipped or kept, in order of radius); every
     point whose flip set extends it is at least its relaxed distance away: the largest radius
@@ -559,7 +565,13 @@ def _flip_search(values, surface_index, side_sign, surface_atoms, flips, nfree, 
     row whose one-signedness its factors decide is one-signed (no extension is in closure, as
     in `_factored_rows`) or when its relaxed distance reaches the best bound; a complete
     assignment the closure test accepts gives its `_flip_set_bound`.  After FLIP_NODES nodes
-    the bound is the smallest relaxed distance left open (still safe).  At most `cap`."""
+    the bound is the smallest relaxed distance left open (still safe).  At most `cap`.
+    The caller wants max(floor, the search's minimum) only, which is the minimum of every
+    distance raised to `floor`: so the relaxed distances start at `floor`, and the first complete
+    flip set within it ends the search (the bound is then the floor, which nothing left can
+    raise).  A node nearer than the floor is not dropped: it may hold that flip set, and without
+    it a larger minimum over the rest would overstate the bound.  Among nodes at the same distance
+    (all those still at the floor) the deepest goes first: a dive to a complete flip set."""
     shifted, planar, bit, order, radii = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
     normals, offsets = cells[0], cells[1]
     need = _row_needs(surface_index, side_sign, surface_atoms, bit)
@@ -570,7 +582,7 @@ def _flip_search(values, surface_index, side_sign, surface_atoms, flips, nfree, 
     heap_lb = np.empty(size)
     heap_depth = np.empty(size, dtype=np.int64)
     heap_mask = np.empty(size, dtype=np.int64)
-    heap_lb[0], heap_depth[0], heap_mask[0] = 0.0, 0, 0
+    heap_lb[0], heap_depth[0], heap_mask[0] = floor, 0, 0
     n = 1
     signs = np.empty(values.shape[0])
     scratch = np.empty(nearest.shape[0])
@@ -628,11 +640,11 @@ def _flip_search(values, surface_index, side_sign, surface_atoms, flips, nfree, 
 
 @njit(cache=True, nogil=True)
 def _heap_push(keys, depth, mask, n, key, k, m):
-    """Insert (key, k, m) into the binary min-heap of the first n entries."""
+    """Insert (key, k, m) into the binary min-heap of the first n entries (by key, then deepest k)."""
     i = n
     while i > 0:
         parent = (i - 1) // 2
-        if keys[parent] <= key:
+        if keys[parent] < key or (keys[parent] == key and depth[parent] >= k):
             break
         keys[i], depth[i], mask[i] = keys[parent], depth[parent], mask[parent]
         i = parent
@@ -641,16 +653,17 @@ def _heap_push(keys, depth, mask, n, key, k, m):
 
 @njit(cache=True, nogil=True)
 def _heap_pop(keys, depth, mask, n):
-    """Remove the top of the binary min-heap of n + 1 entries (n of them stay)."""
+    """Remove the top of the binary min-heap of n + 1 entries (n of them stay; order of `_heap_push`)."""
     key, k, m = keys[n], depth[n], mask[n]
     i = 0
     while True:
         child = 2 * i + 1
         if child >= n:
             break
-        if child + 1 < n and keys[child + 1] < keys[child]:
+        if child + 1 < n and (keys[child + 1] < keys[child] or
+                              (keys[child + 1] == keys[child] and depth[child + 1] > depth[child])):
             child += 1
-        if keys[child] >= key:
+        if keys[child] > key or (keys[child] == key and depth[child] <= k):
             break
         keys[i], depth[i], mask[i] = keys[child], depth[child], mask[child]
         i = child
@@ -830,7 +843,8 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
     (`cells.cell_radius`), once: there the order in which terms change sign matters (two
     surfaces must change sign near an edge seen from outside; a zero set crosses the interior
     where another term has changed sign first), which radii of single surfaces cannot tell.
-    stats[4] counts the cones, cells and flip sets evaluated.
+    stats[4] counts the certificate's units of work: cones, cells, flip sets enumerated and branch
+    and bound nodes (`flip_radius`; one count, for the cost).
     """
     shifted = caster.shifted
     nsurf = shifted.shape[0]
@@ -897,7 +911,7 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
     if not inside and r < best_t - tol:
         toward[:] = 0.0
         r = max(r, flip_radius(factors, values, index, side_sign, quadratic_vars, caster.degree_start, weights,
-                               best_t, tol, toward, stats))
+                               best_t, tol, r, toward, stats))
         if r < best_t - tol and np.any(toward != 0.0):
             t, hit = cast(caster, toward, inside, best_t)  # the limiting cell's nearest point: closer than the best?
             stats[0] += 1
