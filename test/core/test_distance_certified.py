@@ -385,7 +385,7 @@ def test_flip_bound_uncapped_is_below_every_verified_boundary_point(name):
         taylor_shift(tables.coeffs, tables.shift, u, shifted)
         bound = flip_radius((tables.atom_coeffs, tables.surface_atoms, tables.shift, u), shifted[:, 0].copy(),
                             tables.surface_index, tables.side_sign, tables.quadratic_vars, tables.degree_start,
-                            tables.tensor_weights, 10.0, 0.0, toward, np.zeros(5, dtype=np.int64)) * tables.frame_scale
+                            tables.tensor_weights, 10.0, 0.0, 0.0, toward, np.zeros(5, dtype=np.int64)) * tables.frame_scale
         assert bound <= reach + ROUND, (p, bound, reach)
         tight += bound >= 0.99 * reach
     assert tight >= 5, tight
@@ -410,3 +410,95 @@ def test_flip_set_search_closes_the_far_suspended_points():
     _, gaps_out = _check(robot, model, np.array(FAR_SUSPENDED), rng, samples=3000)
     assert gaps_out.size == len(FAR_SUSPENDED)
     assert np.sum(gaps_out <= 1e-3) >= len(FAR_SUSPENDED) - 1 and np.all(gaps_out <= 4e-3), gaps_out
+
+
+def _enumerated_flip_bound(tables, u, limit):
+    """(bound, free factors): `flip_radius`'s bound at scaled point u by trying every flip set of the factors
+    nearer than `limit` (no search, no pruning, no cap): for each that the closure test accepts, the bound of
+    that flip set alone (`_flip_set_bound`, checked against the reference by the tests above); the smallest,
+    at least the rows' bound."""
+    from cdpr_workspace.core.closure import is_closure
+    from cdpr_workspace.core.distance.certify import (
+        _factored_rows,
+        _flip_set_bound,
+        quadratic_radius,
+        surface_norms,
+    )
+    from cdpr_workspace.core.rays import taylor_shift
+
+    atoms, surface_atoms, degree_start = tables.atom_coeffs, tables.surface_atoms, tables.degree_start
+    shifted = np.empty(tables.coeffs.shape)
+    taylor_shift(tables.coeffs, tables.shift, u, shifted)
+    values = shifted[:, 0].copy()
+    factors = np.empty(atoms.shape)
+    taylor_shift(atoms, tables.shift, u, factors)
+    norms = np.empty((atoms.shape[0], 3))
+    surface_norms(factors, degree_start, tables.tensor_weights, norms)
+    hess, toward = np.empty((3, 3)), np.empty(3)
+    planar = np.all(factors[:, degree_start[2]:] == 0.0, axis=1)
+    radii = np.array([min(limit, abs(factors[a, 0]) / norms[a, 0]) if planar[a] else
+                      quadratic_radius(factors, a, tables.quadratic_vars, degree_start, norms[a], limit, hess, toward)
+                      for a in range(atoms.shape[0])])
+    rows = _factored_rows(values, radii, surface_atoms, tables.surface_index, tables.side_sign, limit)
+    free = [a for a in np.argsort(radii, kind="stable") if radii[a] < limit]
+    bit = np.full(atoms.shape[0], -1, dtype=np.int64)
+    bit[free] = np.arange(len(free))
+    held = np.zeros((values.shape[0], len(free)), dtype=bool)  # surface s holds free factor k
+    for s, a in zip(*np.nonzero(surface_atoms >= 0)):
+        if bit[surface_atoms[s, a]] >= 0:
+            held[s, bit[surface_atoms[s, a]]] = True
+    masks = np.arange(1, 1 << len(free))
+    flipped = (masks[:, None] >> np.arange(len(free))[None, :]) & 1  # (masks, factors)
+    parity = (flipped @ held.T.astype(np.int64)) % 2                 # (masks, surfaces)
+    cells = (np.empty((int(planar.sum()), 3)), np.empty(int(planar.sum())), np.empty(3),
+             np.full((len(free), len(free)), -1.0))
+    geometry = (factors, planar, bit, np.array(free, dtype=np.int64), radii, tables.quadratic_vars, degree_start,
+                tables.tensor_weights, hess, toward)
+    best = limit
+    for mask, odd in zip(masks, parity):
+        if is_closure(np.where(odd == 1, -values, values), tables.surface_index, tables.side_sign):
+            best = min(best, _flip_set_bound(int(mask), int(mask).bit_length() - 1, best, geometry, cells)[0])
+    return max(best, rows), len(free)
+
+
+#: Outside points of suspended8 (upright, and turned by yaw 0.05 rad) with 11 to 16 factors nearer than the
+#: verified point: `flip_radius` searches their flip sets (more than FREE_FACTORS), few enough to enumerate.
+SEARCHED_SUSPENDED = {
+    0.0: [[1.021, -6.323, 5.402], [5.046, 7.446, 5.296], [8.82, -2.618, 5.288], [7.379, -1.864, 5.84],
+          [-8.329, -3.541, 5.552], [6.655, -5.827, 5.549], [-7.236, -0.585, 5.358], [-7.518, 1.12, 5.651]],
+    0.05: [[-6.5, 0.918, 5.525], [-3.214, -3.368, 5.33], [5.962, 1.643, 5.988], [-6.581, 2.318, 6.673],
+           [-6.273, -0.518, 5.775], [-2.873, 4.767, 5.181], [4.602, 2.371, 6.688], [-2.742, -4.009, 4.885]]}
+
+
+@pytest.mark.parametrize("yaw", sorted(SEARCHED_SUSPENDED))
+def test_flip_set_search_equals_the_enumeration_of_every_flip_set(yaw):
+    """The branch and bound over the flip sets never gives more than trying every flip set (1e-9 scaled), and
+    the same (1e-6) where its node budget was not hit; with a floor (the bound `certify` already holds, which
+    ends the search early) the caller's max(floor, result) is the enumeration's max with the floor.  Catches
+    a search that drops a node it may not (e.g. a row taken as decided one factor early)."""
+    from cdpr_workspace.core.distance.certify import FLIP_NODES, FREE_FACTORS, flip_radius
+    from cdpr_workspace.core.rays import taylor_shift
+
+    model = build_model(ROBOTS["suspended8"](), rpy_to_matrix(0.0, 0.0, yaw))
+    tables = named_tables(model.query_tables)
+    shifted = np.empty(tables.coeffs.shape)
+    searched = 0
+    for p in SEARCHED_SUSPENDED[yaw]:
+        res = signed_distance(model, np.array(p))
+        assert not res.inside and res.found
+        u = np.ascontiguousarray((np.array(p) - tables.frame_center) / tables.frame_scale)
+        limit = -res.distance / tables.frame_scale
+        truth, nfree = _enumerated_flip_bound(tables, u, limit)
+        assert FREE_FACTORS < nfree <= 16, (p, nfree)
+        taylor_shift(tables.coeffs, tables.shift, u, shifted)
+        for floor in (0.0, 0.5 * truth, 0.999 * truth, 1.2 * truth):
+            stats = np.zeros(5, dtype=np.int64)
+            bound = flip_radius((tables.atom_coeffs, tables.surface_atoms, tables.shift, u), shifted[:, 0].copy(),
+                                tables.surface_index, tables.side_sign, tables.quadratic_vars, tables.degree_start,
+                                tables.tensor_weights, limit, 0.0, floor, np.zeros(3), stats)
+            got, want = max(floor, bound), max(floor, truth)
+            assert got <= want + 1e-9, (p, floor, got, want)
+            if stats[4] < FLIP_NODES:
+                assert got >= want - 1e-6, (p, floor, got, want, stats[4])
+                searched += floor == 0.0
+    assert searched >= len(SEARCHED_SUSPENDED[yaw]) // 2, searched
