@@ -173,16 +173,16 @@ def test_random_points_never_overstate(name):
     _random_points(name)
 
 
-#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): outside suspended8
-#: and the turned spatial8, at points far out.  The factored certificate took r7 from 1.4 m to
-#: 8.1 mm, IPAnema 1 from 1.6 m to 75 mm, suspended8 from 1.8 m to 273 mm; the flip sets' polyhedra
-#: of planes took IPAnema 1 (all its surfaces products of planes) to 0.37 mm and r7 to 2.1 mm, their
-#: pairs with r7's cubic factors to 0.80 mm.  suspended8 has 18 factors nearer than the verified
-#: point at its far points, more than FREE_FACTORS: the branch and bound over their flip sets took it
-#: from 273 mm (capped at the 11th factor) to 10.3 mm (46 mm at worst, where the nearest accepted flip
-#: sets flip 7 to 10 factors, mostly cubic quotients); the turned spatial8 has no exact factor (its
-#: platform plane is not parallel to the anchors').
-MISSED_OUTSIDE = {"spatial8": "1.1 m", "suspended8": "10.3 mm"}
+#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): outside the turned
+#: spatial8, at points far out; it has no exact factor (its platform plane is not parallel to the
+#: anchors').  The factored certificate took r7 from 1.4 m to 8.1 mm, IPAnema 1 from 1.6 m to 75 mm,
+#: suspended8 from 1.8 m to 273 mm; the flip sets' polyhedra of planes took IPAnema 1 (all its
+#: surfaces products of planes) to 0.37 mm and r7 to 2.1 mm, their pairs with r7's cubic factors to
+#: 0.80 mm.  suspended8 has 18 factors nearer than the verified point at its far points, more than
+#: FREE_FACTORS: the branch and bound over their flip sets took it from 273 mm (capped at the 11th
+#: factor) to 10.3 mm, and the exact division of `factors` (two of its quotients are planes, which the
+#: least-squares division left with rounding terms above degree 1) to 0.50 mm.
+MISSED_OUTSIDE = {"spatial8": "1.1 m"}
 
 
 def _marked(missed):
