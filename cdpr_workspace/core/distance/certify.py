@@ -426,9 +426,7 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
     signs = np.empty(nsurf)
     bound = cap
     for mask in range(1, 1 << nfree):
-        top = 0
-        while mask >> (top + 1):
-            top += 1
+        top = _top_bit(mask)
         if radii[order[top]] >= bound:
             break  # every later flip set holds a factor at least this far (radii ascend)
         stats[4] += 1
@@ -438,10 +436,7 @@ def flip_radius(factors, values, surface_index, side_sign, quadratic_vars, degre
         d, ncell = _flip_set_bound(mask, top, min(bound, limit - tol), geometry, cells)
         if d < bound:
             bound = d
-            if ncell > 0:
-                nearest[:] = cells[2]
-            else:
-                nearest[:] = 0.0
+            _limiting_direction(nearest, cells, ncell)
             if bound <= floor:
                 break  # later flip sets can only lower the bound: the floor stands
     return max(bound, rows)
@@ -457,6 +452,25 @@ def _flipped_signs(values, flips, mask, signs):
             parity ^= odd & 1
             odd >>= 1
         signs[s] = -values[s] if parity else values[s]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _top_bit(mask):
+    """Index of the highest set bit of `mask` (> 0): the flip set's farthest factor in radius order."""
+    top = 0
+    while mask >> (top + 1):
+        top += 1
+    return top
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _limiting_direction(nearest, cells, ncell):
+    """`nearest` := the direction towards the limiting polyhedron's nearest point (`_plane_cell` left it in
+    cells[2]), or zero when the flip set's bound came from no polyhedron."""
+    if ncell > 0:
+        nearest[:] = cells[2]
+    else:
+        nearest[:] = 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -605,17 +619,11 @@ def _flip_search(values, surface_index, side_sign, surface_atoms, flips, nfree, 
             _flipped_signs(values, flips, mask, signs)
             if mask == 0 or not is_closure(signs, surface_index, side_sign):
                 continue
-            top = 0
-            while mask >> (top + 1):
-                top += 1
-            d, ncell = _flip_set_bound(mask, top, min(bound, limit - tol), geometry, cells)
+            d, ncell = _flip_set_bound(mask, _top_bit(mask), min(bound, limit - tol), geometry, cells)
             d = max(d, lb)
             if d < bound:
                 bound = d
-                if ncell > 0:
-                    nearest[:] = cells[2]
-                else:
-                    nearest[:] = 0.0
+                _limiting_direction(nearest, cells, ncell)
             continue
         a = order[k]
         for flip in range(2):
