@@ -14,14 +14,7 @@ import numpy as np
 from numba import njit
 
 from .boxes import in_box
-from .closure import (
-    PINCH_TOL,
-    clear_slack,
-    closure_of_values,
-    is_closure,
-    min_cable_length,
-    side_tables,
-)
+from .closure import clear_slack, closure_of_values, side_tables
 from .errors import PoseError
 from .frozen import freeze_fields, frozen_of_read_only, read_only, restore_frozen
 from .hull import Hull, cast_hull, empty_hull, hull_directions, measure_planar, measure_spatial
@@ -254,13 +247,13 @@ def clear_inside(coeffs, tree, index, sign, cs, points, ok):
         scale[s] = 0.0
         for a in range(coeffs.shape[1]):
             scale[s] = max(scale[s], abs(coeffs[s, a]))
+    closure_of_values(values, index, sign, ok)  # the test of `WorkspaceModel.contains`, on the same values
+    clear_slack(cs, points, ok)
     for p in range(points.shape[0]):
-        clear = True
         for s in range(nsurf):
             if not (scale[s] > 0.0 and abs(values[p, s]) / scale[s] > CENTER_MARGIN):
-                clear = False
+                ok[p] = False
                 break
-        ok[p] = clear and is_closure(values[p], index, sign) and not min_cable_length(cs, points[p]) <= PINCH_TOL
 
 
 def choose_center(model: WorkspaceModel, bounds: np.ndarray | None = None) -> tuple[np.ndarray | None, str]:
