@@ -81,6 +81,67 @@ def schedule_threads(policy: int, priority: int) -> None:
         os.sched_setscheduler(int(tid), policy, os.sched_param(priority))
 
 
+def _probe_core(cpu: int, period_s: float, threshold_s: float, stop, out) -> None:
+    """One core's stall probe (a spawned process): pinned to `cpu` at SCHED_FIFO 99, it sleeps `period_s` again
+    and again and sends `out` every wake-up later than `threshold_s` as (wall time it was due, wall time it woke).
+    Nothing in the guest can hold up a FIFO 99 task, so a late wake-up is the core held up by the host or the
+    kernel: no task on that core could run then either."""
+    os.sched_setaffinity(0, {cpu})
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(99))
+        realtime = True
+    except PermissionError:
+        realtime = False  # without privileges the probe's own wake-ups are held up by other work too
+    stalls = []
+    offset = time.time() - time.monotonic()
+    due = time.monotonic() + period_s
+    while not stop.is_set():
+        wait = due - time.monotonic()
+        if wait > 0.0:
+            time.sleep(wait)
+        woke = time.monotonic()
+        if woke - due > threshold_s:
+            stalls.append((due + offset, woke + offset))
+        due = max(due + period_s, woke)
+    out.put((cpu, realtime, stalls))
+
+
+class MachineProbe:
+    """Stall probes on every core while the node is measured (`_probe_core`): which of the node's missed cycles
+    fall where a core of the machine was held up, so a miss the node caused is told from one it could not
+    avoid. Each probe costs a wake-up a millisecond (about 2 % of a core)."""
+
+    def __init__(self, period_s: float = 1e-3, threshold_s: float = 1e-3):
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("spawn")  # no fork of a process that runs DDS threads
+        self.stop, self.out = ctx.Event(), ctx.Queue()
+        self.procs = [ctx.Process(target=_probe_core, args=(cpu, period_s, threshold_s, self.stop, self.out),
+                                  daemon=True) for cpu in sorted(os.sched_getaffinity(0))]
+        for proc in self.procs:
+            proc.start()
+
+    def finish(self) -> tuple[bool, list[tuple[float, float]]]:
+        """(every probe ran under SCHED_FIFO, every stall of every core as (start, end) wall times)."""
+        self.stop.set()
+        results = [self.out.get(timeout=10) for _ in self.procs]
+        for proc in self.procs:
+            proc.join(timeout=5)
+        return all(r[1] for r in results), sorted(s for r in results for s in r[2])
+
+
+def missed_in_stalls(arrivals: np.ndarray, cycle: float, stalls: list[tuple[float, float]]) -> int:
+    """Cycles missed in the gaps between answers (sorted arrival times) that a machine stall of at least half a
+    cycle overlaps: misses the node could not have avoided on that core."""
+    missed = 0
+    long_stalls = [(a, b) for a, b in stalls if b - a >= 0.5 * cycle]
+    for t0, t1 in zip(arrivals[:-1], arrivals[1:]):
+        lost = int(round((t1 - t0) / cycle)) - 1
+        if lost > 0 and any(a < t1 and b > t0 for a, b in long_stalls):
+            missed += lost
+    return missed
+
+
 def busy_process() -> subprocess.Popen:
     """A CPU-bound process that keeps one core busy until killed."""
     return subprocess.Popen([sys.executable, "-c", "while True: pass"])
@@ -88,8 +149,10 @@ def busy_process() -> subprocess.Popen:
 
 def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: float = 500.0,
           publish_mode: str = "timer", executor: str = "single_threaded", busy_core: bool = False,
-          orientation_step_s: float = 0.0, node_params: tuple[str, ...] = (), realtime: int = 0) -> dict:
-    """Publish poses at `rate_hz` into a fresh node process; figures of what comes back."""
+          orientation_step_s: float = 0.0, node_params: tuple[str, ...] = (), realtime: int = 0,
+          probe: bool = False) -> dict:
+    """Publish poses at `rate_hz` into a fresh node process; figures of what comes back. `probe`: measure the
+    machine's stalls meanwhile (`MachineProbe`) and count the missed cycles that fall in them."""
     import rclpy
     from geometry_msgs.msg import PoseStamped
 
@@ -98,6 +161,7 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
               f"publish_mode:={publish_mode}", f"executor:={executor}", f"realtime_priority:={realtime}", *node_params]
     proc = subprocess.Popen([str(exe), "--ros-args", *[a for p in params for a in ("-p", p)]],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    machine = MachineProbe() if probe else None
     rclpy.init()
     diagnostics: list[dict] = []
     node, arrivals, pub, ex = measuring_client("cdpr_workspace_flood", 1000, diagnostics)
@@ -161,6 +225,8 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             pub.publish(msg)
             sent += 1
         end_wall = time.time()
+        probe_realtime, stalls = machine.finish() if machine is not None else (False, [])
+        machine = None
         if busy is not None:
             busy.kill()
             busy.wait()
@@ -177,6 +243,8 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
         proc.wait(timeout=5)
         shutdown_s = time.monotonic() - t0
     finally:
+        if machine is not None:
+            machine.finish()
         if realtime:
             schedule_threads(os.SCHED_OTHER, 0)
         if busy is not None and busy.poll() is None:
@@ -201,7 +269,13 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
     # cycle length that hold no message are reported too (timer jitter makes them larger)
     missed = max(0, int(slots[-1] + 1 - len(t)))
     empty_slots = int(slots[-1] + 1 - np.unique(slots).size)
-    return {"seconds": seconds, "poses_sent": sent, "send_rate_hz": sent / seconds,
+    stalls = [(a, b) for a, b in stalls if b > start_wall and a < end_wall]
+    probed = {} if not probe else {
+        "machine_probe_realtime": probe_realtime, "machine_stalls": len(stalls),
+        "machine_stall_max_ms": 1e3 * max((b - a for a, b in stalls), default=0.0),
+        "machine_stall_ms_per_s": 1e3 * sum(b - a for a, b in stalls) / (end_wall - start_wall),
+        "missed_cycles_in_machine_stalls": missed_in_stalls(t, cycle, stalls)}
+    return {**probed, "seconds": seconds, "poses_sent": sent, "send_rate_hz": sent / seconds,
             "distance_messages": int(len(arr)), "distance_rate_hz": float((len(arr) - 1) / span),
             "answer_age_ms_p50": float(np.percentile(age_ms, 50)),
             "answer_age_ms_p99": float(np.percentile(age_ms, 99)),
@@ -245,11 +319,13 @@ def main() -> int:
     parser.add_argument("--orientation-step-s", type=float, default=0.0, help="new orientation this often (s)")
     parser.add_argument("--node-param", action="append", default=[], help="extra node parameter NAME:=VALUE")
     parser.add_argument("--realtime", type=int, default=0, help="SCHED_FIFO priority of node and client (0: off)")
+    parser.add_argument("--probe", action="store_true", help="measure the machine's stalls meanwhile (a FIFO 99 "
+                        "probe on each core) and count the missed cycles that fall in them")
     parser.add_argument("--json", help="write the figures to this file")
     args = parser.parse_args()
     report(flood(args.seconds, args.rate_hz, publish_mode=args.mode, executor=args.executor, busy_core=args.busy_core,
                  orientation_step_s=args.orientation_step_s, node_params=tuple(args.node_param),
-                 realtime=args.realtime), args.json)
+                 realtime=args.realtime, probe=args.probe), args.json)
     return 0
 
 

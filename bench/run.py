@@ -227,7 +227,10 @@ def node_cases(seconds: float) -> dict:
               ("_feasible_recompute_events_rt", dict(orientation_step_s=0.1, node_params=feasible, **events_rt)))
     for key, kwargs in cases:
         kwargs = {"publish_mode": "timer", **kwargs}
-        fig = flood(seconds=seconds, rate_hz=1000.0, control_rate_hz=500.0, **kwargs)
+        # the timer cases count missed cycles: probe the machine's stalls meanwhile, to tell the node's misses
+        # from the machine's
+        fig = flood(seconds=seconds, rate_hz=1000.0, control_rate_hz=500.0, probe=kwargs["publish_mode"] == "timer",
+                    **kwargs)
         res[f"node_latency_ms_p50{key}"] = fig["answer_age_ms_p50"]
         res[f"node_latency_ms_p99{key}"] = fig["answer_age_ms_p99"]
         res[f"node_messages{key}"] = fig["distance_messages"]
@@ -244,6 +247,9 @@ def node_cases(seconds: float) -> dict:
             res[f"node_cycles{key}"] = fig["control_cycles"]
             res[f"node_empty_cycle_slots{key}"] = fig["empty_cycle_slots"]
             res[f"node_gaps_over_two_cycles{key}"] = fig["gaps_over_two_cycles"]
+            res[f"node_missed_cycles_in_machine_stalls{key}"] = fig["missed_cycles_in_machine_stalls"]
+            res[f"node_machine_stall_max_ms{key}"] = fig["machine_stall_max_ms"]
+            res[f"node_machine_stall_ms_per_s{key}"] = fig["machine_stall_ms_per_s"]
         if fig["orientations"]:
             res[f"node_orientations{key}"] = fig["orientations"]
     return res
