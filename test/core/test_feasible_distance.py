@@ -113,3 +113,59 @@ def test_nearly_aligned_points_keep_the_coarse_rings():
         assert res.distance <= ref + 1e-6 and res.distance_upper <= ref + 1e-4, (p, res, ref)
         q, step = res.nearest, 1e-5 * res.direction
         assert lp_feasible(robot, np.eye(3), np.array([q - step, q + step])).tolist() == [True, False]
+
+
+def test_a_found_root_closes_its_bracket_with_one_evaluation():
+    """`closing_point` on linear levels with a known root: when the secant has the root (at an end whose level is
+    exactly 0, or within the gap of an end), the next point lies just past it, so the bracket closes to the gap.
+    (`illinois_point` in its place bisects: a `bounds` face exactly at the probe cost 20 evaluations.)"""
+    from cdpr_workspace.core.feasible.illinois import closing_point
+
+    gap = 5e-9
+    # the level 1 - x / 0.9 (inside below its root 0.9): the probe at the root itself reads exactly 0
+    x = closing_point(0.0, 1.0, 0.9, 0.0, gap)
+    assert 0.9 - gap * 1.001 <= x < 0.9 and 1.0 - x / 0.9 > 0.0  # inside, within the gap of the root: closed
+    # root at 0.3 + 1e-12, the low end at 0.3: the secant lands on the root; the point is kept past it
+    root = 0.3 + 1e-12
+    x = closing_point(0.3, root - 0.3, 0.8, root - 0.8, gap)
+    assert root < x <= 0.3 + gap * 1.001
+    # far from the ends the secant point itself (exact on a linear level)
+    assert closing_point(0.0, 0.5, 1.0, -0.5, gap) == 0.5
+
+
+def test_crossings_are_lp_boundary_points_within_the_root_tolerance():
+    """`_crossing` along random directions from spatial8 points (and straight down to its floor, a `bounds` face hit
+    exactly by the probe): the distance it returns has the LP's membership change within ROOT_TOL before it, against
+    a bisection of the LP's answer."""
+    from cdpr_workspace.core.feasible import distance as fd
+    from cdpr_workspace.core.feasible.margin import new_scratch
+
+    robot = load_robot(CONFIG / "spatial8.yaml")
+    model = build_feasible_model(robot, subdivisions=2)
+    t = model.tables
+    rng = np.random.default_rng(7)
+    pts = model.hull.center + rng.uniform(-0.6, 0.6, size=(4, 3))
+    scratch = new_scratch(t)
+    probe = np.empty(3)
+    for p, start in zip(pts, lp_feasible(robot, np.eye(3), pts)):
+        value = fd._level(t, p, 1.0, scratch)
+        assert (value > 0.0) == start
+        dirs = list(_sphere(3, 3, int(1e3 * p[0])))
+        if start:
+            dirs.append(np.array([0.0, 0.0, -1.0]))
+        for e in dirs:
+            floor = e[2] == -1.0
+            s, _ = fd._crossing(t, p, value, e, float(p[2]) if floor else 1e-3, 6.0, 1.0, scratch, probe)
+            if floor and lp_feasible(robot, np.eye(3), p + (p[2] - 1e-6) * e)[0]:
+                assert s == p[2]  # the floor, exactly
+            if not np.isfinite(s):
+                continue
+            lo, hi = 0.0, s  # the LP's membership along e: bisected from the start to s (where it has changed)
+            assert lp_feasible(robot, np.eye(3), p + (s + 1e-7) * e)[0] != start
+            while hi - lo > 1e-8:
+                mid = 0.5 * (lo + hi)
+                if lp_feasible(robot, np.eye(3), p + mid * e)[0] == start:
+                    lo = mid
+                else:
+                    hi = mid
+            assert hi <= s + 1e-7 and s - hi <= fd.ROOT_TOL + 1e-7, (p, e, s, hi)

@@ -29,7 +29,7 @@ from ..distance import DistanceResult
 from ..model import check_position
 from ..ordering import insert_sorted
 from .certificate import certified_radius, new_certificate_scratch
-from .illinois import illinois_point, illinois_update
+from .illinois import closing_point, illinois_update
 from .margin import MIN_CABLE, ball_margin, ball_radius, capacity_margin, new_scratch
 from .rays import ROOT_TOL
 
@@ -60,6 +60,10 @@ COARSE_END = 0.02
 POLL_GAIN = 0.9999
 #: Without a boundary point yet, a direction is first probed at this fraction of the search reach.
 GUESS = 0.6
+#: A root's bracket closes from within this fraction of ROOT_TOL of one end (`illinois.closing_point`): the distance
+#: found along a direction is then within that of the crossing, well below REFINED, so the refinements still
+#: compare directions by their distances.
+CLOSING = 0.005
 #: Growth of the bracket search along a direction.
 GROWTH = 1.6
 
@@ -110,7 +114,7 @@ def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
     side = 0
     at_hi = v_hi  # (Illinois may halve v_hi)
     while hi - lo > ROOT_TOL:
-        x = illinois_point(lo, v_lo, hi, v_hi, ROOT_TOL)
+        x = closing_point(lo, v_lo, hi, v_hi, CLOSING * ROOT_TOL)
         for j in range(p.shape[0]):
             probe[j] = p[j] + x * e[j]
         v = _level(t, probe, scale, scratch)
