@@ -2,8 +2,8 @@
 
 For each position, one LP finds cable forces f with A^T f = -w for every vertex w of the
 required wrench box, f inside the force box shrunk by t, and maximises t: the position is
-feasible iff t > 0.  Many positions go into one block-diagonal LP (they decouple, so each t
-is its own maximum).
+feasible iff t > 0.  A few dozen positions go into one block-diagonal LP (they decouple, so
+each t is its own maximum).
 """
 
 from __future__ import annotations
@@ -21,21 +21,24 @@ def unit_structure(robot, rotation, position) -> np.ndarray:
     Rows: 2T (fx, fy), 1R2T (fx, fy, mz), 3T (f), 3R3T and 2R3T (f, m): 2R3T keeps all six rows
     (rank 5), the LP does not need the projection.
     """
+    return unit_structures(robot, rotation, np.asarray(position, dtype=float)[None, :])[0]
+
+
+def unit_structures(robot, rotation, positions) -> np.ndarray:
+    """`unit_structure` of many positions at once: (npts, n, m)."""
     d = robot.dim
     rot = np.asarray(rotation)[:d, :d]
-    cols = []
-    for a, b in zip(robot.anchors, robot.platform):
-        rb = rot @ b
-        cable = a - position - rb
-        u = cable / np.linalg.norm(cable)
-        p = robot.pattern.value
-        if p in ("2T", "3T"):
-            cols.append(u)
-        elif p == "1R2T":
-            cols.append(np.array([u[0], u[1], rb[0] * u[1] - rb[1] * u[0]]))
-        else:
-            cols.append(np.concatenate([u, np.cross(rb, u)]))
-    return np.array(cols).T
+    rb = robot.platform @ rot.T                                               # (m, d)
+    cable = robot.anchors[None, :, :] - positions[:, None, :] - rb[None, :, :]  # (npts, m, d)
+    u = cable / np.linalg.norm(cable, axis=2)[..., None]
+    p = robot.pattern.value
+    if p in ("2T", "3T"):
+        cols = u
+    elif p == "1R2T":
+        cols = np.concatenate([u, (rb[None, :, 0] * u[..., 1] - rb[None, :, 1] * u[..., 0])[..., None]], axis=2)
+    else:
+        cols = np.concatenate([u, np.cross(np.broadcast_to(rb, u.shape), u)], axis=2)
+    return np.transpose(cols, (0, 2, 1))
 
 
 def wrench_vertices(robot, rotation) -> np.ndarray:
@@ -59,25 +62,41 @@ def wrench_vertices(robot, rotation) -> np.ndarray:
     return out
 
 
-def lp_force_margin(robot, rotation, positions) -> np.ndarray:
-    """Largest t (N) such that every required wrench is met by forces in [f_min + t, f_max - t]; > 0 feasible."""
+def lp_force_margin(robot, rotation, positions, chunk: int = 32) -> np.ndarray:
+    """Largest t (N) such that every required wrench is met by forces in [f_min + t, f_max - t]; > 0 feasible.
+
+    One LP per `chunk` positions: HiGHS takes superlinear time in the size of the block-diagonal LP
+    (800 positions of the 3T wrench-box case: 20 s in one LP, 1.1 s in LPs of 25 to 50).
+    """
+    positions = np.atleast_2d(np.asarray(positions, dtype=float))
+    return np.concatenate([_block_margin(robot, rotation, positions[i:i + chunk])
+                           for i in range(0, len(positions), chunk)])
+
+
+def _block_margin(robot, rotation, positions) -> np.ndarray:
+    """`lp_force_margin` of a few positions in one LP."""
     feas = robot.feasibility
     m = robot.num_cables
     verts = wrench_vertices(robot, rotation)
     nv = len(verts)
     npts = len(positions)
     per = nv * m + 1  # forces of every vertex, then t
-    eq_blocks, b_eq = [], []
-    for pos in positions:
-        a = sp.csr_matrix(unit_structure(robot, rotation, pos))
-        eq_blocks.append(sp.hstack([sp.block_diag([a] * nv), sp.csr_matrix((a.shape[0] * nv, 1))]))
-        b_eq.append(-verts.reshape(-1))
-    eye = sp.identity(nv * m, format="csr")
-    tcol = sp.csr_matrix(np.ones((nv * m, 1)))
-    upper = sp.hstack([eye, tcol])        # f + t <= f_max
-    lower = sp.hstack([-eye, tcol])       # -f + t <= -f_min
-    one = sp.vstack([upper, lower])
-    a_ub = sp.block_diag([one] * npts, format="csr")
+    # A^T f_v = -w_v for every position k and vertex v: rows (k, v, i), columns (k, v, j)
+    a = unit_structures(robot, rotation, positions)  # (npts, n, m)
+    n = a.shape[1]
+    k, v, i, j = np.meshgrid(np.arange(npts), np.arange(nv), np.arange(n), np.arange(m), indexing="ij")
+    vals = np.broadcast_to(a[:, None, :, :], k.shape)
+    keep = vals != 0.0
+    a_eq = sp.csr_matrix((vals[keep], ((k * nv * n + v * n + i)[keep], (k * per + v * m + j)[keep])),
+                         shape=(npts * nv * n, npts * per))
+    b_eq = np.tile(-verts.reshape(-1), npts)
+    # f + t <= f_max and -f + t <= -f_min, per position and force
+    rows = np.arange(npts * 2 * nv * m)
+    pos, f = np.divmod(rows, 2 * nv * m)
+    col = pos * per + f % (nv * m)
+    a_ub = sp.csr_matrix((np.concatenate([np.where(f < nv * m, 1.0, -1.0), np.ones(len(rows))]),
+                          (np.concatenate([rows, rows]), np.concatenate([col, pos * per + per - 1]))),
+                         shape=(len(rows), npts * per))
     b_one = np.concatenate([np.tile(feas.f_max, nv), -np.tile(feas.f_min, nv)])
     b_ub = np.tile(b_one, npts)
     c = np.zeros(npts * per)
@@ -86,22 +105,19 @@ def lp_force_margin(robot, rotation, positions) -> np.ndarray:
     bounds = [(None, None)] * (npts * per)
     for k in range(npts):
         bounds[k * per + per - 1] = (None, span)
-    res = linprog(c, A_ub=a_ub, b_ub=b_ub, A_eq=sp.block_diag(eq_blocks, format="csr"), b_eq=np.concatenate(b_eq),
-                  bounds=bounds, method="highs")
+    res = linprog(c, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=b_eq, bounds=bounds, method="highs")
     if res.status == 2 and npts > 1:  # some position balances no required wrench with any forces: one by one
-        return np.concatenate([lp_force_margin(robot, rotation, positions[k:k + 1]) for k in range(npts)])
+        return np.concatenate([_block_margin(robot, rotation, positions[k:k + 1]) for k in range(npts)])
     if res.status == 2:
         return np.array([-np.inf])
     assert res.status == 0, res.message
     return res.x[per - 1::per]
 
 
-def lp_feasible(robot, rotation, positions, chunk: int = 500) -> np.ndarray:
-    """Feasibility of each position by the LP (chunks keep each LP small), inside `bounds` too."""
-    positions = np.atleast_2d(positions)
-    t = np.concatenate([lp_force_margin(robot, rotation, positions[i:i + chunk])
-                        for i in range(0, len(positions), chunk)])
-    inside = t > 0.0
+def lp_feasible(robot, rotation, positions, chunk: int = 32) -> np.ndarray:
+    """Feasibility of each position by the LP (`chunk` positions per LP), inside `bounds` too."""
+    positions = np.atleast_2d(np.asarray(positions, dtype=float))
+    inside = lp_force_margin(robot, rotation, positions, chunk) > 0.0
     if robot.bounds is not None:
         inside &= np.all((positions > robot.bounds[0]) & (positions < robot.bounds[1]), axis=1)
     return inside
@@ -114,7 +130,7 @@ def validated_feasible_contains(model, rng, lo, hi, count: int = 200):
     many = rng.uniform(lo, hi, size=(50 * count, model.dim))
     pts = np.vstack([pts, many[model.contains(many)][: count // 2]])
     ours = model.contains(pts)
-    ref = lp_feasible(model.robot, model.rotation, pts, chunk=100)
+    ref = lp_feasible(model.robot, model.rotation, pts)
     assert ref.any(), "no validation point is feasible: the box or the robot is wrong"
     wrong = np.flatnonzero(ours != ref)
     for k in wrong:

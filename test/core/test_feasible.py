@@ -58,7 +58,7 @@ def test_membership_agrees_with_the_lp(case):
     model = build_feasible_model(robot, rotation, subdivisions=1)
     lo, hi = search_box(robot)
     pts = np.random.default_rng(7).uniform(lo, hi, size=(5000, robot.dim))
-    ref = lp_feasible(robot, rotation, pts, chunk=100)
+    ref = lp_feasible(robot, rotation, pts)
     mine = model.contains(pts)
     assert 0.05 < ref.mean() < 0.98, "the sample must hold both feasible and infeasible points"
     wrong = np.flatnonzero(mine != ref)

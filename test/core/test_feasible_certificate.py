@@ -53,11 +53,6 @@ def _radii(t, points, remainder, fallback):
     return np.array(out)
 
 
-def _lp_margin(robot, rotation, points, chunk=200):
-    """The LP force margin of each point, in chunks (small LPs)."""
-    return np.concatenate([lp_force_margin(robot, rotation, points[i:i + chunk]) for i in range(0, len(points), chunk)])
-
-
 def _infeasible_samples(robot, rotation, points, radii, seed):
     """LP-infeasible samples of the balls that are not within 1e-6 m of the boundary (their point 1e-6 m nearer
     the centre is infeasible too)."""
@@ -68,11 +63,11 @@ def _infeasible_samples(robot, rotation, points, radii, seed):
         samples.append(s)
         dirs.append(d)
     samples, dirs = np.vstack(samples), np.vstack(dirs)
-    bad = _lp_margin(robot, rotation, samples) <= 0.0
+    bad = lp_force_margin(robot, rotation, samples) <= 0.0
     if not bad.any():
         return samples[:0]
     nearer = samples[bad] - 1e-6 * dirs[bad]
-    return samples[bad][_lp_margin(robot, rotation, nearer) <= 0.0]
+    return samples[bad][lp_force_margin(robot, rotation, nearer) <= 0.0]
 
 
 @pytest.mark.parametrize("case", ["spatial8", "planar4", "suspended8", "ipanema1_wirex8", "spatial8_turned_loaded",

@@ -25,15 +25,17 @@ def _crossings(model, p, dirs, reach, steps=160):
     changed = inside != start
     first = np.where(changed.any(axis=1), changed.argmax(axis=1), -1)
     out = np.full(len(dirs), np.inf)
-    for k in np.flatnonzero(first >= 0):
-        lo, hi = (s[first[k] - 1] if first[k] > 0 else 0.0), s[first[k]]
-        while hi - lo > 1e-7:
-            mid = 0.5 * (lo + hi)
-            if model.contains((p + mid * dirs[k])[None])[0] == start:
-                lo = mid
-            else:
-                hi = mid
-        out[k] = hi
+    hit = np.flatnonzero(first >= 0)
+    lo = np.where(first[hit] > 0, s[first[hit] - 1], 0.0)
+    hi = s[first[hit]]
+    active = hi - lo > 1e-7
+    while active.any():  # every direction's bisection in one batch per step, each stopping on its own
+        k = np.flatnonzero(active)
+        mid = 0.5 * (lo[k] + hi[k])
+        same = model.contains(p[None, :] + mid[:, None] * dirs[hit[k]]) == start
+        lo[k[same]], hi[k[~same]] = mid[same], mid[~same]
+        active[k] = hi[k] - lo[k] > 1e-7
+    out[hit] = hi
     return out
 
 
