@@ -20,22 +20,21 @@ def _fibonacci(n):
 
 
 def _march(model, p, dirs, tmax, steps):
-    """First status change along each direction: sampled, then bisected (no roots involved)."""
+    """First status change along each direction: sampled, then bisected (no roots involved); every
+    direction's steps in one batch."""
     status = model.contains(p)[0]
     ts = np.linspace(0, tmax, steps + 1)[1:]
+    changed = np.concatenate([model.contains((p + dirs[i:i + 500, None, :] * ts[None, :, None]).reshape(-1, p.size))
+                              .reshape(-1, steps) != status for i in range(0, len(dirs), 500)])
+    hit = np.flatnonzero(changed.any(axis=1))
+    first = changed[hit].argmax(axis=1)
+    a, b = np.where(first > 0, ts[first - 1], 0.0), ts[first]
+    for _ in range(40):
+        mid = 0.5 * (a + b)
+        same = model.contains(p + mid[:, None] * dirs[hit]) == status
+        a, b = np.where(same, mid, a), np.where(same, b, mid)
     best = np.full(len(dirs), np.inf)
-    for k, d in enumerate(dirs):
-        c = model.contains(p + ts[:, None] * d)
-        idx = np.nonzero(c != status)[0]
-        if idx.size:
-            a, b = (ts[idx[0] - 1] if idx[0] else 0.0), ts[idx[0]]
-            for _ in range(40):
-                mid = 0.5 * (a + b)
-                if model.contains(p + mid * d)[0] == status:
-                    a = mid
-                else:
-                    b = mid
-            best[k] = b
+    best[hit] = b
     return best
 
 
