@@ -31,10 +31,9 @@ def star_shaped_monte_carlo(model, rng):
     pts = rng.uniform(lo, hi, size=(SAMPLES, model.dim))
     inside = model.contains(pts)
     cand = pts[inside]
-    ok = np.ones(cand.shape[0], dtype=bool)
-    for f in np.linspace(0.0, 1.0, SEGMENT_STEPS + 1)[1:-1]:
-        ok &= model.contains(hull.center + f * (cand - hull.center))
-    frac = ok.sum() / SAMPLES
+    for f in np.linspace(0.0, 1.0, SEGMENT_STEPS + 1)[1:-1]:  # each step tests only the points still seeing it
+        cand = cand[model.contains(hull.center + f * (cand - hull.center))]
+    frac = cand.shape[0] / SAMPLES
     se = box * np.sqrt(frac * (1 - frac) / SAMPLES)
     return box * frac, se
 
