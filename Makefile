@@ -51,8 +51,11 @@ lint: $(STAMPS)/deps
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
 
+# The core tests (no ROS, CPU-bound, seeded) run on two processes, each test file whole on one (module
+# caches stay shared); then everything else, serially: the ROS and DDS tests are timing-sensitive.
 test: setup lint
-	$(PY) -m pytest test -q
+	$(PY) -m pytest test/core -q -n 2 --dist loadfile; core=$$?; \
+	$(PY) -m pytest test -q --ignore=test/core && exit $$core
 
 demo: setup
 	$(VENV)/bin/cdpr-workspace demo
