@@ -115,12 +115,22 @@ def _queries(model, rng, count):
     return np.vstack([near, box])
 
 
+def _closure_in_blocks(robot, rotation, points, block=20_000) -> np.ndarray:
+    """`closure_batch` of any number of positions (none too), a block at a time (bounded memory)."""
+    points = np.asarray(points, dtype=float).reshape(-1, robot.dim)
+    return np.concatenate([np.zeros(0, dtype=bool)] + [closure_batch(robot, rotation, points[i:i + block])
+                                                       for i in range(0, len(points), block)])
+
+
 def _check(robot, model, points, rng, samples):
-    """Assert the rule at every point; returns (inside gaps, outside gaps) in metres."""
+    """Assert the rule at every point; returns (inside gaps, outside gaps) in metres.
+
+    The reference runs on all points' samples at once; the random samples are drawn in the order of
+    a point-by-point check (each point's ball, then the 400 around its nearest point if its ray grazes)."""
     rot = model.rotation
     dim = robot.dim
     status0 = closure_batch(robot, rot, points)
-    gaps_in, gaps_out = [], []
+    checked = []  # (point, result, radius of its certified ball less the rounding allowance)
     skipped = 0
     for p, ref_in in zip(points, status0):
         res = signed_distance(model, p)
@@ -132,23 +142,33 @@ def _check(robot, model, points, rng, samples):
             continue
         certified = res.distance if res.inside else -res.distance_upper
         assert certified >= 0.0, (p, res)
-        # no status change inside the certified ball (this is what "never larger" means)
-        radius = max(certified - ROUND, 0.0)
-        if radius > 0.0:
-            dirs = np.vstack([_directions(rng, samples, dim), res.direction[None, :]])
-            ball = np.vstack([p + f * radius * dirs for f in (1.0, 0.6, 0.25)])
-            same = closure_batch(robot, rot, ball) == res.inside
-            assert same.all(), (p, res.distance, res.distance_upper, ball[~same][:3])
-        # the verified point is a genuine crossing
-        reach = abs(res.distance_upper if res.inside else res.distance)
-        steps = [max(reach - STEP, 0.0)] + [reach + h for h in STEPS_AFTER]
-        before, *after = closure_batch(robot, rot, [p + t * res.direction for t in steps])
-        assert before == res.inside, (p, res)
-        if not any(a != res.inside for a in after):  # a grazing ray: the other side is near, off the ray
-            near = res.nearest + STEP * _directions(rng, 400, dim)
-            assert np.any(closure_batch(robot, rot, near) != res.inside), (p, res)
-        (gaps_in if res.inside else gaps_out).append(res.distance_upper - res.distance)
+        checked.append((p, res, max(certified - ROUND, 0.0)))
     assert skipped <= 2, skipped
+    # along each direction: just before the verified point, and just after it
+    steps = []
+    for p, res, _ in checked:
+        reach = abs(res.distance_upper if res.inside else res.distance)
+        steps += [p + t * res.direction for t in [max(reach - STEP, 0.0)] + [reach + h for h in STEPS_AFTER]]
+    along = _closure_in_blocks(robot, rot, steps).reshape(len(checked), 1 + len(STEPS_AFTER))
+    balls, nears = [], []
+    for (p, res, radius), row in zip(checked, along):
+        dirs = np.vstack([_directions(rng, samples, dim), res.direction[None, :]]) if radius > 0.0 else np.zeros((0, dim))
+        balls.append(np.vstack([p + f * radius * dirs for f in (1.0, 0.6, 0.25)]))
+        grazing = not np.any(row[1:] != res.inside)  # the other side is near, off the ray
+        nears.append(res.nearest + STEP * _directions(rng, 400, dim) if grazing else np.zeros((0, dim)))
+    ball_in = np.split(_closure_in_blocks(robot, rot, np.vstack(balls or [np.zeros((0, dim))])),
+                       np.cumsum([len(b) for b in balls])[:-1])
+    near_in = np.split(_closure_in_blocks(robot, rot, np.vstack(nears or [np.zeros((0, dim))])),
+                       np.cumsum([len(n) for n in nears])[:-1])
+    gaps_in, gaps_out = [], []
+    for (p, res, _), ball, same, row, near, around in zip(checked, balls, ball_in, along, nears, near_in):
+        # no status change inside the certified ball (this is what "never larger" means)
+        assert np.all(same == res.inside), (p, res.distance, res.distance_upper, ball[same != res.inside][:3])
+        # the verified point is a genuine crossing
+        assert row[0] == res.inside, (p, res)
+        if len(near):
+            assert np.any(around != res.inside), (p, res)
+        (gaps_in if res.inside else gaps_out).append(res.distance_upper - res.distance)
     return np.array(gaps_in), np.array(gaps_out)
 
 
