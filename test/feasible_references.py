@@ -3,7 +3,7 @@
 For each position, one LP finds cable forces f with A^T f = -w for every vertex w of the
 required wrench box, f inside the force box shrunk by t, and maximises t: the position is
 feasible iff t > 0.  Many positions go into one block-diagonal LP (they decouple, so each t
-is its own maximum).
+is its own maximum).  `facet_slacks` writes the capacity margin's facets out by brute force instead.
 """
 
 from __future__ import annotations
@@ -57,6 +57,30 @@ def wrench_vertices(robot, rotation) -> np.ndarray:
     if p in ("2T", "3T"):
         out = out[:, :d]
     return out
+
+
+def facet_slacks(robot, rotation, position) -> np.ndarray:
+    """Every facet side's slack (N, ascending) of the available wrench zonotope against the required set, moments
+    divided by `robot.moment_scale`: for each n - 1 cables J with a null vector c of their columns (SVD, unit) and
+    both signs, sum_i (f_mid_i c.a_i + f_half_i |c.a_i|) - max_w c.(-w); the smallest is the capacity margin."""
+    feas = robot.feasibility
+    a = unit_structure(robot, rotation, position).astype(float)
+    verts = wrench_vertices(robot, rotation).astype(float)
+    n, m = a.shape
+    if n == 6:
+        a[3:] /= robot.moment_scale
+        verts[:, 3:] /= robot.moment_scale
+    f_mid = 0.5 * (np.asarray(feas.f_min) + np.asarray(feas.f_max))
+    f_half = 0.5 * (np.asarray(feas.f_max) - np.asarray(feas.f_min))
+    out = []
+    for cables in itertools.combinations(range(m), n - 1):
+        _, sing, vt = np.linalg.svd(a[:, cables].T)
+        if sing[-1] < 1e-9:
+            continue
+        for c in (vt[-1], -vt[-1]):
+            dots = c @ a
+            out.append(f_mid @ dots + f_half @ np.abs(dots) - np.max(-verts @ c))
+    return np.sort(out)
 
 
 def lp_force_margin(robot, rotation, positions) -> np.ndarray:

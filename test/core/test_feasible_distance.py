@@ -2,9 +2,10 @@
 
 import numpy as np
 import pytest
-from feasible_references import lp_feasible
+from feasible_references import facet_slacks, lp_feasible
 
 from cdpr_workspace.core.feasible.distance import feasible_distance
+from cdpr_workspace.core.feasible.margin import facet_gradient, new_scratch, tracked_margin
 from cdpr_workspace.core.feasible.model import build_feasible_model, search_box
 from cdpr_workspace.core.robot import load_robot
 
@@ -169,3 +170,30 @@ def test_crossings_are_lp_boundary_points_within_the_root_tolerance():
                 else:
                     hi = mid
             assert hi <= s + 1e-7 and s - hi <= fd.ROOT_TOL + 1e-7, (p, e, s, hi)
+
+
+def test_the_margins_gradient_is_the_active_facets_and_edges_are_said():
+    """facet_gradient against central differences of the brute-force margin (facet_slacks) where one facet side
+    is the minimum by far (more than twice the gap); within half the gap of another it must say it is at an edge."""
+    robot = load_robot(CONFIG / "spatial8.yaml")
+    model = build_feasible_model(robot)
+    t, hull = model.tables, model.hull
+    rng = np.random.default_rng(5)
+    scratch, grad, gap, h = new_scratch(t), np.zeros(3), 2.0, 1e-5
+    smooth = edges = 0
+    for v in hull.vertices[rng.integers(len(hull.vertices), size=60)]:
+        p = hull.center + rng.uniform(0.3, 1.2) * (v - hull.center)
+        slacks = facet_slacks(robot, np.eye(3), p)
+        margin = tracked_margin(t, p, gap, scratch)
+        assert margin == pytest.approx(slacks[0], abs=1e-9 * np.abs(slacks).max())  # the reference's own check
+        ok = facet_gradient(t, p, margin, gap, scratch, grad)
+        if slacks[1] - slacks[0] < 0.5 * gap:
+            assert not ok
+            edges += 1
+        elif slacks[1] - slacks[0] > 2.0 * gap:
+            fd = [(facet_slacks(robot, np.eye(3), p + h * e)[0] - facet_slacks(robot, np.eye(3), p - h * e)[0]) / (2 * h)
+                  for e in np.eye(3)]
+            assert ok
+            assert np.linalg.norm(grad - fd) <= 1e-5 * np.linalg.norm(fd)
+            smooth += 1
+    assert smooth >= 20 and edges >= 1

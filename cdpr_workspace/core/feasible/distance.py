@@ -30,7 +30,15 @@ from ..model import check_position
 from ..ordering import insert_sorted
 from .certificate import certified_radius, new_certificate_scratch
 from .illinois import closing_point, illinois_update
-from .margin import MIN_CABLE, ball_margin, ball_radius, capacity_margin, new_scratch
+from .margin import (
+    MIN_CABLE,
+    ball_margin,
+    ball_radius,
+    capacity_margin,
+    facet_gradient,
+    new_scratch,
+    tracked_margin,
+)
 from .rays import ROOT_TOL
 
 #: Within this distance (m) of a verified boundary point, inside, the facet-following certificate tightens the
@@ -42,8 +50,11 @@ TIGHT_WITHIN = 0.05
 REFINEMENTS = 8
 REFINED = 2.5e-7
 ALIGNED = 1e-8
-#: Finite-difference step of the margin's gradient (m).
+#: Finite-difference step of the margin's gradient (m), at edges only: elsewhere it is the active facet's (or face's).
 GRADIENT_STEP = 1e-6
+#: A point is at an edge when another facet (or face of `bounds`) is within this of the active one, in level (m;
+#: on facets the margin's gap is EDGE times the query's `rate`, the bound of the margin's slopes).
+EDGE = 1e-5
 #: Hull vertices nearest the query whose directions are searched.
 NEAREST_SEEDS = 4
 #: Ring search around the best direction at edges and corners: start and end angle (rad), polls per ring.
@@ -75,16 +86,46 @@ def _level(t, p, scale, scratch):
 
 
 @njit(cache=True, nogil=True)
-def _gradient(t, p, value, scale, scratch, probe, grad):
-    """Forward-difference gradient of `_level` at p (value given); returns its norm."""
+def _gradient(t, p, value, margin, scale, scratch, probe, grad):
+    """Gradient of `_level` at p into grad; returns its norm.  value is the level at p and margin the capacity
+    margin of the evaluation at p that left its minimum in scratch (with the gap EDGE * scale).
+
+    Exact from the active facet (`facet_gradient`) or face of `bounds`; by forward differences at an edge.
+    """
     d = p.shape[0]
+    box = box_margin(t.lower, t.upper, p)
+    exact = False
+    if box < margin / scale - EDGE:  # on one face of `bounds`, unless two are near
+        faces = 0
+        for j in range(d):
+            grad[j] = 0.0
+            if p[j] - t.lower[j] < box + EDGE:
+                grad[j] = 1.0
+                faces += 1
+            if t.upper[j] - p[j] < box + EDGE:
+                grad[j] = -1.0
+                faces += 1
+        exact = faces == 1
+    elif margin / scale < box - EDGE and facet_gradient(t, p, margin, EDGE * scale, scratch, grad):
+        for j in range(d):
+            grad[j] /= scale
+        exact = True
     norm = 0.0
     for j in range(d):
-        probe[:] = p
-        probe[j] += GRADIENT_STEP
-        grad[j] = (_level(t, probe, scale, scratch) - value) / GRADIENT_STEP
+        if not exact:
+            probe[:] = p
+            probe[j] += GRADIENT_STEP
+            grad[j] = (_level(t, probe, scale, scratch) - value) / GRADIENT_STEP
         norm += grad[j] * grad[j]
     return math.sqrt(norm)
+
+
+@njit(cache=True, nogil=True)
+def _level_gradient(t, p, scale, scratch, probe, grad):
+    """(`_level` at p, the norm of its gradient) with the gradient into grad (`_gradient`)."""
+    margin = tracked_margin(t, p, EDGE * scale, scratch)
+    value = min(margin / scale, box_margin(t.lower, t.upper, p))
+    return value, _gradient(t, p, value, margin, scale, scratch, probe, grad)
 
 
 @njit(cache=True, nogil=True)
@@ -259,8 +300,7 @@ def distance_kernel(t, position, seeds, reach, out):
                 break
         for j in range(d):
             out[0, j] = position[j] + box * out[1, j]
-    norm = _gradient(t, position, value, rate, scratch, probe, grad)
-    level = np.nan  # the level at the best point, when a crossing gave it
+    norm = _gradient(t, position, value, margin, rate, scratch, probe, grad)
     sign = -1.0 if inside else 1.0
     for attempt in range(nseeds + 1 + REFINEMENTS):
         if attempt <= nseeds:  # down (up) the gradient, then towards the nearest seeds
@@ -278,11 +318,11 @@ def distance_kernel(t, position, seeds, reach, out):
             for j in range(d):
                 e[j] = sign * grad[j] / norm
         limit = min(best, reach)  # a direction that cannot beat the best costs one evaluation, at the best
-        s, v = _crossing(t, position, value, e, limit if best < np.inf else GUESS * limit, limit, rate, scratch, probe)
+        s = _crossing(t, position, value, e, limit if best < np.inf else GUESS * limit, limit, rate, scratch, probe)[0]
         small = False
         if s < best:
             small = attempt > nseeds and best - s < REFINED  # converged, unless the normal there turns
-            best, level = s, v
+            best = s
             for j in range(d):
                 out[0, j] = position[j] + s * e[j]
                 out[1, j] = e[j]
@@ -291,10 +331,7 @@ def distance_kernel(t, position, seeds, reach, out):
         if attempt < nseeds or best == np.inf:
             continue
         # the boundary normal at the best point: at the nearest point it points back at the query
-        q = out[0].copy()
-        if level != level:  # (a seed or a face of `bounds`: its level is not known yet)
-            level = _level(t, q, rate, scratch)
-        norm = _gradient(t, q, level, rate, scratch, probe, grad)
+        norm = _level_gradient(t, out[0].copy(), rate, scratch, probe, grad)[1]
         if small and norm > 0.0 and _aligned(grad, sign / norm, e):
             break  # converged, and the normal there points back at the query: no pattern search either
     if best < np.inf and d == 3 and norm > 0.0:

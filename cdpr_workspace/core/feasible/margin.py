@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from ..boxes import box_margin
-from ..linalg import swap_rows
+from ..linalg import back_substitute, eliminate, swap_rows
 from ..structure import wrench_rows
 from .illinois import illinois_update
 
@@ -245,8 +245,15 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     components), the taut spread (the spread over the cables of J alone) and the signed spread
     sum_{i not in J} f_half_i sign(c.a_i) c.extra_i (`group` components), unit c (norms of the groups for
     |.| when group > 1); subsets that span no facet get +inf slacks.
+    `track` (the last scratch array) reports the minimum for `facet_gradient`: track[1] its row (-1 when the
+    margin is 0 for want of rank), track[2] the smallest other row's slack when below the minimum plus
+    track[0] (the caller's gap, N; 0 leaves every skip as it is), else at least that.
     """
-    jordan, coord, gram, radii, half, nonbasis, work, perm, e, support, inside, outside, on_c, mag_c, cable_of = scratch
+    jordan, coord, gram, radii, half, nonbasis, work, perm, e, support, inside, outside, on_c, mag_c, cable_of, track = scratch
+    gap = track[0]
+    track[1] = -1.0
+    second = np.inf  # (locals in the loop, track written at the end)
+    best_row = -1
     n, m = cols.shape
     q = t.w_gen.shape[1]
     if not reduce_to_basis(cols, t, extra, group * m, jordan, coord, gram):
@@ -332,17 +339,23 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                 for a in range(size):
                     dot += e[a] * jordan[support[a], m]
                 slack = reach - abs(dot)
-                if group == 0 and 0.0 <= slack and best < np.inf and slack >= best * bound:
-                    continue  # slack / |c| >= best as |c| <= sum_a |e_a| sqrt(G_aa) (Cauchy-Schwarz): no new minimum
+                if group == 0 and 0.0 <= slack and best < np.inf and slack >= (best + gap) * bound:
+                    continue  # slack / |c| >= best (+ gap) as |c| <= sum_a |e_a| sqrt(G_aa) (Cauchy-Schwarz): no new minimum
                 norm2 = 0.0
                 for a in range(size):
                     sa = support[a]
                     for b in range(size):
                         norm2 += e[a] * e[b] * gram[sa, support[b]]
-                if group == 0 and 0.0 <= slack and best < np.inf and slack * slack >= best * best * norm2:
-                    continue  # slack / |c| >= best: no new minimum (the square root and the division saved)
+                if group == 0 and 0.0 <= slack and best < np.inf and slack * slack >= (best + gap) ** 2 * norm2:
+                    continue  # slack / |c| >= best (+ gap): no new minimum (the square root and the division saved)
                 inv_norm = 1.0 / math.sqrt(norm2)
-                best = min(best, slack * inv_norm)
+                value = slack * inv_norm
+                if value < best:
+                    second = best
+                    best_row = row
+                    best = value
+                elif value < second:
+                    second = value
                 if group > 0:
                     facets[row, 0] = (reach + dot) * inv_norm
                     facets[row, 1] = (reach - dot) * inv_norm
@@ -389,6 +402,8 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                             taut += size_i
                     facets[row, 2] = spread * inv_norm
                     facets[row, 3 + group] = taut * inv_norm
+    track[1] = best_row
+    track[2] = second
     return best if best < np.inf else 0.0
 
 
@@ -397,7 +412,7 @@ def new_scratch(t):
     """Scratch of the margin kernels: (cols, lengths, inner, extra, facets, pairs).
 
     inner is the scratch of `margin_of_columns`: (jordan, coord, gram, radii, half, nonbasis, work, perm, e,
-    support, inside, outside, on_c, mag_c, cable_of); extra holds up to d m rate columns, facets one row per
+    support, inside, outside, on_c, mag_c, cable_of, track), track = (0, -1, inf); extra holds up to d m rate columns, facets one row per
     cable subset (see `margin_of_columns`), pairs two (slack, rate) rows per subset.
     """
     n = t.w_mid.shape[0]
@@ -409,7 +424,7 @@ def new_scratch(t):
     inner = (np.empty((n, m + 1 + q + d * m + n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n),
              np.empty(n), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n),
              np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(m, dtype=np.int64), np.empty(m),
-             np.empty(m), np.empty(n, dtype=np.int64))
+             np.empty(m), np.empty(n, dtype=np.int64), np.array([0.0, -1.0, np.inf]))
     return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 4 + 2 * d)),
             np.empty((2 * subsets, 2)))
 
@@ -421,6 +436,17 @@ def capacity_margin(t, p, scratch):
     if unit_columns(t, p, cols, lengths) < MIN_CABLE:
         return 0.0
     return margin_of_columns(t, cols, extra, 0, inner, facets)
+
+
+@njit(cache=True, nogil=True)
+def tracked_margin(t, p, gap, scratch):
+    """`capacity_margin` at p, its minimum tracked to `gap` (N) for `facet_gradient` (a few more facets computed)."""
+    track = scratch[2][15]
+    track[0] = gap
+    track[1] = -1.0  # (no facet unless this evaluation finds one)
+    margin = capacity_margin(t, p, scratch)
+    track[0] = 0.0
+    return margin
 
 
 @njit(cache=True, nogil=True)
@@ -601,3 +627,132 @@ def ball_radius(t, scratch, margin):
     if margin > 0.0:
         return certified_length(t, pairs, count, lengths)
     return best
+
+
+@njit(cache=True, nogil=True)
+def _facet_cables(t, row, nonbasis, cable_of, cables):
+    """The n - 1 cables J of the subset in `row` of `margin_of_columns`' enumeration into cables (its basis's
+    nonbasis and cable_of)."""
+    n = t.w_mid.shape[0]
+    for held in range(t.held_start.shape[0] - 1):
+        size = held + 1
+        supports = t.support_start[size + 1] - t.support_start[size]
+        count = (t.held_start[held + 1] - t.held_start[held]) * supports
+        if row >= count:
+            row -= count
+            continue
+        ti = t.held_start[held] + row // supports
+        si = t.support_start[size] + row % supports
+        for r in range(held):
+            cables[r] = nonbasis[t.helds[ti, r]]
+        k = held
+        for a in range(n):
+            on_support = False
+            for b in range(size):
+                on_support = on_support or t.supports[si, b] == a
+            if not on_support:
+                cables[k] = cable_of[a]
+                k += 1
+        return
+
+
+
+@njit(cache=True, nogil=True)
+def facet_gradient(t, p, margin, gap, scratch, grad):
+    """Gradient (N/m) of the capacity margin at p into grad, from the evaluation at p that just returned `margin`
+    and left its minimum in scratch (`tracked_margin` with this gap, N, or `ball_margin`);
+    False (grad undefined) at an edge: another facet (or the other side of the same one) within gap of it, a cable off
+    the facet or a generator of the required set too near its plane, or no facet (rank < n).
+
+    The active slack is c.X - sum_q |c.g_q| for the unit normal c of the cables J (c.a_i = 0 on J) and
+    X = sum_{i not in J} (f_mid_i + f_half_i sign(c.a_i)) a_i + sum_{i in J} f_i a_i + w_mid with any f_i on J;
+    c moves with p, dc.c = 0 and dc.a_i = -c.da_i on J.  Writing X - sum_q sign(c.g_q) g_q = lambda c +
+    sum_{i in J} mu_i a_i, the dc terms collapse: d slack = c.dX - sum_{i in J} mu_i c.da_i (f_i = f_mid_i).
+    """
+    cols, lengths, inner, extra, _, _ = scratch
+    _, _, _, _, _, nonbasis, work, perm, c, _, cables, _, on_c, force, cable_of, track = inner
+    n, m = cols.shape
+    d = p.shape[0]
+    if track[1] < 0.0 or track[2] < margin + gap:
+        return False
+    _facet_cables(t, int(track[1]), nonbasis, cable_of, cables)
+    for r in range(n - 1):
+        for k in range(n):
+            work[r, k] = cols[k, cables[r]]
+    if not null_vector(work, n - 1, n, perm, c):
+        return False
+    norm = 0.0
+    for k in range(n):
+        norm += c[k] * c[k]
+    norm = math.sqrt(norm)
+    for k in range(n):
+        c[k] /= norm
+    for i in range(m):
+        force[i] = t.f_mid[i]  # on J; off J f_half_i sign(c.a_i) follows
+    reach = 0.0
+    dot = 0.0
+    for k in range(n):
+        dot += c[k] * t.w_mid[k]
+    for i in range(m):
+        acc = 0.0
+        for k in range(n):
+            acc += c[k] * cols[k, i]
+        on_c[i] = acc
+        dot += t.f_mid[i] * acc
+    for r in range(n - 1):
+        on_c[cables[r]] = 0.0
+    for i in range(m):
+        reach += t.f_half[i] * abs(on_c[i])
+    for g in range(t.w_gen.shape[1]):
+        acc = 0.0
+        for k in range(n):
+            acc += c[k] * t.w_gen[k, g]
+        reach -= abs(acc)
+    if abs(2.0 * dot) < gap or abs(min(reach + dot, reach - dot) - margin) > gap:
+        return False  # both sides of the facet active, or not the evaluation's minimum
+    sigma = 1.0 if dot < 0.0 else -1.0  # the side reach - |dot|: c now its outward normal
+    for k in range(n):
+        c[k] *= sigma
+    rhs = np.empty((n, 1))
+    for k in range(n):
+        rhs[k, 0] = t.w_mid[k]
+    for i in range(m):
+        on_c[i] *= sigma
+        member = False
+        for r in range(n - 1):
+            member = member or cables[r] == i
+        if not member:
+            if abs(on_c[i]) <= SIGN_TOL:
+                return False
+            force[i] += t.f_half[i] if on_c[i] > 0.0 else -t.f_half[i]
+        for k in range(n):
+            rhs[k, 0] += force[i] * cols[k, i]
+    for g in range(t.w_gen.shape[1]):
+        acc = 0.0
+        size = 0.0
+        for k in range(n):
+            acc += c[k] * t.w_gen[k, g]
+            size += abs(t.w_gen[k, g])
+        if abs(acc) <= SIGN_TOL * size and size > 0.0:
+            return False
+        for k in range(n):
+            rhs[k, 0] -= (1.0 if acc > 0.0 else -1.0) * t.w_gen[k, g]
+    for k in range(n):  # [c | a_J] (lambda, mu) = X - sum_q sign(c.g_q) g_q
+        work[k, 0] = c[k]
+        for r in range(n - 1):
+            work[k, 1 + r] = cols[k, cables[r]]
+    if eliminate(work, n, rhs, 1) == 0.0:
+        return False
+    back_substitute(work, n, rhs, 1)
+    for r in range(n - 1):
+        force[cables[r]] -= rhs[1 + r, 0]
+    column_jacobians(t, p, lengths, extra)
+    for k in range(d):
+        acc = 0.0
+        for i in range(m):
+            rate = 0.0
+            for j in range(n):
+                rate += c[j] * extra[j, d * i + k]
+            acc += force[i] * rate
+        grad[k] = acc
+    return True
