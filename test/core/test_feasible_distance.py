@@ -156,7 +156,7 @@ def test_crossings_are_lp_boundary_points_within_the_root_tolerance():
             dirs.append(np.array([0.0, 0.0, -1.0]))
         for e in dirs:
             floor = e[2] == -1.0
-            s, _ = fd._crossing(t, p, value, e, float(p[2]) if floor else 1e-3, 6.0, 1.0, scratch, probe)
+            s = fd._crossing(t, p, value, e, float(p[2]) if floor else 1e-3, 6.0, 1.0, scratch, probe)
             if floor and lp_feasible(robot, np.eye(3), p + (p[2] - 1e-6) * e)[0]:
                 assert s == p[2]  # the floor, exactly
             if not np.isfinite(s):

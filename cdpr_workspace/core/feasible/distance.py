@@ -122,10 +122,9 @@ def _gradient(t, p, value, margin, scale, scratch, probe, grad):
 
 @njit(cache=True, nogil=True)
 def _level_gradient(t, p, scale, scratch, probe, grad):
-    """(`_level` at p, the norm of its gradient) with the gradient into grad (`_gradient`)."""
+    """The gradient of `_level` at p into grad (`_gradient`, after one evaluation at p); returns its norm."""
     margin = tracked_margin(t, p, EDGE * scale, scratch)
-    value = min(margin / scale, box_margin(t.lower, t.upper, p))
-    return value, _gradient(t, p, value, margin, scale, scratch, probe, grad)
+    return _gradient(t, p, min(margin / scale, box_margin(t.lower, t.upper, p)), margin, scale, scratch, probe, grad)
 
 
 @njit(cache=True, nogil=True)
@@ -134,7 +133,7 @@ def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
 
     Looks from `guess` on, growing by GROWTH up to `reach` (one evaluation when guess = reach);
     inf when the sign never changes there.  Returns the end of the final bracket on the far side
-    of the change and the level there.
+    of the change.
     """
     inside = value > 0.0
     lo, v_lo = 0.0, value
@@ -151,9 +150,8 @@ def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
         lo, v_lo = s, v
         s = min(s * GROWTH, reach) if s < reach else reach * 2.0
     if hi == np.inf:
-        return np.inf, 0.0
+        return np.inf
     side = 0
-    at_hi = v_hi  # (Illinois may halve v_hi)
     while hi - lo > ROOT_TOL:
         x = closing_point(lo, v_lo, hi, v_hi, CLOSING * ROOT_TOL)
         for j in range(p.shape[0]):
@@ -161,9 +159,7 @@ def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
         v = _level(t, probe, scale, scratch)
         keeps_low = (v > 0.0) == inside
         lo, v_lo, hi, v_hi, side = illinois_update(x, v, keeps_low, lo, v_lo, hi, v_hi, side)
-        if not keeps_low:
-            at_hi = v
-    return hi, at_hi
+    return hi
 
 
 @njit(cache=True, nogil=True)
@@ -239,7 +235,7 @@ def _pattern_search(t, position, value, normal, best, rate, scratch, probe, tria
             norm = math.sqrt(norm)
             for j in range(3):
                 trial[j] /= norm
-            s = _crossing(t, position, value, trial, best * POLL_GAIN, best * POLL_GAIN, rate, scratch, probe)[0]
+            s = _crossing(t, position, value, trial, best * POLL_GAIN, best * POLL_GAIN, rate, scratch, probe)
             if s < best:
                 best = s
                 for j in range(3):
@@ -318,7 +314,7 @@ def distance_kernel(t, position, seeds, reach, out):
             for j in range(d):
                 e[j] = sign * grad[j] / norm
         limit = min(best, reach)  # a direction that cannot beat the best costs one evaluation, at the best
-        s = _crossing(t, position, value, e, limit if best < np.inf else GUESS * limit, limit, rate, scratch, probe)[0]
+        s = _crossing(t, position, value, e, limit if best < np.inf else GUESS * limit, limit, rate, scratch, probe)
         small = False
         if s < best:
             small = attempt > nseeds and best - s < REFINED  # converged, unless the normal there turns
@@ -331,7 +327,7 @@ def distance_kernel(t, position, seeds, reach, out):
         if attempt < nseeds or best == np.inf:
             continue
         # the boundary normal at the best point: at the nearest point it points back at the query
-        norm = _level_gradient(t, out[0].copy(), rate, scratch, probe, grad)[1]
+        norm = _level_gradient(t, out[0].copy(), rate, scratch, probe, grad)
         if small and norm > 0.0 and _aligned(grad, sign / norm, e):
             break  # converged, and the normal there points back at the query: no pattern search either
     if best < np.inf and d == 3 and norm > 0.0:

@@ -27,6 +27,10 @@ infeasibility needs one c only: a negative slack stays negative while h_Z'(c) <=
 (f_mid_i c.da_i + f_half_i |c.da_i|) stays below h_-W(c), the mirrored bound with the spread over every cable.
 Facets far above the minimum get a long reach, so the step is
 set by the few near-active facets and the directions that really move them.
+
+Gradient.  Away from edges the margin is one facet side's slack, a smooth function of p (its normal follows the
+cables of J): `facet_gradient` differentiates it exactly from the minimum an evaluation tracked (`tracked_margin`),
+and says when another facet is within a gap of it (an edge, where the caller falls back on its own means).
 """
 
 from __future__ import annotations
