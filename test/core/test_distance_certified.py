@@ -173,16 +173,17 @@ def test_random_points_never_overstate(name):
     _random_points(name)
 
 
-#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): outside the turned
-#: spatial8, at points far out; it has no exact factor (its platform plane is not parallel to the
-#: anchors').  The factored certificate took r7 from 1.4 m to 8.1 mm, IPAnema 1 from 1.6 m to 75 mm,
-#: suspended8 from 1.8 m to 273 mm; the flip sets' polyhedra of planes took IPAnema 1 (all its
-#: surfaces products of planes) to 0.37 mm and r7 to 2.1 mm, their pairs with r7's cubic factors to
-#: 0.80 mm.  suspended8 has 18 factors nearer than the verified point at its far points, more than
-#: FREE_FACTORS: the branch and bound over their flip sets took it from 273 mm (capped at the 11th
-#: factor) to 10.3 mm, and the exact division of `factors` (two of its quotients are planes, which the
-#: least-squares division left with rounding terms above degree 1) to 0.50 mm.
-MISSED_OUTSIDE = {"spatial8": "1.1 m"}
+#: Where the 1 mm gap at p99 is missed (p99 measured on these 2000 points): none now.  The factored certificate
+#: took r7 from 1.4 m to 8.1 mm, IPAnema 1 from 1.6 m to 75 mm, suspended8 from 1.8 m to 273 mm; the flip sets'
+#: polyhedra of planes took IPAnema 1 (all its surfaces products of planes) to 0.37 mm and r7 to 2.1 mm, their
+#: pairs with r7's cubic factors to 0.80 mm.  suspended8 has 18 factors nearer than the verified point at its far
+#: points, more than FREE_FACTORS: the branch and bound over their flip sets took it from 273 mm (capped at the
+#: 11th factor) to 10.3 mm, and the exact division of `factors` (two of its quotients are planes, which the
+#: least-squares division left with rounding terms above degree 1) to 0.50 mm.  The turned spatial8 has no exact
+#: factor (its platform plane is not parallel to the anchors'): its cells stalled near the zero-length points
+#: c_1 and c_7 (1.1 m at p99, 114 of 948 outside points above 1 mm); the balls of `distance.pinch` around them
+#: and two more levels of cells took it to 0.50 mm (worst 0.62 mm).
+MISSED_OUTSIDE: dict = {}
 
 
 def _marked(missed):
@@ -502,3 +503,69 @@ def test_flip_set_search_equals_the_enumeration_of_every_flip_set(yaw):
                 assert got >= want - 1e-6, (p, floor, got, want, stats[4])
                 searched += floor == 0.0
     assert searched >= len(SEARCHED_SUSPENDED[yaw]) // 2, searched
+
+
+#: Turned spatial8 (rpy 0.05, -0.04, 0.08): the outside points of the 2000 with the largest gaps before the balls
+#: of `distance.pinch` (1.03 to 1.25 m: the cells stalled within 35 mm of the zero-length points c_1 and c_7).
+FAR_TURNED = [[-0.250289, 1.946634, 2.726064], [-0.119794, 2.545698, 2.594182], [-0.124035, 2.887605, 2.716258],
+              [4.336278, 0.380431, -0.117766], [4.364495, 0.308129, -0.09307], [-0.071304, 2.350927, 2.599967],
+              [-0.063846, 2.811309, 2.59694], [-0.279462, -0.019822, 2.499656], [-0.384692, 0.36763, 2.542679],
+              [-0.293631, 1.492091, 2.543219]]
+
+
+def _turned_spatial8():
+    robot = ROBOTS["spatial8"]()
+    return robot, build_model(robot, rpy_to_matrix(0.05, -0.04, 0.08))
+
+
+def test_far_points_of_the_turned_spatial8_reach_their_verified_distance():
+    """Dense spheres of 3000 directions at three radii of each certified ball hold no closure point (the
+    reference), the verified point is a crossing, and the gap is at most 1 mm at each point; a bound 1 % larger
+    would hold one (along the verified direction, 1 % of about 1.3 m past a crossing into the closure set)."""
+    robot, model = _turned_spatial8()
+    rng = np.random.default_rng(14)
+    points = np.array(FAR_TURNED)
+    _, gaps_out = _check(robot, model, points, rng, samples=3000)
+    assert gaps_out.size == len(FAR_TURNED)
+    assert np.all(gaps_out <= 1e-3), gaps_out
+    larger = [p + 1.01 * -signed_distance(model, p).distance_upper * signed_distance(model, p).direction
+              for p in points]
+    assert closure_batch(robot, model.rotation, np.array(larger)).all()
+
+
+def _ball_samples(rng, centre, radius, count):
+    """Points of the open ball: uniform in volume, and a tenth on spheres of 0.9 to 0.999 of the radius."""
+    dirs = _directions(rng, count, centre.shape[0])
+    fractions = np.concatenate([rng.uniform(0.0, 1.0, count - count // 10) ** (1 / 3),
+                                rng.uniform(0.9, 0.999, count // 10)])
+    return centre + radius * fractions[:, None] * dirs
+
+
+@pytest.mark.parametrize("name", ["spatial8_turned", "crossed8", "suspended8"])
+def test_pinch_balls_hold_no_point_of_their_subsets_closure(name):
+    """What the balls of `distance.pinch` claim, with the reference alone: within the ball around c_i = a_i - R b_i
+    of each subset (the package's radius, scaled to metres), the reference finds that subset of cables out of
+    closure at 3000 points.  Where the package gives no ball to a subset holding cable i, the reference finds
+    that subset in closure within 2 mm of c_i for some (a ball there would be wrong: the test catches it)."""
+    robot, model = _turned_spatial8() if name == "spatial8_turned" else (ROBOTS[name](), build_model(ROBOTS[name]()))
+    tables = named_tables.py_func(model.query_tables)
+    dof, m = robot.pattern.dof, robot.num_cables
+    subsets = list(itertools.combinations(range(m), dof + 1))
+    assert tables.pinch_radius.shape == (m, len(subsets))
+    rng = np.random.default_rng(9)
+    cs = robot.anchors - robot.platform @ np.asarray(model.rotation).T
+    balls = refused = 0
+    for i, k in zip(*np.nonzero(tables.pinch_radius >= 0.0)):
+        radius = tables.pinch_radius[i, k] * tables.frame_scale
+        cables = list(subsets[k])
+        if radius > 0.0:
+            pts = _ball_samples(rng, cs[i], radius, 3000)
+            inside = _positively_spanning(_structure_batch(robot, model.rotation, pts)[:, :, cables], dof)
+            assert not inside.any(), (i, k, radius, pts[inside][:3])
+            balls += 1
+        elif i in cables:
+            pts = _ball_samples(rng, cs[i], 2e-3, 3000)
+            refused += _positively_spanning(_structure_batch(robot, model.rotation, pts)[:, :, cables], dof).any()
+    assert balls >= 8, balls
+    if name == "spatial8_turned":
+        assert refused >= 4, refused  # c_0, c_3, c_5 and c_6 have closure points of their subsets 0.1 mm away

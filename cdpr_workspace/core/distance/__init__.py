@@ -134,7 +134,7 @@ def scaled_distance(tables, scan_dirs, u, out_dir, stats):
     own_dir = np.empty((nsurf, dim))
     best = scan(caster, tables.seeds, scan_dirs, u, inside, best_dir, own_t, own_dir, stats)
     tol = GAP_TARGET / tables.frame_scale
-    subsets = (tables.subset_surface, tables.subset_sign)
+    subsets = (tables.subset_surface, tables.subset_sign, tables.pinch_radius, tables.zero_length, u)
     factors = (tables.atom_coeffs, tables.surface_atoms, tables.shift, u)
     if not math.isfinite(best[0]):
         lower = certify(caster, proj, subsets, factors, tables.tensor_weights, tables.quadratic_vars, values,

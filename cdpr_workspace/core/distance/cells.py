@@ -8,7 +8,8 @@ change sign in turn.  Here a cell (a cone of axis e and tan of half-angle tau, d
 [t0, t1]) gets, for every surface, the sign it certainly has over the whole cell, or none; the
 status is certain over the cell when every row of the tables has a certainly positive and a
 certainly negative term (inside), or some row has all its terms certainly of one strict sign
-(outside), or when the subsets of `union` settle it, or (inside, m = n + 2) when one fixed
+(outside), or when the subsets of `union` settle it (outside also within the balls of `pinch`
+around the zero-length points, where no sign test can), or (inside, m = n + 2) when one fixed
 kernel vector is certainly positive over the cell (`kernel_certain`).  The rows hold for any
 redundancy, also where minors vanish identically; the subsets settle cells near a curve where
 n - 1 columns lose rank (every term of their row vanishes there, the status does not change);
@@ -38,14 +39,13 @@ import numpy as np
 from numba import njit
 
 from .cones import (
-    MAX_DEPTH,
-    STACK_SIZE,
     axis_jet,
     cone_axis,
     cone_terms,
     first_cover,
     push_children,
     remainders,
+    stack_size,
     tangents,
 )
 from .scan import cast
@@ -54,6 +54,10 @@ from .scan import cast
 #: BRACKET times the cone's width there (its children start there and get nearer).
 MIN_SHELL = 0.25
 BRACKET = 0.25
+#: Subdivision levels of the cells' cones (two more than `cones.MAX_DEPTH`: cones of 0.03 degree; measured
+#: on turned spatial8, nine left 44 of its 130 farthest outside points up to 2.4 mm short, eleven none).
+CELL_DEPTH = 11
+CELL_STACK = stack_size(CELL_DEPTH)
 
 
 @njit(cache=True, nogil=True)
@@ -191,19 +195,59 @@ def kernel_certain(values, terms, rem, tau, s0, s1, subset_surface, subset_sign,
 
 
 @njit(cache=True, nogil=True)
-def _cell_certain(caster, subsets, values, radii, terms, rem, tau, s0, t1, inside, signs, angles, stats):
+def _cell_certain(caster, subsets, values, radii, terms, rem, tau, s0, t1, inside, signs, angles, apex, stats):
     """Whether the closure status is certain over the cell of the current cone, s in [s0, t1]: by
     the rows of the closure tables, or by the (n + 1)-cable subsets (`union`).
 
     The closure set is the union of the subsets' ones, and a subset is in closure when its one
     row, its Cramer values, has one strict sign: the row test with inside and outside exchanged
-    (one subset certainly in closure settles inside; every subset certainly out settles outside).
+    (one subset certainly in closure settles inside; every subset certainly out settles outside,
+    `subsets_out`, which also takes the balls of `pinch` around the zero-length points).
     """
     stats[4] += 1
     _cell_signs(values, radii, terms, rem, tau, s0, t1, signs)
-    return (status_certain(signs, caster.surface_index, caster.side_sign, inside)
-            or (subsets[0].shape[0] > 0 and status_certain(signs, subsets[0], subsets[1], not inside))
-            or (inside and kernel_certain(values, terms, rem, tau, s0, t1, subsets[0], subsets[1], angles)))
+    if status_certain(signs, caster.surface_index, caster.side_sign, inside):
+        return True
+    if subsets[0].shape[0] == 0:
+        return False
+    if inside:
+        return (status_certain(signs, subsets[0], subsets[1], False)
+                or kernel_certain(values, terms, rem, tau, s0, t1, subsets[0], subsets[1], angles))
+    return subsets_out(signs, subsets[0], subsets[1], subsets[2], apex, tau, s0, t1)
+
+
+@njit(cache=True, nogil=True)
+def subsets_out(signs, subset_surface, subset_sign, pinch, apex, tau, s0, s1):
+    """Outside: whether every subset is certainly out of closure over the cell (the cone of tan of
+    half-angle tau, s in [s0, s1]): it has a value certainly of each sign, or the cell lies within
+    one of its balls around the zero-length points (pinch[i, k], `pinch.pinch_radii`).  apex: per
+    point c_i, its distance along the cone's axis from the query point and across it; a point
+    s (e + v) of the cell is within sqrt((s - along)^2 + (s tau + across)^2) of c_i, largest at an
+    end of [s0, s1]."""
+    along, across = apex
+    for k in range(subset_surface.shape[0]):
+        pos = False
+        neg = False
+        for c in range(subset_surface.shape[1]):
+            v = subset_sign[k, c] * signs[subset_surface[k, c]]
+            if v > 0.0:
+                pos = True
+            elif v < 0.0:
+                neg = True
+        if pos and neg:
+            continue
+        held = False
+        for i in range(pinch.shape[0]):
+            rho = pinch[i, k]
+            if rho > 0.0:
+                near = (s0 - along[i]) ** 2 + (s0 * tau + across[i]) ** 2
+                far = (s1 - along[i]) ** 2 + (s1 * tau + across[i]) ** 2
+                if max(near, far) < rho * rho:
+                    held = True
+                    break
+        if not held:
+            return False
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -239,7 +283,8 @@ def status_certain(signs, surface_index, side_sign, inside):
 def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_dir, inside, tol, stats, budget):
     """Radius up to which the closure status certainly holds over every cone of an adaptive
     cover (see the module docstring), at most the best hit t; returns (radius, t, surface,
-    budget left).  subsets: (subset_surface, subset_sign) of `union.subset_tables`; radii: the
+    budget left).  subsets: (subset_surface, subset_sign) of `union.subset_tables`, the balls of
+    `pinch.pinch_radii`, the zero-length points c_i and the query point (scaled); radii: the
     surfaces' sign-keeping radii; start: a radius already certified in every direction; budget:
     cells at most."""
     shifted = caster.shifted
@@ -255,7 +300,11 @@ def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_d
     rem = np.zeros((nsurf, 2))
     signs = np.empty(nsurf)
     angles = np.empty(subsets[0].shape[0])
-    stack = np.empty((STACK_SIZE, 4, 3))
+    zero_length, u = subsets[3], subsets[4]
+    along = np.empty(zero_length.shape[0])
+    across = np.empty(zero_length.shape[0])
+    apex = (along, across)
+    stack = np.empty((CELL_STACK, 4, 3))
     n = first_cover(dim, stack)
     stack[:n, 3, 1] = start  # the radius each cone is certified to already
     stack[:n, 3, 2] = max(start, tol)  # and the thickness of its first shell
@@ -273,6 +322,15 @@ def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_d
         for s in range(nsurf):
             cone_terms(shifted, s, caster.degree_start, proj.mono, de1, de2, terms[s])
             rem[s, 0], rem[s, 1] = remainders(norms[s], tau)
+        for i in range(zero_length.shape[0]):
+            a = 0.0
+            for j in range(dim):
+                a += (zero_length[i, j] - u[j]) * e[j]
+            q = 0.0
+            for j in range(dim):
+                q += (zero_length[i, j] - u[j] - a * e[j]) ** 2
+            along[i] = a
+            across[i] = math.sqrt(q)
         shrink = 1.0 / math.sqrt(1.0 + tau * tau)
         h = cone[3, 2]
         t1 = t
@@ -280,7 +338,7 @@ def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_d
             t1 = min(t + h, best_t - tol)
             budget -= 1
             if _cell_certain(caster, subsets, values, radii, terms, rem, tau, t * shrink, t1, inside, signs, angles,
-                             stats):
+                             apex, stats):
                 t = t1
                 h *= 2.0
                 continue
@@ -289,7 +347,7 @@ def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_d
                 mid = 0.5 * (t + t1)
                 budget -= 1
                 if _cell_certain(caster, subsets, values, radii, terms, rem, tau, t * shrink, mid, inside, signs,
-                                 angles, stats):
+                                 angles, apex, stats):
                     t = mid
                 else:
                     t1 = mid
@@ -302,7 +360,7 @@ def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_d
         if hit_t < best_t:
             best_t, best_s = hit_t, hit
             best_dir[:] = e
-        if cone[3, 0] >= MAX_DEPTH or n + 4 > STACK_SIZE:
+        if cone[3, 0] >= CELL_DEPTH or n + 4 > CELL_STACK:
             radius = min(radius, t)
         else:
             first = n

@@ -63,8 +63,12 @@ from .scan import cast
 GAP_TARGET = 0.5e-3
 #: Cones of single surfaces, or cells of the status (`cells`, inside on a redundant robot, or
 #: outside), evaluated at most per query (a bound on the cost; the bound stays safe when it stops).
+#: Outside a robot without plane factors, where no flip sets follow the cells, up to
+#: OUTSIDE_CELL_BUDGET: the far points of turned spatial8 take up to 7800 cells to reach their
+#: verified distance.
 CONE_BUDGET = 48
 CELL_BUDGET = 3000
+OUTSIDE_CELL_BUDGET = 12000
 #: The published bound is lowered by this (relative) for the rounding of the shifted coefficients.
 ROUNDING_MARGIN = 1e-9
 #: Golden-section steps over the combinations of two terms of a row side (`pair_radius`).
@@ -840,7 +844,8 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
     closure status cannot change, at most the best hit t; returns (radius, t, surface).
 
     values: the surfaces' values at the point; weights: 1 / multinomial(alpha) per monomial;
-    subsets: (subset_surface, subset_sign) of `union.subset_tables`, for the cells; factors: the
+    subsets: (subset_surface, subset_sign) of `union.subset_tables`, the balls of `pinch.pinch_radii`,
+    the zero-length points and the query point, for the cells (`cells.cell_radius`); factors: the
     surfaces' linear factors (`flip_radius`), outside when the rest falls short.
     Every surface first gets a ball radius (`ball_radius`); while the status radius over them
     falls more than `tol` short of the best hit, the surface that limits it is refined, first
@@ -878,7 +883,8 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
     decomposable = subsets[0].shape[0] > 0
     per_surface = inside and not (redundant and decomposable)
     use_cells = decomposable and (redundant or (not inside and best_dir.shape[0] == 2))
-    budget = CONE_BUDGET if per_surface else CELL_BUDGET
+    budget = CONE_BUDGET if per_surface else (OUTSIDE_CELL_BUDGET if not inside and factors[0].shape[0] == 0
+                                              else CELL_BUDGET)
     cells = 0.0
     while True:
         r = status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting)

@@ -15,8 +15,15 @@ from ..monomials import monomial_jet
 #: Subdivision levels below the octahedron faces (or quadrant arcs): 2^-9 of a right angle,
 #: cones of 0.1 degree, where the second-order bound is within 1e-6 of the radius.
 MAX_DEPTH = 9
-#: Stack depth of the subdivision: three siblings wait per level, plus the first cover.
-STACK_SIZE = 8 + 3 * (MAX_DEPTH + 1) + 4
+
+
+def stack_size(depth: int) -> int:
+    """Stack depth of a subdivision down to `depth`: three siblings wait per level, plus the first cover."""
+    return 8 + 3 * (depth + 1) + 4
+
+
+#: The stack of a subdivision down to MAX_DEPTH.
+STACK_SIZE = stack_size(MAX_DEPTH)
 
 
 @njit(cache=True, nogil=True)

@@ -18,7 +18,8 @@ from ..closure import side_tables
 from ..frozen import read_only
 from ..monomials import ShiftPairs
 from .factors import linear_factors
-from .union import subset_tables
+from .pinch import pinch_radii
+from .union import subset_cables, subset_tables
 
 
 class DistanceTables(NamedTuple):
@@ -37,6 +38,7 @@ class DistanceTables(NamedTuple):
     zero_length: np.ndarray        # (m, dim) where each cable has zero length (a_i - R b_i, scaled)
     subset_surface: np.ndarray     # (nsub, n + 1) int64 surfaces of each (n + 1)-cable subset (`union`)
     subset_sign: np.ndarray        # (nsub, n + 1) their signs in the subset's Cramer kernel vector
+    pinch_radius: np.ndarray       # (m, nsub) balls around the zero-length points free of each subset's closure (`pinch`)
     atom_coeffs: np.ndarray        # (natoms, nmono) the surfaces' factors (`factors.linear_factors`)
     surface_atoms: np.ndarray      # (nsurf, k) int64 the atoms of odd multiplicity of each surface, -1 padded
     seeds: np.ndarray              # (dim, n) known boundary points, the hull centre first
@@ -55,17 +57,24 @@ def distance_tables(model) -> tuple:
     robot = model.robot
     subsets = subset_tables(sf, *side_tables(robot.num_cables, robot.pattern.dof), robot.num_cables, robot.pattern.dof)
     factors = linear_factors(sf.coeffs, exps, model.polys.cs)
+    # the balls of `pinch` serve the cells outside, which run on redundant and planar robots only (`certify`)
+    if robot.num_cables > robot.pattern.dof + 1 or robot.dim == 2:
+        pinch = pinch_radii(np.array(sf.coeffs, dtype=np.float64), basis.shift, basis.tree, basis.degree_start,
+                            weights, quadratic, np.array(model.polys.cs, dtype=np.float64), *subsets,
+                            subset_cables(robot.num_cables, robot.pattern.dof)[:subsets[0].shape[0]])
+    else:
+        pinch = np.zeros((robot.num_cables, subsets[0].shape[0]))
     return pack_tables(DistanceTables(sf.coeffs, basis.shift, basis.tree, basis.degree_start, basis.derivative[0],
                                       basis.derivative[1], sf.index, sf.sign, weights, quadratic, model.polys.cs,
-                                      *subsets, *factors, model.seed_points, robot.frame_center,
+                                      *subsets, pinch, *factors, model.seed_points, robot.frame_center,
                                       float(robot.frame_scale)))
 
 
 #: (dtype, ndim) of each packed array, in the order `named_tables` reads them.
 PACKED = ((np.float64, 2), (np.int64, 1), (np.int64, 1), (np.int64, 2), (np.float64, 1), (np.int64, 2), (np.int64, 1),
           (np.int64, 2), (np.float64, 2), (np.int64, 2), (np.float64, 2), (np.float64, 1), (np.int64, 2),
-          (np.float64, 2), (np.int64, 2), (np.float64, 2), (np.float64, 2), (np.int64, 2), (np.float64, 2),
-          (np.float64, 1))
+          (np.float64, 2), (np.int64, 2), (np.float64, 2), (np.float64, 2), (np.float64, 2), (np.int64, 2),
+          (np.float64, 2), (np.float64, 1))
 
 
 def pack_tables(tables: DistanceTables) -> tuple:
@@ -74,7 +83,7 @@ def pack_tables(tables: DistanceTables) -> tuple:
     layout[k] = (offset in its buffer, rows, columns) of the k-th (columns 1 for a vector).
 
     Each array a kernel call receives costs its unboxing (about 35 ns): three arrays instead
-    of twenty-one.  `named_tables` rebuilds the named arrays as views, in the same order.
+    of twenty-two.  `named_tables` rebuilds the named arrays as views, in the same order.
     """
     arrays = [tables.coeffs, *tables.shift, *tables[2:-1]]
     parts: dict = {np.dtype(np.float64): [], np.dtype(np.int64): []}
@@ -111,7 +120,7 @@ def named_tables(packed):
                           _matrix(i, lay, 5), _vector(i, lay, 6), _matrix(i, lay, 7), _matrix(f, lay, 8),
                           _matrix(i, lay, 9), _matrix(f, lay, 10), _vector(f, lay, 11), _matrix(i, lay, 12),
                           _matrix(f, lay, 13), _matrix(i, lay, 14), _matrix(f, lay, 15), _matrix(f, lay, 16),
-                          _matrix(i, lay, 17), _matrix(f, lay, 18), _vector(f, lay, 19), scale)
+                          _matrix(f, lay, 17), _matrix(i, lay, 18), _matrix(f, lay, 19), _vector(f, lay, 20), scale)
 
 
 class Caster(NamedTuple):

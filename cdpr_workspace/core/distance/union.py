@@ -52,3 +52,9 @@ def subset_tables(surfaces, minor_index: np.ndarray, side_sign: np.ndarray, num_
         surf.append([of_minor[q] for q in rows])
         sign.append([(-1.0) ** i * factor[q] for i, q in enumerate(rows)])
     return np.array(surf, dtype=np.int64), np.array(sign)
+
+
+def subset_cables(num_cables: int, dof: int) -> np.ndarray:
+    """(nsub, n + 1) int64: the cables of each subset of `subset_tables`, in its order; value p of a
+    subset is the minor of its cables other than the p-th (Cramer)."""
+    return np.array(list(itertools.combinations(range(num_cables), dof + 1)), dtype=np.int64).reshape(-1, dof + 1)
