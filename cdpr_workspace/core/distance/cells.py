@@ -54,8 +54,10 @@ from .scan import cast
 #: BRACKET times the cone's width there (its children start there and get nearer).
 MIN_SHELL = 0.25
 BRACKET = 0.25
-#: Subdivision levels of the cells' cones (two more than `cones.MAX_DEPTH`: cones of 0.03 degree; measured
-#: on turned spatial8, nine left 44 of its 130 farthest outside points up to 2.4 mm short, eleven none).
+#: Subdivision levels of the cells' cones at most (two more than `cones.MAX_DEPTH`: cones of 0.03 degree),
+#: taken outside a robot without plane factors (`certify`): measured on turned spatial8, nine left 44 of its
+#: 130 farthest outside points up to 2.4 mm short, eleven none; elsewhere MAX_DEPTH (with the flip sets
+#: after them, deeper cells spent the budget elsewhere: 0.8 -> 17 mm at a point of suspended8 turned).
 CELL_DEPTH = 11
 CELL_STACK = stack_size(CELL_DEPTH)
 
@@ -280,13 +282,13 @@ def status_certain(signs, surface_index, side_sign, inside):
 
 
 @njit(cache=True, nogil=True)
-def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_dir, inside, tol, stats, budget):
+def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_dir, inside, tol, stats, budget, depth):
     """Radius up to which the closure status certainly holds over every cone of an adaptive
     cover (see the module docstring), at most the best hit t; returns (radius, t, surface,
     budget left).  subsets: (subset_surface, subset_sign) of `union.subset_tables`, the balls of
     `pinch.pinch_radii`, the zero-length points c_i and the query point (scaled); radii: the
     surfaces' sign-keeping radii; start: a radius already certified in every direction; budget:
-    cells at most."""
+    cells at most; depth: subdivision levels of the cones (at most CELL_DEPTH)."""
     shifted = caster.shifted
     nsurf, nmono = shifted.shape
     dim = best_dir.shape[0]
@@ -360,7 +362,7 @@ def cell_radius(caster, proj, subsets, norms, radii, values, start, best, best_d
         if hit_t < best_t:
             best_t, best_s = hit_t, hit
             best_dir[:] = e
-        if cone[3, 0] >= CELL_DEPTH or n + 4 > CELL_STACK:
+        if cone[3, 0] >= depth or n + 4 > CELL_STACK:
             radius = min(radius, t)
         else:
             first = n

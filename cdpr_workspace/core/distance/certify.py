@@ -43,7 +43,7 @@ from numba import njit
 from ..closure import is_closure
 from ..linalg import symmetric_eigen
 from ..rays import real_roots, root_free, taylor_shift
-from .cells import cell_radius
+from .cells import CELL_DEPTH, cell_radius
 from .cones import (
     MAX_DEPTH,
     STACK_SIZE,
@@ -65,7 +65,7 @@ GAP_TARGET = 0.5e-3
 #: outside), evaluated at most per query (a bound on the cost; the bound stays safe when it stops).
 #: Outside a robot without plane factors, where no flip sets follow the cells, up to
 #: OUTSIDE_CELL_BUDGET: the far points of turned spatial8 take up to 7800 cells to reach their
-#: verified distance.
+#: verified distance, with cells down to `cells.CELL_DEPTH`.
 CONE_BUDGET = 48
 CELL_BUDGET = 3000
 OUTSIDE_CELL_BUDGET = 12000
@@ -883,8 +883,9 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
     decomposable = subsets[0].shape[0] > 0
     per_surface = inside and not (redundant and decomposable)
     use_cells = decomposable and (redundant or (not inside and best_dir.shape[0] == 2))
-    budget = CONE_BUDGET if per_surface else (OUTSIDE_CELL_BUDGET if not inside and factors[0].shape[0] == 0
-                                              else CELL_BUDGET)
+    # outside a robot without plane factors no flip sets follow the cells: they go deeper and further
+    unfactored = not inside and factors[0].shape[0] == 0
+    budget = CONE_BUDGET if per_surface else (OUTSIDE_CELL_BUDGET if unfactored else CELL_BUDGET)
     cells = 0.0
     while True:
         r = status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting)
@@ -918,7 +919,8 @@ def certify(caster, proj, subsets, factors, weights, quadratic_vars, values, bes
         elif use_cells and level[s] == 1:
             level[:] = 2
             cells, best_t, best_s, budget = cell_radius(caster, proj, subsets, norms, radii, values, r,
-                                                        (best_t, best_s), best_dir, inside, tol, stats, budget)
+                                                        (best_t, best_s), best_dir, inside, tol, stats, budget,
+                                                        CELL_DEPTH if unfactored else MAX_DEPTH)
         else:
             break  # refined as far as it goes
     r = max(status_radius(values, radii, index, side_sign, inside, best_t, row_bounds, limiting), cells)
