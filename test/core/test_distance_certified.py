@@ -484,11 +484,13 @@ def _enumerated_flip_bound(tables, u, limit):
 
 #: Outside points of suspended8 (upright, and turned by yaw 0.05 rad) with 11 to 16 factors nearer than the
 #: verified point: `flip_radius` searches their flip sets (more than FREE_FACTORS), few enough to enumerate.
+#: (-2.742, -4.009, 4.885) at yaw 0.05 left the set when the pinch balls settled some of its cells: its verified
+#: point is now 34 mm farther, with 17 factors nearer than it.
 SEARCHED_SUSPENDED = {
     0.0: [[1.021, -6.323, 5.402], [5.046, 7.446, 5.296], [8.82, -2.618, 5.288], [7.379, -1.864, 5.84],
           [-8.329, -3.541, 5.552], [6.655, -5.827, 5.549], [-7.236, -0.585, 5.358], [-7.518, 1.12, 5.651]],
     0.05: [[-6.5, 0.918, 5.525], [-3.214, -3.368, 5.33], [5.962, 1.643, 5.988], [-6.581, 2.318, 6.673],
-           [-6.273, -0.518, 5.775], [-2.873, 4.767, 5.181], [4.602, 2.371, 6.688], [-2.742, -4.009, 4.885]]}
+           [-6.273, -0.518, 5.775], [-2.873, 4.767, 5.181], [4.602, 2.371, 6.688]]}
 
 
 @pytest.mark.parametrize("yaw", sorted(SEARCHED_SUSPENDED))
