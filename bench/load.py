@@ -107,8 +107,8 @@ def _probe_core(cpu: int, period_s: float, threshold_s: float, stop, out) -> Non
 
 
 class MachineProbe:
-    """Stall probes on every core while the node is measured (`_probe_core`): which of the node's missed cycles
-    fall where a core of the machine was held up, so a miss the node caused is told from one it could not
+    """Stall probes on every core while the node is measured (`_probe_core`): which of the node's lost cycles
+    fall where a core of the machine was held up (`gap_losses`), so a miss the node caused is told from one it could not
     avoid. Each probe costs a wake-up a millisecond (about 2 % of a core)."""
 
     def __init__(self, period_s: float = 1e-3, threshold_s: float = 1e-3):
@@ -130,16 +130,20 @@ class MachineProbe:
         return all(r[1] for r in results), sorted(s for r in results for s in r[2])
 
 
-def missed_in_stalls(arrivals: np.ndarray, cycle: float, stalls: list[tuple[float, float]]) -> int:
-    """Cycles missed in the gaps between answers (sorted arrival times) that a machine stall of at least half a
-    cycle overlaps: misses the node could not have avoided on that core."""
-    missed = 0
+def gap_losses(arrivals: np.ndarray, cycle: float, stalls: list[tuple[float, float]]) -> tuple[int, int]:
+    """(cycles lost in the gaps between answers, sorted arrival times, of more than one cycle; of those, the ones
+    in gaps that a machine stall of at least half a cycle overlaps: losses the node could not have avoided on that
+    core). A gap's loss counts the cycles it spans without an answer, whether or not a burst of late answers
+    follows it, so the first figure can exceed the deficit of answers (`missed_cycles`)."""
+    lost_all = lost_stalled = 0
     long_stalls = [(a, b) for a, b in stalls if b - a >= 0.5 * cycle]
     for t0, t1 in zip(arrivals[:-1], arrivals[1:]):
         lost = int(round((t1 - t0) / cycle)) - 1
-        if lost > 0 and any(a < t1 and b > t0 for a, b in long_stalls):
-            missed += lost
-    return missed
+        if lost > 0:
+            lost_all += lost
+            if any(a < t1 and b > t0 for a, b in long_stalls):
+                lost_stalled += lost
+    return lost_all, lost_stalled
 
 
 def busy_process() -> subprocess.Popen:
@@ -152,7 +156,7 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
           orientation_step_s: float = 0.0, node_params: tuple[str, ...] = (), realtime: int = 0,
           probe: bool = False) -> dict:
     """Publish poses at `rate_hz` into a fresh node process; figures of what comes back. `probe`: measure the
-    machine's stalls meanwhile (`MachineProbe`) and count the missed cycles that fall in them."""
+    machine's stalls meanwhile (`MachineProbe`) and count the cycles lost in them (`gap_losses`)."""
     import rclpy
     from geometry_msgs.msg import PoseStamped
 
@@ -274,7 +278,7 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
         "machine_probe_realtime": probe_realtime, "machine_stalls": len(stalls),
         "machine_stall_max_ms": 1e3 * max((b - a for a, b in stalls), default=0.0),
         "machine_stall_ms_per_s": 1e3 * sum(b - a for a, b in stalls) / (end_wall - start_wall),
-        "missed_cycles_in_machine_stalls": missed_in_stalls(t, cycle, stalls)}
+        **dict(zip(("gap_lost_cycles", "gap_lost_cycles_in_machine_stalls"), gap_losses(t, cycle, stalls)))}
     return {**probed, "seconds": seconds, "poses_sent": sent, "send_rate_hz": sent / seconds,
             "distance_messages": int(len(arr)), "distance_rate_hz": float((len(arr) - 1) / span),
             "answer_age_ms_p50": float(np.percentile(age_ms, 50)),
@@ -320,7 +324,7 @@ def main() -> int:
     parser.add_argument("--node-param", action="append", default=[], help="extra node parameter NAME:=VALUE")
     parser.add_argument("--realtime", type=int, default=0, help="SCHED_FIFO priority of node and client (0: off)")
     parser.add_argument("--probe", action="store_true", help="measure the machine's stalls meanwhile (a FIFO 99 "
-                        "probe on each core) and count the missed cycles that fall in them")
+                        "probe on each core) and count the cycles lost in them")
     parser.add_argument("--json", help="write the figures to this file")
     args = parser.parse_args()
     report(flood(args.seconds, args.rate_hz, publish_mode=args.mode, executor=args.executor, busy_core=args.busy_core,

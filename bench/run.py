@@ -247,7 +247,9 @@ def node_cases(seconds: float) -> dict:
             res[f"node_cycles{key}"] = fig["control_cycles"]
             res[f"node_empty_cycle_slots{key}"] = fig["empty_cycle_slots"]
             res[f"node_gaps_over_two_cycles{key}"] = fig["gaps_over_two_cycles"]
-            res[f"node_missed_cycles_in_machine_stalls{key}"] = fig["missed_cycles_in_machine_stalls"]
+            # cycles lost in gaps between answers, and those of them in gaps a machine stall overlaps
+            res[f"node_gap_lost_cycles{key}"] = fig["gap_lost_cycles"]
+            res[f"node_gap_lost_cycles_in_machine_stalls{key}"] = fig["gap_lost_cycles_in_machine_stalls"]
             res[f"node_machine_stall_max_ms{key}"] = fig["machine_stall_max_ms"]
             res[f"node_machine_stall_ms_per_s{key}"] = fig["machine_stall_ms_per_s"]
         if fig["orientations"]:
