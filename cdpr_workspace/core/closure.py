@@ -45,6 +45,21 @@ def side_tables(num_cables: int, dof: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True, nogil=True)
+def row_sides(values, index, sign, j):
+    """(some term of row j is positive, some is negative), the terms being sign[j, c] * values[index[j, c]]: the
+    sign pattern of a row of minors (`is_closure`) or of a subset's Cramer values (`distance.cells`)."""
+    pos = False
+    neg = False
+    for c in range(index.shape[1]):
+        v = sign[j, c] * values[index[j, c]]
+        if v > 0.0:
+            pos = True
+        elif v < 0.0:
+            neg = True
+    return pos, neg
+
+
+@njit(cache=True, nogil=True)
 def is_closure(values, minor_index, sign):
     """Wrench closure from the minor values at one pose (exact zeros count as 'on the plane')."""
     nonzero = False
@@ -55,14 +70,7 @@ def is_closure(values, minor_index, sign):
     if not nonzero:
         return False
     for j in range(minor_index.shape[0]):
-        pos = False
-        neg = False
-        for c in range(minor_index.shape[1]):
-            v = sign[j, c] * values[minor_index[j, c]]
-            if v > 0.0:
-                pos = True
-            elif v < 0.0:
-                neg = True
+        pos, neg = row_sides(values, minor_index, sign, j)
         if pos != neg:  # all columns on one closed side of a spanned hyperplane
             return False
     return True

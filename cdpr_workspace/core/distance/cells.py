@@ -38,6 +38,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..closure import row_sides
 from .cones import (
     axis_jet,
     cone_axis,
@@ -228,14 +229,7 @@ def subsets_out(signs, subset_surface, subset_sign, pinch, apex, tau, s0, s1):
     end of [s0, s1]."""
     along, across = apex
     for k in range(subset_surface.shape[0]):
-        pos = False
-        neg = False
-        for c in range(subset_surface.shape[1]):
-            v = subset_sign[k, c] * signs[subset_surface[k, c]]
-            if v > 0.0:
-                pos = True
-            elif v < 0.0:
-                neg = True
+        pos, neg = row_sides(signs, subset_surface, subset_sign, k)
         if pos and neg:
             continue
         held = False
