@@ -550,8 +550,8 @@ def test_far_points_of_the_turned_spatial8_reach_their_verified_distance():
     _, gaps_out = _check(robot, model, points, rng, samples=3000)
     assert gaps_out.size == len(FAR_TURNED)
     assert np.all(gaps_out <= 1e-3), gaps_out
-    larger = [p + 1.01 * -signed_distance(model, p).distance_upper * signed_distance(model, p).direction
-              for p in points]
+    results = [signed_distance(model, p) for p in points]
+    larger = [p + 1.01 * -res.distance_upper * res.direction for p, res in zip(points, results)]
     assert closure_batch(robot, model.rotation, np.array(larger)).all()
 
 
