@@ -64,7 +64,22 @@ def measuring_client(name: str, depth: int, diagnostics: list | None = None):
 
 def cpu_seconds(pid: int) -> float:
     """User plus system CPU time of a process so far (s)."""
-    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return _stat_cpu(f"/proc/{pid}/stat")
+
+
+def thread_cpu_seconds(pid: int) -> dict[int, float]:
+    """User plus system CPU time of each thread of a process so far (s), by thread id."""
+    times = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            times[int(tid)] = _stat_cpu(f"/proc/{pid}/task/{tid}/stat")
+        except OSError:
+            pass  # the thread ended meanwhile
+    return times
+
+
+def _stat_cpu(path: str) -> float:
+    fields = open(path).read().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
@@ -197,6 +212,7 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
         counts_before = diagnostics[-1] if diagnostics else {}
         rss_start = rss_kib(proc.pid)
         cpu_start = cpu_seconds(proc.pid)
+        threads_start = thread_cpu_seconds(proc.pid)
         arrivals.clear()
         diagnostics.clear()
         sent = 0
@@ -229,6 +245,9 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             pub.publish(msg)
             sent += 1
         end_wall = time.time()
+        # the node's CPU over the flood alone (not the wait for its last report below)
+        cpu_used = cpu_seconds(proc.pid) - cpu_start
+        threads_end = thread_cpu_seconds(proc.pid)
         probe_realtime, stalls = machine.finish() if machine is not None else (False, [])
         machine = None
         if busy is not None:
@@ -241,7 +260,6 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             ex.spin_once(timeout_sec=0.01)
         node_counts = diagnostics[-1] if diagnostics else {}
         rss_end = rss_kib(proc.pid)
-        cpu_used = cpu_seconds(proc.pid) - cpu_start
         t0 = time.monotonic()
         proc.send_signal(2)
         proc.wait(timeout=5)
@@ -294,6 +312,12 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             "node_control_ticks": _delta(node_counts, counts_before, "control_ticks_total"),
             "node_missed_periods": _delta(node_counts, counts_before, "control_periods_missed_total"),
             "node_cpu_fraction": cpu_used / (end_wall - start_wall),
+            # CPU per control cycle (timer) or per pose received (on_pose): the node's cost per unit of work,
+            # less sensitive to other load on the machine than its latency; the busiest thread is the executor's
+            "node_cpu_ms_per_cycle": 1e3 * cpu_used / ((end_wall - start_wall) * control_rate_hz),
+            "node_cpu_ms_per_pose": 1e3 * cpu_used / max(_delta(node_counts, counts_before, "poses_received_total"), 1),
+            "node_busiest_thread_cpu_fraction": max((t - threads_start.get(tid, 0.0) for tid, t in threads_end.items()),
+                                                    default=0.0) / (end_wall - start_wall),
             "node_recompute_ms_last": float(node_counts.get("last_recompute_ms", "nan"))}
 
 
