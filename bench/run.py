@@ -240,11 +240,16 @@ def node_cases(seconds: float) -> dict:
         res[f"node_poses_received{key}"] = fig["node_poses_received_total"]
         res[f"node_answers_sent{key}"] = fig["node_answers_total"]
         res[f"node_cpu_fraction{key}"] = fig["node_cpu_fraction"]
+        # the node's CPU per pose received (per control cycle below, in timer mode) and its executor thread's
+        # share: its cost, which other load on the machine changes less than its latency
+        res[f"node_cpu_ms_per_pose{key}"] = fig["node_cpu_ms_per_pose"]
+        res[f"node_busiest_thread_cpu_fraction{key}"] = fig["node_busiest_thread_cpu_fraction"]
         res[f"node_stale_answers{key}"] = fig["stale_answers"]
         if kwargs["publish_mode"] == "timer":
             res[f"node_missed_cycles{key}"] = fig["missed_cycles"]  # seen by the client
             res[f"node_missed_periods{key}"] = fig["node_missed_periods"]  # counted by the node
             res[f"node_cycles{key}"] = fig["control_cycles"]
+            res[f"node_cpu_ms_per_cycle{key}"] = fig["node_cpu_ms_per_cycle"]
             res[f"node_empty_cycle_slots{key}"] = fig["empty_cycle_slots"]
             res[f"node_gaps_over_two_cycles{key}"] = fig["gaps_over_two_cycles"]
             # cycles lost in gaps between answers, and those of them in gaps a machine stall overlaps
