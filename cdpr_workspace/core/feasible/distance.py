@@ -34,6 +34,7 @@ from .margin import (
     MIN_CABLE,
     ball_margin,
     ball_radius,
+    bounded_margin,
     capacity_margin,
     facet_gradient,
     new_scratch,
@@ -77,12 +78,29 @@ GUESS = 0.6
 CLOSING = 0.005
 #: Growth of the bracket search along a direction.
 GROWTH = 1.6
+#: The cap (N) of `_other_side`'s margin inside: > 0, its square a normal number (the margin's skip tests square it).
+SIDE_CAP = 1e-150
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _level(t, p, scale, scratch):
     """min(capacity margin / scale, signed distance to the `bounds` faces): > 0 exactly where feasible (m)."""
     return min(capacity_margin(t, p, scratch) / scale, box_margin(t.lower, t.upper, p))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _other_side(t, p, scale, inside, scratch):
+    """`_level` at p, bit for bit, where it is on the other side of the boundary from a query `inside` (or not);
+    elsewhere some value on the query's side (`margin.bounded_margin`: inside, only the negative facets are
+    normalised; outside, nothing after the first facet at or below 0, nor the margin beyond `bounds`)."""
+    box = box_margin(t.lower, t.upper, p)
+    if inside and box > 0.0:
+        return min(bounded_margin(t, p, SIDE_CAP, -np.inf, scratch) / scale, box)
+    if not inside and box > 0.0:
+        return min(bounded_margin(t, p, np.inf, 0.0, scratch) / scale, box)
+    if not inside:
+        return box
+    return _level(t, p, scale, scratch)
 
 
 @njit(cache=True, nogil=True)
@@ -131,8 +149,8 @@ def _level_gradient(t, p, scale, scratch, probe, grad):
 def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
     """Distance along unit e from p (level `value`) to a sign change of the level, solved to ROOT_TOL.
 
-    Looks from `guess` on, growing by GROWTH up to `reach` (one evaluation when guess = reach);
-    inf when the sign never changes there.  Returns the end of the final bracket on the far side
+    Looks from `guess` on, growing by GROWTH up to `reach` (one evaluation when guess = reach, which asks only for
+    the side: `_other_side`); inf when the sign never changes there.  Returns the end of the final bracket on the far side
     of the change.
     """
     inside = value > 0.0
@@ -143,7 +161,8 @@ def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
     while s <= reach:
         for j in range(p.shape[0]):
             probe[j] = p[j] + s * e[j]
-        v = _level(t, probe, scale, scratch)
+        # at the reach the value matters only on the other side (the bracket's end); the sign is enough here
+        v = _other_side(t, probe, scale, inside, scratch) if s == reach else _level(t, probe, scale, scratch)
         if (v > 0.0) != inside:
             hi, v_hi = s, v
             break

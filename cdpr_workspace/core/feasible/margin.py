@@ -251,7 +251,8 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     |.| when group > 1); subsets that span no facet get +inf slacks.
     `track` (the last scratch array) reports the minimum for `facet_gradient`: track[1] its row (-1 when the
     margin is 0 for want of rank), track[2] the smallest other row's slack when below the minimum plus
-    track[0] (the caller's gap, N; 0 leaves every skip as it is), else at least that.
+    track[0] (the caller's gap, N; 0 leaves every skip as it is), else at least that.  track[3] (cap, > 0) and
+    track[4] (floor, <= 0) narrow the question for `bounded_margin` (inf and -inf: the margin itself).
     """
     jordan, coord, gram, radii, half, nonbasis, work, perm, e, support, inside, outside, on_c, mag_c, cable_of, track = scratch
     gap = track[0]
@@ -278,7 +279,9 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
     held_start = t.held_start
     f_half = t.f_half
     f_mid = t.f_mid
-    best = np.inf
+    best = track[3]  # the cap: facets that cannot go below it are skipped like those above the minimum
+    floor = track[4]
+    spanned = False
     row = -1
     for held in range(held_start.shape[0] - 1):
         size = held + 1
@@ -321,6 +324,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                             work[r, c] = jordan[support[c], inside[r]]
                     if not null_vector(work, held, size, perm, e):
                         continue
+                spanned = True
                 reach = 0.0
                 bound = 0.0
                 for a in range(size):
@@ -358,6 +362,10 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                     second = best
                     best_row = row
                     best = value
+                    if best <= floor:  # at or below the floor: the answer `bounded_margin` needs
+                        track[1] = best_row
+                        track[2] = second
+                        return best
                 elif value < second:
                     second = value
                 if group > 0:
@@ -408,7 +416,7 @@ def margin_of_columns(t, cols, extra, group, scratch, facets):
                     facets[row, 3 + group] = taut * inv_norm
     track[1] = best_row
     track[2] = second
-    return best if best < np.inf else 0.0
+    return best if spanned and best < np.inf else 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -416,7 +424,7 @@ def new_scratch(t):
     """Scratch of the margin kernels: (cols, lengths, inner, extra, facets, pairs).
 
     inner is the scratch of `margin_of_columns`: (jordan, coord, gram, radii, half, nonbasis, work, perm, e,
-    support, inside, outside, on_c, mag_c, cable_of, track), track = (0, -1, inf); extra holds up to d m rate columns, facets one row per
+    support, inside, outside, on_c, mag_c, cable_of, track), track = (0, -1, inf, inf, -inf); extra holds up to d m rate columns, facets one row per
     cable subset (see `margin_of_columns`), pairs two (slack, rate) rows per subset.
     """
     n = t.w_mid.shape[0]
@@ -428,7 +436,7 @@ def new_scratch(t):
     inner = (np.empty((n, m + 1 + q + d * m + n)), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n),
              np.empty(n), np.empty(m, dtype=np.int64), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n),
              np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(m, dtype=np.int64), np.empty(m),
-             np.empty(m), np.empty(n, dtype=np.int64), np.array([0.0, -1.0, np.inf]))
+             np.empty(m), np.empty(n, dtype=np.int64), np.array([0.0, -1.0, np.inf, np.inf, -np.inf]))
     return (np.empty((n, m)), np.empty(m), inner, np.empty((n, d * m)), np.empty((subsets, 4 + 2 * d)),
             np.empty((2 * subsets, 2)))
 
@@ -450,6 +458,24 @@ def tracked_margin(t, p, gap, scratch):
     track[1] = -1.0  # (no facet unless this evaluation finds one)
     margin = capacity_margin(t, p, scratch)
     track[0] = 0.0
+    return margin
+
+
+@njit(cache=True, nogil=True, inline="always")
+def bounded_margin(t, p, cap, floor, scratch):
+    """`capacity_margin` M at p where only part of it is wanted: min(M, cap) (cap > 0), bit for bit when M < cap;
+    once a facet is at or below `floor` (<= 0) its value instead, so the result is <= floor exactly when M is.
+
+    Why: a search that asks only whether a point is on the other side of the boundary needs no more.  Facets
+    whose slack cannot fall below the cap are skipped as those above the minimum are (inside, all but the
+    negative ones), and the facets after one at or below the floor are not computed (outside).
+    """
+    track = scratch[2][15]
+    track[3] = cap
+    track[4] = floor
+    margin = capacity_margin(t, p, scratch)
+    track[3] = np.inf
+    track[4] = -np.inf
     return margin
 
 
