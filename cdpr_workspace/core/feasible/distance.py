@@ -20,11 +20,14 @@ refer to that point.
 from __future__ import annotations
 
 import math
+import weakref
+from typing import Callable
 
 import numpy as np
 from numba import njit
 
 from ..boxes import box_margin
+from ..dispatch import entry_point
 from ..distance import DistanceResult
 from ..model import check_position
 from ..ordering import insert_sorted
@@ -362,6 +365,22 @@ def distance_kernel(t, position, seeds, reach, out):
     return -best, -min(certified, best), False, True
 
 
+#: Per model (by id, dropped with the model), the compiled entry point of `distance_kernel` for its tables and seeds
+#: (`dispatch.entry_point`): a query skips Numba's type dispatch, about 4 us on spatial8.  Kept out of the model,
+#: which a worker process pickles (an entry point lives in one process).
+_ENTRIES: dict[int, Callable] = {}
+
+
+def _entry(model, pos, reach, out) -> Callable:
+    """The entry point of `distance_kernel` for `model` and arguments of the types `feasible_distance` makes."""
+    key = id(model)
+    entry = _ENTRIES.get(key)
+    if entry is None:
+        entry = _ENTRIES[key] = entry_point(distance_kernel, model.tables, pos, model.seed_points, reach, out)
+        weakref.finalize(model, _ENTRIES.pop, key, None)  # runs before the id can be reused
+    return entry
+
+
 def feasible_distance(model, position) -> DistanceResult:
     """Signed distance (m) from `position` to the wrench-feasible boundary, with its upper bound.
 
@@ -370,9 +389,9 @@ def feasible_distance(model, position) -> DistanceResult:
     """
     robot = model.robot
     dim = robot.dim
-    pos = np.asarray(position, dtype=np.float64)
+    pos = np.array(position, dtype=np.float64)  # a new writable array, the type of the entry point
     if pos.shape != (dim,):
-        pos = check_position(robot, position)
+        pos = np.array(check_position(robot, position))  # reshapes, or names what is wrong
     offset = 0.0  # |pos - the frame's centre|^2 (nan when pos is not finite)
     for j in range(dim):
         offset += (float(pos[j]) - float(robot.frame_center[j])) ** 2
@@ -380,5 +399,5 @@ def feasible_distance(model, position) -> DistanceResult:
         check_position(robot, pos)
     out = np.zeros((2, dim))
     reach = 4.0 * robot.frame_scale + math.sqrt(offset)  # twice the anchors' largest extent, and the offset
-    lower, upper, inside, found = distance_kernel(model.tables, pos, model.seed_points, reach, out)
+    lower, upper, inside, found = _entry(model, pos, reach, out)(model.tables, pos, model.seed_points, reach, out)
     return DistanceResult(lower, bool(inside), out[0], out[1], bool(found), upper)

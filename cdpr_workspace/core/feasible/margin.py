@@ -71,7 +71,7 @@ def place_column(t, i, ux, uy, uz, out, k):
     wrench_rows(t.code, t.projection, t.rb[i, 0], t.rb[i, 1], t.rb[i, 2], ux, uy, uz, out, k)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def unit_columns(t, p, cols, lengths):
     """Fill cols (n x m) with the scaled unit wrenches of the cables at position p; lengths (m).
 
@@ -441,7 +441,7 @@ def new_scratch(t):
             np.empty((2 * subsets, 2)))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def capacity_margin(t, p, scratch):
     """Capacity margin (N) at position p (m), ignoring `bounds`; 0 when a cable has zero length."""
     cols, lengths, inner, extra, facets, _ = scratch
