@@ -199,3 +199,40 @@ def test_the_margins_gradient_is_the_active_facets_and_edges_are_said():
             assert np.linalg.norm(grad - fd) <= 1e-5 * np.linalg.norm(fd)
             smooth += 1
     assert smooth >= 20 and edges >= 1
+
+
+def test_a_probe_asks_only_for_the_side_and_gets_the_level_where_it_crossed():
+    """`margin.bounded_margin` against the brute-force facet slacks (facet_slacks) and bit for bit against the full
+    margin: min(margin, cap) below the cap, and at or below the floor exactly when the margin is; `_other_side` has the
+    sign of `_level` everywhere and its value where the level is on the other side from the query (spatial8, with
+    points beyond its bounds)."""
+    from cdpr_workspace.core.feasible import distance as fd
+    from cdpr_workspace.core.feasible.margin import bounded_margin, capacity_margin
+
+    robot = load_robot(CONFIG / "spatial8.yaml")
+    model = build_feasible_model(robot, subdivisions=2)
+    t, hull = model.tables, model.hull
+    rng = np.random.default_rng(11)
+    scratch = new_scratch(t)
+    pts = [hull.center + rng.uniform(0.2, 1.4) * (v - hull.center) for v in hull.vertices[rng.integers(len(hull.vertices), size=60)]]
+    pts += [hull.center + (1.0 + d) * (v - hull.center)  # near the boundary, both sides: margins of a few N
+            for v, d in zip(hull.vertices[rng.integers(len(hull.vertices), size=40)], rng.uniform(-3e-3, 3e-3, 40))]
+    pts += [np.array([2.0, 1.5, -0.2]), np.array([4.3, 1.5, 1.0])]  # below the floor, beyond a wall
+    signs = set()
+    for p in pts:
+        ref = facet_slacks(robot, np.eye(3), p)[0]
+        margin = capacity_margin(t, p, scratch)
+        assert margin == pytest.approx(ref, abs=1e-9 * max(1.0, abs(ref)))
+        for cap in (1e-150, 0.5 * abs(ref), 2.0 * abs(ref), np.inf):
+            assert bounded_margin(t, p, cap, -np.inf, scratch) == min(margin, cap)
+        for floor in (0.0, -0.5 * abs(ref)):
+            low = bounded_margin(t, p, np.inf, floor, scratch)
+            assert (low <= floor) == (margin <= floor) and (margin <= floor or low == margin)
+        level = fd._level(t, p, 1000.0, scratch)
+        for inside in (True, False):
+            side = fd._other_side(t, p, 1000.0, inside, scratch)
+            assert (side > 0.0) == (level > 0.0)
+            if (level > 0.0) != inside:
+                assert side == level
+        signs.add((margin > 0.0, level > 0.0))
+    assert signs == {(True, True), (False, False), (True, False)}  # both sides, and feasible beyond the bounds
