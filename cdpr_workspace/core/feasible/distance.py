@@ -13,7 +13,8 @@ The boundary point is the nearest hull vertex (each one is verified), improved a
 margin's descent (ascent outside) direction and towards that vertex, then along the boundary
 normal at the best point found, a few times (until one gains less than REFINED and the normal
 there points back): at the nearest point the normal points back at the query.  A direction is first probed at the best
-distance so far: one evaluation rejects one that cannot beat it.  `nearest` and `direction`
+distance so far: one evaluation rejects one that cannot beat it, and it asks only for the side of the boundary
+(`_other_side`: the margin's value is needed only where it has crossed).  `nearest` and `direction`
 refer to that point.
 """
 
