@@ -13,18 +13,22 @@ The boundary point is the nearest hull vertex (each one is verified), improved a
 margin's descent (ascent outside) direction and towards that vertex, then along the boundary
 normal at the best point found, a few times (until one gains less than REFINED and the normal
 there points back): at the nearest point the normal points back at the query.  A direction is first probed at the best
-distance so far: one evaluation rejects one that cannot beat it.  `nearest` and `direction`
+distance so far: one evaluation rejects one that cannot beat it, and it asks only for the side of the boundary
+(`_other_side`: the margin's value is needed only where it has crossed).  `nearest` and `direction`
 refer to that point.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
+from typing import Callable
 
 import numpy as np
 from numba import njit
 
 from ..boxes import box_margin
+from ..dispatch import entry_point
 from ..distance import DistanceResult
 from ..model import check_position
 from ..ordering import insert_sorted
@@ -34,6 +38,7 @@ from .margin import (
     MIN_CABLE,
     ball_margin,
     ball_radius,
+    bounded_margin,
     capacity_margin,
     facet_gradient,
     new_scratch,
@@ -77,12 +82,29 @@ GUESS = 0.6
 CLOSING = 0.005
 #: Growth of the bracket search along a direction.
 GROWTH = 1.6
+#: The cap (N) of `_other_side`'s margin inside: > 0, its square a normal number (the margin's skip tests square it).
+SIDE_CAP = 1e-150
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _level(t, p, scale, scratch):
     """min(capacity margin / scale, signed distance to the `bounds` faces): > 0 exactly where feasible (m)."""
     return min(capacity_margin(t, p, scratch) / scale, box_margin(t.lower, t.upper, p))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _other_side(t, p, scale, inside, scratch):
+    """`_level` at p, bit for bit, where it is on the other side of the boundary from a query `inside` (or not);
+    elsewhere some value on the query's side (`margin.bounded_margin`: inside, only the negative facets are
+    normalised; outside, nothing after the first facet at or below 0, nor the margin beyond `bounds`)."""
+    box = box_margin(t.lower, t.upper, p)
+    if inside and box > 0.0:
+        return min(bounded_margin(t, p, SIDE_CAP, -np.inf, scratch) / scale, box)
+    if not inside and box > 0.0:
+        return min(bounded_margin(t, p, np.inf, 0.0, scratch) / scale, box)
+    if not inside:
+        return box
+    return _level(t, p, scale, scratch)
 
 
 @njit(cache=True, nogil=True)
@@ -131,8 +153,8 @@ def _level_gradient(t, p, scale, scratch, probe, grad):
 def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
     """Distance along unit e from p (level `value`) to a sign change of the level, solved to ROOT_TOL.
 
-    Looks from `guess` on, growing by GROWTH up to `reach` (one evaluation when guess = reach);
-    inf when the sign never changes there.  Returns the end of the final bracket on the far side
+    Looks from `guess` on, growing by GROWTH up to `reach` (one evaluation when guess = reach, which asks only for
+    the side: `_other_side`); inf when the sign never changes there.  Returns the end of the final bracket on the far side
     of the change.
     """
     inside = value > 0.0
@@ -143,7 +165,8 @@ def _crossing(t, p, value, e, guess, reach, scale, scratch, probe):
     while s <= reach:
         for j in range(p.shape[0]):
             probe[j] = p[j] + s * e[j]
-        v = _level(t, probe, scale, scratch)
+        # at the reach the value matters only on the other side (the bracket's end); the sign is enough here
+        v = _other_side(t, probe, scale, inside, scratch) if s == reach else _level(t, probe, scale, scratch)
         if (v > 0.0) != inside:
             hi, v_hi = s, v
             break
@@ -343,6 +366,22 @@ def distance_kernel(t, position, seeds, reach, out):
     return -best, -min(certified, best), False, True
 
 
+#: Per model (by id, dropped with the model), the compiled entry point of `distance_kernel` for its tables and seeds
+#: (`dispatch.entry_point`): a query skips Numba's type dispatch, about 4 us on spatial8.  Kept out of the model,
+#: which a worker process pickles (an entry point lives in one process).
+_ENTRIES: dict[int, Callable] = {}
+
+
+def _entry(model, pos, reach, out) -> Callable:
+    """The entry point of `distance_kernel` for `model` and arguments of the types `feasible_distance` makes."""
+    key = id(model)
+    entry = _ENTRIES.get(key)
+    if entry is None:
+        entry = _ENTRIES[key] = entry_point(distance_kernel, model.tables, pos, model.seed_points, reach, out)
+        weakref.finalize(model, _ENTRIES.pop, key, None)  # runs before the id can be reused
+    return entry
+
+
 def feasible_distance(model, position) -> DistanceResult:
     """Signed distance (m) from `position` to the wrench-feasible boundary, with its upper bound.
 
@@ -351,9 +390,9 @@ def feasible_distance(model, position) -> DistanceResult:
     """
     robot = model.robot
     dim = robot.dim
-    pos = np.asarray(position, dtype=np.float64)
+    pos = np.array(position, dtype=np.float64)  # a new writable array, the type of the entry point
     if pos.shape != (dim,):
-        pos = check_position(robot, position)
+        pos = np.array(check_position(robot, position))  # reshapes, or names what is wrong
     offset = 0.0  # |pos - the frame's centre|^2 (nan when pos is not finite)
     for j in range(dim):
         offset += (float(pos[j]) - float(robot.frame_center[j])) ** 2
@@ -361,5 +400,5 @@ def feasible_distance(model, position) -> DistanceResult:
         check_position(robot, pos)
     out = np.zeros((2, dim))
     reach = 4.0 * robot.frame_scale + math.sqrt(offset)  # twice the anchors' largest extent, and the offset
-    lower, upper, inside, found = distance_kernel(model.tables, pos, model.seed_points, reach, out)
+    lower, upper, inside, found = _entry(model, pos, reach, out)(model.tables, pos, model.seed_points, reach, out)
     return DistanceResult(lower, bool(inside), out[0], out[1], bool(found), upper)
