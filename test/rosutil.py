@@ -6,16 +6,17 @@ import threading
 import time
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+
+from cdpr_workspace.ros.node import make_executor
 
 
 class Harness:
-    """The node under test and a client node spun by one executor in a background thread."""
+    """The node under test and a client node spun by one executor (the node's `executor` kind) in a thread."""
 
-    def __init__(self, node):
+    def __init__(self, node, executor: str = "single_threaded"):
         self.node = node
         self.client = rclpy.create_node("cdpr_workspace_test_client")
-        self.executor = SingleThreadedExecutor()
+        self.executor = make_executor(executor)
         self.executor.add_node(node)
         self.executor.add_node(self.client)
         self._stop = threading.Event()

@@ -46,5 +46,5 @@ class WorkspaceLifecycleNode(WorkspaceLogic, LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def destroy_node(self):
-        self._cleanup()
+        self._close()
         return super().destroy_node()

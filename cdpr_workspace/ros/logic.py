@@ -12,6 +12,7 @@ timers (control rate, hull republish, diagnostics) run on the steady clock, as a
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import numpy as np
@@ -20,7 +21,6 @@ from cdpr_workspace_msgs.srv import GetWorkspaceVolume
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
@@ -40,8 +40,8 @@ from ..wire.markers import build_marker_array
 from ..wire.pose import unpack_pose
 from . import diagnostics, parameters
 from .messages import distance_message
-from .offload import Offload
 from .parameters import Effect
+from .service_thread import ServiceThread
 
 NODE_NAME = "cdpr_workspace_node"
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -72,10 +72,10 @@ class WorkspaceLogic:
         self.tracker: WorkspaceTracker | None = None
         self.background: BackgroundRecompute | None = None
         self.counters = diagnostics.Counters()
-        self.distance_pub = self.hull_pub = self.diagnostics_pub = self.pose_sub = self.volume_srv = None
-        self._offload: Offload | None = None  # the volume service's worker thread, while active
-        self._volumes_in_flight = 0
-        self._retired = None  # (service, offload) a deactivation left to answer the volumes in flight
+        self.distance_pub = self.hull_pub = self.diagnostics_pub = self.pose_sub = None
+        self.volume_service: ServiceThread | None = None  # while active
+        self._volume_services: list[ServiceThread] = []  # every one not yet closed (retired ones finish a request)
+        self._settings_lock = threading.Lock()  # the volume service reads the model's settings from its thread
         self._own_timers: dict[str, object] = {}
         self._pending = None  # (robot, model, center, subdivisions, kind) checked by the on-set callback
         self._warn_times: dict[str, float] = {}
@@ -115,15 +115,9 @@ class WorkspaceLogic:
         self.hull_pub = self.create_publisher(MarkerArray, "workspace_hull", HULL_QOS)
         self.distance_pub = self.create_publisher(WorkspaceDistance, "workspace_distance", 10)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        # rclpy 7.1's EventsExecutor supports no guard conditions ("Guard conditions not supported"), which wake
-        # the executor when the worker is done: with it the volume is computed in the callback
-        if self.p["executor"] == "events":
-            self.volume_srv = self.create_service(GetWorkspaceVolume, "get_workspace_volume", self._on_volume)
-        else:
-            # its own callback group: while a request awaits its volume, the default group (poses, timers) runs
-            self._offload = Offload(self, "cdpr_volume")
-            self.volume_srv = self.create_service(GetWorkspaceVolume, "get_workspace_volume", self._on_volume_offloaded,
-                                                  callback_group=MutuallyExclusiveCallbackGroup())
+        # computed beside the answers, never on (or holding up) the executor that answers
+        self.volume_service = ServiceThread(self, GetWorkspaceVolume, "get_workspace_volume", self._on_volume, "volume")
+        self._volume_services = [s for s in self._volume_services if s.running] + [self.volume_service]
         self._publish_hull(force=True)
         self._make_timers()
         self._own_timers["diagnostics"] = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics,
@@ -140,30 +134,34 @@ class WorkspaceLogic:
 
     def _deactivate(self) -> None:
         """Stop answering: every publisher, subscription, service and timer is destroyed (a volume in hand is
-        finished first)."""
+        answered first, by its thread, which then ends; the executor does not wait for it)."""
         for name in list(self._own_timers):
             self.destroy_timer(self._own_timers.pop(name))
-        if self._volumes_in_flight and self._offload is not None:
-            # a volume in flight is answered through its service: both stay until it is (`_on_volume_offloaded`)
-            self._retired = (self.volume_srv, self._offload)
-            self.volume_srv = self._offload = None
-        for attr, destroy in (("pose_sub", self.destroy_subscription), ("volume_srv", self.destroy_service),
+        if self.volume_service is not None:
+            self.volume_service.retire()
+            self.volume_service = None
+        for attr, destroy in (("pose_sub", self.destroy_subscription),
                               ("distance_pub", self.destroy_publisher), ("hull_pub", self.destroy_publisher),
                               ("diagnostics_pub", self.destroy_publisher)):
             entity = getattr(self, attr)
             if entity is not None:
                 destroy(entity)
                 setattr(self, attr, None)
-        if self._offload is not None:
-            self._offload.close()
-            self._offload = None
 
     def _cleanup(self) -> None:
         """Release the robot, its model and the worker thread."""
         self._deactivate()
         if self.background is not None:
             self.background.close()
-        self.tracker = self.background = None
+        with self._settings_lock:
+            self.tracker = self.background = None
+
+    def _close(self) -> None:
+        """Before the node is destroyed: clean up, and wait for the volumes in hand (answered first)."""
+        self._cleanup()
+        for service in self._volume_services:
+            service.close()
+        self._volume_services = []
 
     @property
     def active(self) -> bool:
@@ -223,7 +221,8 @@ class WorkspaceLogic:
         if self._pending is not None:
             robot, model, center, level, kind = self._pending
             self._pending = None
-            tracker.replace(robot, model, center, level, kind)
+            with self._settings_lock:
+                tracker.replace(robot, model, center, level, kind)
             if self.background is not None:
                 self.background.invalidate()
             self._on_new_model(float("nan"))
@@ -343,32 +342,8 @@ class WorkspaceLogic:
                                     self.tracker.robot.name, missed)
         self.diagnostics_pub.publish(diagnostics.array(status, self.get_clock().now().to_msg()))
 
-    async def _on_volume_offloaded(self, request, response):
-        """The volume service, computed by the offload worker while the node keeps answering poses."""
-        try:
-            if not self.active:
-                raise CdprError("the node is not active")
-            args = self._volume_arguments(request)
-        except CdprError as exc:
-            return _refused(response, request.workspace, exc)
-        self._volumes_in_flight += 1
-        try:
-            return await self._offload.run(_fill_volume, response, *args)
-        finally:
-            self._volumes_in_flight -= 1
-            if not self._volumes_in_flight and self._retired is not None:
-                self.executor.create_task(self.release_retired)  # runs after this answer is sent
-
-    def release_retired(self) -> None:
-        """Destroy the volume service and worker a deactivation left for the volumes in flight."""
-        if self._retired is not None:
-            service, offload = self._retired
-            self._retired = None
-            offload.close()
-            self.destroy_service(service)
-
     def _on_volume(self, request, response):
-        """The volume service, computed in the executor's thread (EventsExecutor)."""
+        """The volume service, computed in its own thread (`ServiceThread`) while the node keeps answering."""
         try:
             args = self._volume_arguments(request)
         except CdprError as exc:
@@ -376,26 +351,28 @@ class WorkspaceLogic:
         return _fill_volume(response, *args)
 
     def _volume_arguments(self, request) -> tuple:
-        """(kind, robot, rotation, centre, level) of a volume request, read now on the executor's thread."""
+        """(kind, robot, rotation, centre, level) of a volume request: the node's settings now, read together."""
         kinds = GetWorkspaceVolume.Request
         names = {code: name for name, code in KINDS.items()}
-        if request.workspace == kinds.WORKSPACE_NODE:
-            kind = self.tracker.workspace
-        elif request.workspace in names:
-            kind = names[request.workspace]
-        else:
+        if request.workspace not in names and request.workspace != kinds.WORKSPACE_NODE:
             raise CdprError(f"workspace {request.workspace} is unknown; use WORKSPACE_NODE "
                             f"({kinds.WORKSPACE_NODE}), WORKSPACE_CLOSURE ({kinds.WORKSPACE_CLOSURE}) or "
                             f"WORKSPACE_FEASIBLE ({kinds.WORKSPACE_FEASIBLE})")
-        if request.use_current_orientation:
-            rotation = self.tracker.model.rotation
-        else:
-            o = request.orientation
-            rotation = quaternion_to_matrix(o.x, o.y, o.z, o.w)
         level = int(request.subdivisions) or int(self.p["subdivisions"])
         if level > 6:
             raise CdprError(f"subdivisions {level} is above the maximum 6")
-        return kind, self.tracker.robot, rotation, self.tracker.center, level
+        if request.use_current_orientation:
+            rotation = None
+        else:
+            o = request.orientation
+            rotation = quaternion_to_matrix(o.x, o.y, o.z, o.w)
+        with self._settings_lock:
+            tracker = self.tracker
+            if tracker is None or not self.active:
+                raise CdprError("the node is not active")
+            kind = tracker.workspace if request.workspace == kinds.WORKSPACE_NODE else names[request.workspace]
+            model = tracker.model
+            return kind, model.robot, model.rotation if rotation is None else rotation, tracker.center, level
 
 
 def _refused(response, workspace: int, exc: CdprError):

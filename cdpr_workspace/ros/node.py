@@ -42,17 +42,13 @@ class WorkspaceNode(WorkspaceLogic, Node):
             raise
 
     def destroy_node(self):
-        if getattr(self, "background", None) is not None:
-            self.background.close()
-        if getattr(self, "_offload", None) is not None:
-            self._offload.close()
-            self._offload = None
-        if getattr(self, "_retired", None) is not None:
-            self.release_retired()
+        if hasattr(self, "_settings_lock"):  # the logic's state exists (a failed start may end before)
+            self._close()
         return super().destroy_node()
 
 
-def _make_executor(kind: str):
+def make_executor(kind: str):
+    """The rclpy executor named by the `executor` parameter."""
     if kind == "events":
         from rclpy.experimental import EventsExecutor
 
@@ -106,7 +102,7 @@ def main(argv=None) -> int:
     # scans, so collections during the control loop stay short
     gc.collect()
     gc.freeze()
-    executor = _make_executor(node.get_parameter("executor").value)
+    executor = make_executor(node.get_parameter("executor").value)
     executor.add_node(node)
     try:
         # spin in short slices so a signal (handled between slices) stops the node within 0.1 s

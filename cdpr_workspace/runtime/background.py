@@ -49,9 +49,10 @@ def background_policy() -> None:
         _demote(tid)
 
 
-def answering_policy() -> tuple[int, int]:
-    """(policy, priority) of the calling thread: taken where work is handed to a worker (`in_background_thread`)."""
-    tid = threading.get_native_id()
+def answering_policy(tid: int | None = None) -> tuple[int, int]:
+    """(policy, priority) of thread `tid` (default: the calling thread): taken where work is handed to a worker
+    (`in_background_thread`), or by a worker of its own for the thread it must stay below."""
+    tid = threading.get_native_id() if tid is None else tid
     return os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority
 
 

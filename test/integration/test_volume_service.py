@@ -57,14 +57,17 @@ def test_feasible_workspace_of_a_robot_without_forces_is_refused_with_a_reason(h
     assert not res.success and "forces" in res.message, res.message
 
 
-def test_the_node_answers_every_pose_while_a_slow_volume_is_computed():
-    """The volume service computes in a worker thread: a feasible-kind request (hull and whole-workspace measure
-    on 8 cables, seconds) leaves the poses sent meanwhile answered meanwhile (counted, not timed)."""
+@pytest.mark.parametrize("executor", ["single_threaded", "events"])
+def test_the_node_answers_every_pose_while_a_slow_volume_is_computed(executor):
+    """The volume service computes in a thread of its own, whichever executor answers: a feasible-kind request
+    (hull and whole-workspace measure on 8 cables, seconds) leaves the poses sent meanwhile answered meanwhile
+    (counted, not timed)."""
     rclpy.init()
     try:
         node = WorkspaceNode(parameter_overrides=[Parameter("robot_file", value=str(CONFIG / "spatial8.yaml")),
-                                                  Parameter("publish_mode", value="on_pose")])
-        h = Harness(node)
+                                                  Parameter("publish_mode", value="on_pose"),
+                                                  Parameter("executor", value=executor)])
+        h = Harness(node, executor)
         got = []
         h.client.create_subscription(WorkspaceDistance, "workspace_distance", got.append, 1000)
         pub = h.client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
@@ -96,3 +99,24 @@ def test_the_node_answers_every_pose_while_a_slow_volume_is_computed():
     assert sent >= 100, f"the volume came back after {sent} poses: too quick to tell"
     # answered while the volume was computing: all but those in flight (on a blocked executor: none)
     assert answered_meanwhile >= sent - 20, (answered_meanwhile, sent)
+
+
+def test_the_service_name_resolves_as_the_node_resolves_it():
+    """The companion node serving the volume keeps the node's namespace and remappings of the service name, and a
+    name of its own (the node's `__node` remapping does not give it the node's name)."""
+    rclpy.init()
+    try:
+        node = WorkspaceNode(namespace="/cable", cli_args=["--ros-args", "-r", "__node:=robot_a",
+                                                           "-r", "get_workspace_volume:=volume"])
+        h = Harness(node)
+        assert h.wait_for(lambda: ("/cable/volume", ["cdpr_workspace_msgs/srv/GetWorkspaceVolume"])
+                          in h.client.get_service_names_and_types())
+        names = h.client.get_node_names_and_namespaces()
+        assert ("robot_a", "/cable") in names and ("robot_a_volume", "/cable") in names, names
+        cli = h.client.create_client(GetWorkspaceVolume, "/cable/volume")
+        assert cli.wait_for_service(timeout_sec=5.0)
+        fut = cli.call_async(GetWorkspaceVolume.Request(use_current_orientation=True))
+        assert h.wait_for(fut.done, timeout=30.0) and fut.result().success
+        h.close()
+    finally:
+        rclpy.shutdown()

@@ -169,12 +169,13 @@ def test_deactivate_while_a_volume_is_computed_answers_it_and_keeps_spinning(man
     req.orientation.w = 1.0
     req.workspace = GetWorkspaceVolume.Request.WORKSPACE_FEASIBLE  # seconds on 8 cables
     pending = volume.call_async(req)
-    assert h.wait_for(lambda: node._volumes_in_flight == 1)
+    service = node.volume_service
+    assert h.wait_for(lambda: service.in_flight == 1)
     assert m.transition(Transition.TRANSITION_DEACTIVATE) and not node.active
     assert not pending.done()  # deactivated while it computes
     assert h.wait_for(pending.done, timeout=60.0)
     assert pending.result().success and pending.result().volume_full > 0.0
-    assert h.wait_for(lambda: node._retired is None) and node.volume_srv is None
+    assert h.wait_for(lambda: not service.running) and node.volume_service is None  # gone once it answered
     assert h.thread.is_alive()
     assert m.transition(Transition.TRANSITION_ACTIVATE) and node.active
     req.workspace = GetWorkspaceVolume.Request.WORKSPACE_CLOSURE

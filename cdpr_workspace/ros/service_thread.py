@@ -1,0 +1,83 @@
+"""A slow service served beside the node: on a companion node, spun by a thread of its own.
+
+A service callback that computes for long (the volume service: a hull and the whole-workspace measure, up to
+seconds for the wrench-feasible kind) must never run on the executor that answers the poses, nor make it wait:
+rclpy's EventsExecutor (7.1) supports no guard conditions and busy-loops on a task that awaits, so an `async`
+callback handing the work to a worker is no way out under it. `ServiceThread` serves the service on a small
+companion node spun by its own SingleThreadedExecutor in its own thread, where the callback computes
+synchronously; whichever executor spins the node, the answers go on beside it (the core's kernels release the
+GIL). Under `realtime_priority` the thread computes one priority below the answering thread
+(`background.background_thread`), as the recompute worker does.
+
+The service keeps the node's name for it: the companion ignores the process's arguments (a `__node` remapping
+would give it the node's own name) and serves the name the node resolves, remappings and namespace included.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from ..runtime.background import answering_policy, background_thread
+
+
+class ServiceThread:
+    """Service `name` of `node`, type `srv_type`, answered by callback(request, response) in a thread of its own."""
+
+    def __init__(self, node, srv_type, name: str, callback: Callable, suffix: str = "service"):
+        self._callback = callback
+        self._answering_tid = threading.get_native_id()  # the thread that activates the node spins it
+        self._node = rclpy.create_node(f"{node.get_name()}_{suffix}", namespace=node.get_namespace(),
+                                       context=node.context, use_global_arguments=False,
+                                       start_parameter_services=False, enable_rosout=False)
+        self._node.create_service(srv_type, node.resolve_service_name(name), self._serve)
+        self._stop = threading.Event()
+        self._lock = threading.Lock()  # a retire never triggers the wake-up guard condition after it is destroyed
+        self._wake = self._node.create_guard_condition(lambda: None)
+        self._executor = SingleThreadedExecutor(context=node.context)
+        self._executor.add_node(self._node)
+        self.in_flight = 0
+        self._thread = threading.Thread(target=self._spin, name=f"cdpr_{suffix}", daemon=True)
+        self._thread.start()
+
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive()
+
+    def _serve(self, request, response):
+        self.in_flight += 1
+        try:
+            try:
+                background_thread(answering_policy(self._answering_tid))
+            except ProcessLookupError:
+                pass  # the answering thread has ended: nothing to stay below
+            return self._callback(request, response)
+        finally:
+            self.in_flight -= 1
+
+    def _spin(self) -> None:
+        try:
+            while not self._stop.is_set():
+                self._executor.spin_once()  # a request is answered before the next check of the stop flag
+        except ExternalShutdownException:
+            pass
+        finally:
+            with self._lock:
+                self._stop.set()
+                self._executor.shutdown(timeout_sec=0.0)
+                self._node.destroy_node()
+
+    def retire(self) -> None:
+        """Stop serving once the request in hand (if any) is answered; returns at once."""
+        with self._lock:
+            if not self._stop.is_set():
+                self._stop.set()
+                self._wake.trigger()
+
+    def close(self) -> None:
+        """Retire, and wait until the request in hand is answered and the companion node destroyed."""
+        self.retire()
+        self._thread.join()
