@@ -25,6 +25,8 @@ import time
 
 import numpy as np
 
+from cdpr_workspace.ros.parameters import BY_NAME
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
@@ -167,7 +169,7 @@ def busy_process() -> subprocess.Popen:
 
 
 def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: float = 500.0,
-          publish_mode: str = "timer", executor: str = "single_threaded", busy_core: bool = False,
+          publish_mode: str = "timer", executor: str = BY_NAME["executor"].default, busy_core: bool = False,
           orientation_step_s: float = 0.0, node_params: tuple[str, ...] = (), realtime: int = 0,
           probe: bool = False) -> dict:
     """Publish poses at `rate_hz` into a fresh node process; figures of what comes back. `probe`: measure the
@@ -342,7 +344,7 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--rate-hz", type=float, default=10_000.0)
     parser.add_argument("--mode", default="timer", choices=["timer", "on_pose"], help="node publish_mode")
-    parser.add_argument("--executor", default="single_threaded", choices=["single_threaded", "events"])
+    parser.add_argument("--executor", default=BY_NAME["executor"].default, choices=BY_NAME["executor"].choices)
     parser.add_argument("--busy-core", action="store_true", help="keep one core busy with a CPU-bound process")
     parser.add_argument("--orientation-step-s", type=float, default=0.0, help="new orientation this often (s)")
     parser.add_argument("--node-param", action="append", default=[], help="extra node parameter NAME:=VALUE")

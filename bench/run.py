@@ -217,10 +217,12 @@ def node_cases(seconds: float) -> dict:
                                                                                        realtime=20)),
              ("_feasible", dict(node_params=feasible)), ("_feasible_recompute", dict(orientation_step_s=0.1,
                                                                                      node_params=feasible)))
-    # `_events_rt`: the configuration the README gives for control, EventsExecutor (half the CPU per message)
-    # under SCHED_FIFO
+    # `_events_rt`: the configuration the README gives for control, EventsExecutor (half the CPU per message;
+    # the default executor since 2026-12-25) under SCHED_FIFO; `_single_threaded`: the earlier default executor
     events_rt = dict(executor="events", realtime=20)
-    cases += (("_on_pose_events_rt", dict(publish_mode="on_pose", **events_rt)),
+    cases += (("_single_threaded", dict(executor="single_threaded")),
+              ("_loaded_single_threaded", dict(busy_core=True, executor="single_threaded")),
+              ("_on_pose_events_rt", dict(publish_mode="on_pose", **events_rt)),
               ("_loaded_events_rt", dict(busy_core=True, **events_rt)),
               ("_recompute_events_rt", dict(orientation_step_s=0.1, **events_rt)),
               ("_feasible_events_rt", dict(node_params=feasible, **events_rt)),

@@ -43,11 +43,10 @@ cdpr_workspace_node:
     # on_pose (every pose answered through scheduling stalls), 10 for timer (the newest pose, not a backlog). Range
     # [0, 1000]. Read at start-up only.
     pose_queue_depth: 0
-    # Which rclpy executor spins the node: 'single_threaded' (rclpy's SingleThreadedExecutor: under overload the
-    # pose queue drops the oldest poses, answers stay on the newest) or 'events' (rclpy's experimental
-    # EventsExecutor: half the CPU per message, but under overload it queues every pose and answers fall behind).
-    # One of: single_threaded, events. Read at start-up only.
-    executor: "single_threaded"
+    # Which rclpy executor spins the node: 'events' (rclpy's experimental EventsExecutor: about half the CPU per
+    # message of the other) or 'single_threaded' (rclpy's SingleThreadedExecutor, which rebuilds its wait set in
+    # Python at every spin). One of: single_threaded, events. Read at start-up only.
+    executor: "events"
     # 0: normal scheduling; 1 to 99: every thread of the node SCHED_FIFO at this priority, so other work on the
     # machine cannot delay the answers. Range [0, 99]. Read at start-up only.
     realtime_priority: 0

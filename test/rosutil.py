@@ -13,10 +13,10 @@ from cdpr_workspace.ros.node import make_executor
 class Harness:
     """The node under test and a client node spun by one executor (the node's `executor` kind) in a thread."""
 
-    def __init__(self, node, executor: str = "single_threaded"):
+    def __init__(self, node, executor: str | None = None):
         self.node = node
         self.client = rclpy.create_node("cdpr_workspace_test_client")
-        self.executor = make_executor(executor)
+        self.executor = make_executor(executor or node.get_parameter("executor").value)
         self.executor.add_node(node)
         self.executor.add_node(self.client)
         self._stop = threading.Event()

@@ -103,10 +103,10 @@ PARAMETERS: tuple[Spec, ...] = (
     Spec("pose_queue_depth", 0, "keep-last depth of the platform_pose subscription (best effort); 0 = by the "
          "start-up publish_mode: 100 for on_pose (every pose answered through scheduling stalls), 10 for timer "
          "(the newest pose, not a backlog)", Effect.START_UP, 0, 1000),
-    Spec("executor", "single_threaded", "which rclpy executor spins the node: 'single_threaded' (rclpy's "
-         "SingleThreadedExecutor: under overload the pose queue drops the oldest poses, answers stay on the newest) "
-         "or 'events' (rclpy's experimental EventsExecutor: half the CPU per message, but under overload it "
-         "queues every pose and answers fall behind)", Effect.START_UP, choices=EXECUTORS),
+    Spec("executor", "events", "which rclpy executor spins the node: 'events' (rclpy's experimental "
+         "EventsExecutor: about half the CPU per message of the other) or 'single_threaded' (rclpy's "
+         "SingleThreadedExecutor, which rebuilds its wait set in Python at every spin)", Effect.START_UP,
+         choices=EXECUTORS),
     Spec("realtime_priority", 0, "0: normal scheduling; 1 to 99: every thread of the node SCHED_FIFO at this "
          "priority, so other work on the machine cannot delay the answers", Effect.START_UP, 0, 99),
 )

@@ -17,6 +17,8 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 
+from cdpr_workspace.ros.parameters import BY_NAME
+
 from references import CONFIG
 
 BASE_SEC = 1_000_000
@@ -41,7 +43,7 @@ def rss_kib(pid: int) -> int:
     raise RuntimeError(f"no VmRSS for process {pid}")
 
 
-def flood(poses: int, rate_hz: float, executor: str = "single_threaded", settle_s: float = 10.0) -> dict:
+def flood(poses: int, rate_hz: float, executor: str = BY_NAME["executor"].default, settle_s: float = 10.0) -> dict:
     """Send `poses` numbered poses at about `rate_hz` to a fresh node process (timer mode, 500 Hz).
 
     Returns the numbers of the answered poses in arrival order (after the node's first answer),

@@ -163,9 +163,9 @@ def test_flood_answers_in_order_the_newest_pose_with_flat_memory():
     assert res["rss_end_kib"] - res["rss_start_kib"] < 10 * 1024
 
 
-def test_events_executor_serves_too():
+def test_single_threaded_executor_serves_too():
     poses = 1000
-    res = flood(poses, rate_hz=1000.0, executor="events")
+    res = flood(poses, rate_hz=1000.0, executor="single_threaded")
     _check_flood(res, poses)
 
 

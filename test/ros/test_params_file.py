@@ -75,7 +75,7 @@ def test_params_file_with_a_bad_value_is_one_clear_line(tmp_path):
     assert "Traceback" not in proc.stderr
 
 
-@pytest.mark.parametrize("name,value", [("pose_queue_depth", 5), ("executor", "events")])
+@pytest.mark.parametrize("name,value", [("pose_queue_depth", 5), ("executor", "single_threaded")])
 def test_start_up_parameters_are_read_only(name, value):
     rclpy.init()
     try:

@@ -53,10 +53,10 @@ def test_realtime_priority_schedules_every_thread_fifo():
     assert proc.returncode == 0
 
 
-def test_events_executor_serves_on_pose_too():
+def test_single_threaded_executor_serves_on_pose_too():
     from load import flood
 
-    res = flood(seconds=1.0, rate_hz=1000.0, executor="events", publish_mode="on_pose")
+    res = flood(seconds=1.0, rate_hz=1000.0, executor="single_threaded", publish_mode="on_pose")
     assert res["poses_sent"] > 500 and res["distance_messages"] > 0
     assert res["node_answers_total"] > 0 and math.isfinite(res["answer_age_ms_p50"])
 
