@@ -102,6 +102,7 @@ class WorkspaceLogic:
         self.counters = diagnostics.Counters(last_recompute_s=self._now())
         self._latest = None          # newest validated pose and its stamp message
         self._periods = None  # timer mode: ControlPeriods of the control timer
+        self._period_ns = 0  # timer mode: the control period in ns (restored after each deferral)
         self._missed_before = 0  # periods missed under earlier control timers
         self._hull_dirty = True
         self._hull_data = None       # serialised MarkerArray of the current model
@@ -182,6 +183,7 @@ class WorkspaceLogic:
         if self.p["publish_mode"] == "timer":  # on_pose: every answer is a pose's, no tick needed
             period = 1.0 / self.p["control_rate_hz"]
             self._own_timers["control"] = self.create_timer(period, self._on_timer, clock=steady)
+            self._period_ns = self._own_timers["control"].timer_period_ns
             self._periods = ControlPeriods(period, time.monotonic())  # the timer ticks at its creation + n periods
         if self.p["hull_republish_s"] > 0:
             self._own_timers["hull"] = self.create_timer(self.p["hull_republish_s"], self._republish_hull, clock=steady)
@@ -268,6 +270,18 @@ class WorkspaceLogic:
             # timer mode: the first pose of a control period is answered as it arrives (no wait
             # for the tick), and it is the period's only answer
             self._answer()
+            self._defer_tick()
+
+    def _defer_tick(self) -> None:
+        """Timer mode, a period answered by a pose: its tick would do nothing (a wake-up of the executor, about
+        0.16 ms of CPU under events, 0.5 ms single-threaded), so the control timer is re-armed to tick at the end of
+        the next period, `ControlPeriods.next_tick`; a pose answering that period defers it again. rcl's reset
+        arms the timer one period from now: the period is changed for the reset and restored after it (a change
+        of period leaves the next tick where it is), and the ticks after go on at the control rate."""
+        timer = self._own_timers["control"]
+        timer.timer_period_ns = max(1, round((self._periods.next_tick() - time.monotonic()) * 1e9))
+        timer.reset()
+        timer.timer_period_ns = self._period_ns
 
     def _on_timer(self) -> None:
         """End of a control period in timer mode: a period without a pose gets the newest answer

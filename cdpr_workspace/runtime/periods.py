@@ -4,6 +4,8 @@ A period is [start + k * period, start + (k + 1) * period) on the steady clock, 
 timer was created (rcl's timers tick at start + n * period). The first pose of a period is answered as it
 arrives; the tick at the end of a period answers only if that period had no answer. rcl skips the ticks a late
 timer missed; counting periods by time keeps a late tick from swallowing the answers of the periods after it.
+A period answered by a pose needs no tick at its end: the node defers the tick to `next_tick` (the end of the
+next period), so a steady pose stream wakes the node only for its poses.
 """
 
 from __future__ import annotations
@@ -31,6 +33,10 @@ class ControlPeriods:
         """The timer ticked at `t` (at or after the end of a period): True if the period that just ended had no
         answer (answer now with the newest pose)."""
         return self._claim(self.index(t - 0.5 * self.period))
+
+    def next_tick(self) -> float:
+        """The end of the period after the last answered one: the tick needed if no pose answers that period."""
+        return self.start + (self.answered + 2) * self.period
 
     def _claim(self, k: int) -> bool:
         if k <= self.answered:

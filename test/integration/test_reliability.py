@@ -202,3 +202,40 @@ def test_timer_mode_answers_the_first_pose_of_each_period_once(timer_node):
     assert 5 <= len(distinct) <= 2 * bursts  # never an answer per pose (that would be ten per burst)
     first = sum(1 for s in distinct if sent[s][1] == 0)
     assert first >= 0.5 * len(distinct), (first, len(distinct))  # the period's first pose, as it arrives
+
+
+@pytest.mark.parametrize("executor", ["events", "single_threaded"])
+def test_timer_mode_ticks_only_in_periods_without_a_pose(executor):
+    """A period answered by a pose needs no tick: while poses come every 10 ms into 50 ms periods the control timer
+    hardly ticks, every period still has one answer, and once the poses stop the ticks answer every period again.
+    Counts: ticks and answers against the periods the node counted (`ControlPeriods`), never time."""
+    rclpy.init()
+    try:
+        node = WorkspaceNode(parameter_overrides=[Parameter("robot_file", value=str(CONFIG / "ipanema1.yaml")),
+                                                  Parameter("control_rate_hz", value=20.0),
+                                                  Parameter("executor", value=executor)])
+        h = Harness(node)
+        pub = h.client.create_publisher(PoseStamped, "platform_pose", qos_profile_sensor_data)
+        assert h.wait_for(lambda: pub.get_subscription_count() > 0)
+        assert _publish_until(h, pub, lambda: _pose(h.client), lambda: node.counters.answers > 0)
+        periods = node._periods
+
+        def state():
+            return periods.index(time.monotonic()), node.counters.ticks, node.counters.answers, periods.missed
+
+        k0, ticks0, answers0, missed0 = state()
+        while periods.index(time.monotonic()) < k0 + 40:
+            pub.publish(_pose(h.client))
+            time.sleep(0.01)  # pacing of the source, not a measurement
+        k1, ticks1, answers1, missed1 = state()
+        h.wait_for(lambda: periods.index(time.monotonic()) >= k1 + 20, timeout=10.0)
+        k2, ticks2, answers2, missed2 = state()
+        h.close()
+    finally:
+        rclpy.shutdown()
+    streamed, quiet = k1 - k0, k2 - k1
+    # a held-up process may miss a period; the others have one answer each
+    assert abs((answers1 - answers0) + (missed1 - missed0) - streamed) <= 1, (answers1 - answers0, streamed)
+    assert ticks1 - ticks0 <= 0.2 * streamed, (ticks1 - ticks0, streamed)  # a tick per period without deferral
+    assert abs((answers2 - answers1) + (missed2 - missed1) - quiet) <= 1, (answers2 - answers1, quiet)
+    assert abs((ticks2 - ticks1) - quiet) <= 1, (ticks2 - ticks1, quiet)  # no pose: a tick ends every period

@@ -53,3 +53,38 @@ def test_periods_without_any_answer_are_counted():
     assert periods.claim_pose(0.0075) and periods.missed == 2  # periods 1 and 2: the process was held up
     assert not periods.claim_tick(0.0081)  # end of period 3, which had its pose
     assert periods.claim_tick(0.0101) and periods.missed == 2  # period 4 ends with its tick answer
+
+
+def test_a_tick_deferred_to_next_tick_comes_only_for_periods_without_a_pose():
+    """The node's timer rule (`WorkspaceLogic._defer_tick`), simulated: a pose that claims its period moves the next
+    tick to `next_tick`, a tick is followed by one a period later. Every period gets exactly one answer, a pose's
+    when it had one, and a tick ends only periods without a pose."""
+    period, start = 0.002, 5.0
+    rng = np.random.default_rng(7)
+    # poses every 0.7 to 1.3 ms, with gaps of 3 to 9 periods without any pose
+    gaps = rng.uniform(0.0007, 0.0013, 3000)
+    gaps[rng.choice(gaps.size, 40, replace=False)] = rng.uniform(3 * period, 9 * period, 40)
+    poses = list(start + 0.0001 + np.cumsum(gaps))
+    periods = ControlPeriods(period, start)
+    tick = start + period  # rcl's first tick
+    answers = []  # (period index, kind)
+    ticks = 0
+    while poses:
+        if poses[0] < tick:
+            t = poses.pop(0)
+            if periods.claim_pose(t):
+                answers.append((periods.index(t), "pose"))
+                tick = periods.next_tick()
+        else:
+            t = tick + 1e-5  # the tick's callback runs a little after it is due
+            ticks += 1
+            if periods.claim_tick(t):
+                answers.append((periods.index(t - period), "tick"))
+            tick += period
+    with_pose = {periods.index(t) for t in start + 0.0001 + np.cumsum(gaps)}
+    got = [k for k, _ in answers]
+    assert got == list(range(got[0], got[-1] + 1)) and periods.missed == 0  # one answer for every period
+    assert {k for k, kind in answers if kind == "pose"} == with_pose
+    assert not {k for k, kind in answers if kind == "tick"} & with_pose
+    # a tick for each period without a pose, no other (a tick per period: 3000 more)
+    assert ticks == sum(kind == "tick" for _, kind in answers) == got[-1] + 1 - got[0] - len(with_pose) > 100
