@@ -57,6 +57,8 @@ def demo(bag=None, robot_file=None, rate=1.0) -> dict:
         print(f"playing {bag} into cdpr_workspace_node (robot {robot_file})", flush=True)
         played = play(bag, rate=rate, node=player)
         time.sleep(0.3)
+        # read before the node is destroyed: destroying it releases its tracker
+        counts = {"rejected_poses": node.tracker.rejects.total, "recomputations": node.tracker.recomputations}
     finally:
         executor.shutdown()
         spinner.join(timeout=2.0)
@@ -67,6 +69,5 @@ def demo(bag=None, robot_file=None, rate=1.0) -> dict:
     summary = {"poses_published": played["published"], "distance_messages": len(received),
                "hull_messages": len(hulls), "distance_min": float(d.min()) if d.size else None,
                "distance_max": float(d.max()) if d.size else None,
-               "inside_fraction": float(np.mean([m.inside for m in received])) if received else None,
-               "rejected_poses": node.tracker.rejects.total, "recomputations": node.tracker.recomputations}
+               "inside_fraction": float(np.mean([m.inside for m in received])) if received else None, **counts}
     return summary

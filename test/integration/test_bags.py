@@ -1,5 +1,9 @@
 """Live replay: the bags played through the real node over DDS give the offline replay's answers."""
 
+import json
+import pathlib
+import subprocess
+import sys
 import time
 
 import pytest
@@ -11,6 +15,8 @@ from rosbags.rosbag2 import Reader
 
 from cdpr_workspace.ros.bag_play import play
 from cdpr_workspace.ros.node import WorkspaceNode
+from cdpr_workspace.runtime import defaults
+from cdpr_workspace.runtime.resources import data_dir
 from cdpr_workspace.tools.bags.replay import replay
 
 from references import CONFIG, ROOT
@@ -68,3 +74,18 @@ def test_live_replay_matches_offline(offline, name):
         assert (live.header.stamp.sec, live.header.stamp.nanosec) == (off.header.stamp.sec, off.header.stamp.nanosec)
         assert live.distance == pytest.approx(off.distance, abs=1e-9)
         assert live.inside == off.inside
+
+
+def test_demo_command_plays_the_bundled_bag_and_summarises():
+    """`cdpr-workspace demo` (the README's first command runs it): the node answers the bundled bag's poses
+    and the summary, read after the run, counts them (the summary once read a destroyed node's state)."""
+    run = subprocess.run([str(pathlib.Path(sys.executable).parent / "cdpr-workspace"), "demo", "--rate", "4",
+                          "--json"], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    summary = json.loads(run.stdout.strip().splitlines()[-1])
+    with Reader(data_dir() / defaults.DEMO_BAG) as reader:
+        assert summary["poses_published"] == reader.message_count  # every pose of the bag played
+    assert summary["distance_messages"] > 0.5 * summary["poses_published"]
+    assert summary["rejected_poses"] == 0
+    assert summary["recomputations"] >= 0
+    assert summary["hull_messages"] >= 1
