@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+import traceback
 
 import numpy as np
 from cdpr_workspace_msgs.msg import WorkspaceDistance
@@ -184,7 +185,8 @@ class WorkspaceLogic:
             period = 1.0 / self.p["control_rate_hz"]
             self._own_timers["control"] = self.create_timer(period, self._on_timer, clock=steady)
             self._period_ns = self._own_timers["control"].timer_period_ns
-            self._periods = ControlPeriods(period, time.monotonic())  # the timer ticks at its creation + n periods
+            # the timer ticks at its creation + n periods of its own (whole ns) length
+            self._periods = ControlPeriods(self._period_ns * 1e-9, time.monotonic())
         if self.p["hull_republish_s"] > 0:
             self._own_timers["hull"] = self.create_timer(self.p["hull_republish_s"], self._republish_hull, clock=steady)
 
@@ -279,7 +281,8 @@ class WorkspaceLogic:
         arms the timer one period from now: the period is changed for the reset and restored after it (a change
         of period leaves the next tick where it is), and the ticks after go on at the control rate."""
         timer = self._own_timers["control"]
-        timer.timer_period_ns = max(1, round((self._periods.next_tick() - time.monotonic()) * 1e9))
+        now = time.monotonic()
+        timer.timer_period_ns = max(1, round((self._periods.next_tick(now) - now) * 1e9))
         timer.reset()
         timer.timer_period_ns = self._period_ns
 
@@ -289,6 +292,11 @@ class WorkspaceLogic:
         self.counters.ticks += 1
         if self._periods.claim_tick(time.monotonic()):
             self._answer()
+        else:
+            # a tick the executor found due before a pose answered the new period and re-armed the timer (the
+            # EventsExecutor fires due timers in a later step): rcl's call has moved the next tick one period past
+            # the deferred one, so it is re-armed, or the period after would end without an answer
+            self._defer_tick()
 
     def _take_background_model(self) -> None:
         model = self.background.take()
@@ -362,7 +370,11 @@ class WorkspaceLogic:
             args = self._volume_arguments(request)
         except CdprError as exc:
             return _refused(response, request.workspace, exc)
-        return _fill_volume(response, *args)
+        try:
+            return _fill_volume(response, *args)
+        except Exception as exc:  # a fault of ours, not of the request: the caller gets an answer, the log the trace
+            self.get_logger().error(f"volume service failed: {exc!r}\n{traceback.format_exc()}")
+            return _refused(response, request.workspace, CdprError(f"internal error computing the volume: {exc!r}"))
 
     def _volume_arguments(self, request) -> tuple:
         """(kind, robot, rotation, centre, level) of a volume request: the node's settings now, read together."""

@@ -52,8 +52,8 @@ class ServiceThread:
         try:
             try:
                 background_thread(answering_policy(self._answering_tid))
-            except ProcessLookupError:
-                pass  # the answering thread has ended: nothing to stay below
+            except (ProcessLookupError, PermissionError):
+                pass  # the answering thread has ended, or its policy may not be taken: the work is done regardless
             return self._callback(request, response)
         finally:
             self.in_flight -= 1
@@ -61,7 +61,12 @@ class ServiceThread:
     def _spin(self) -> None:
         try:
             while not self._stop.is_set():
-                self._executor.spin_once()  # a request is answered before the next check of the stop flag
+                try:
+                    self._executor.spin_once()  # a request is answered before the next check of the stop flag
+                except (ExternalShutdownException, KeyboardInterrupt):
+                    raise
+                except Exception as exc:  # (e.g. a response that could not be sent) the service stays up
+                    self._node.get_logger().error(f"{self._node.get_name()}: {exc!r}")
         except ExternalShutdownException:
             pass
         finally:

@@ -34,9 +34,11 @@ class ControlPeriods:
         answer (answer now with the newest pose)."""
         return self._claim(self.index(t - 0.5 * self.period))
 
-    def next_tick(self) -> float:
-        """The end of the period after the last answered one: the tick needed if no pose answers that period."""
-        return self.start + (self.answered + 2) * self.period
+    def next_tick(self, t: float) -> float:
+        """The tick needed if no pose answers the next period: the end of the period after the last answered one,
+        or, when `t` (now) is already past that (an answer that ran late), the end of the period `t` is in; always
+        on the grid and after `t`."""
+        return self.start + max(self.answered + 2, self.index(t) + 1) * self.period
 
     def _claim(self, k: int) -> bool:
         if k <= self.answered:

@@ -120,3 +120,24 @@ def test_the_service_name_resolves_as_the_node_resolves_it():
         h.close()
     finally:
         rclpy.shutdown()
+
+
+def test_a_fault_while_computing_is_answered_as_a_refusal_and_the_service_stays_up(harness, monkeypatch):
+    """An unexpected exception in the volume computation (a fault of ours, injected here) gets the caller an answer
+    that says so, and the next request is served: the service thread neither dies nor leaves the caller waiting."""
+    from cdpr_workspace.ros import logic
+
+    real = logic._fill_volume
+
+    def faulty(*args):
+        raise ZeroDivisionError("injected fault")
+
+    req = GetWorkspaceVolume.Request()
+    req.orientation.w = 1.0
+    req.workspace = GetWorkspaceVolume.Request.WORKSPACE_NODE
+    monkeypatch.setattr(logic, "_fill_volume", faulty)
+    res = _call(harness, req)
+    assert not res.success and "internal error" in res.message and "injected fault" in res.message, res.message
+    monkeypatch.setattr(logic, "_fill_volume", real)
+    res = _call(harness, req)
+    assert res.success and res.volume_full > 0.0

@@ -74,7 +74,7 @@ def test_a_tick_deferred_to_next_tick_comes_only_for_periods_without_a_pose():
             t = poses.pop(0)
             if periods.claim_pose(t):
                 answers.append((periods.index(t), "pose"))
-                tick = periods.next_tick()
+                tick = periods.next_tick(t)
         else:
             t = tick + 1e-5  # the tick's callback runs a little after it is due
             ticks += 1
@@ -88,3 +88,42 @@ def test_a_tick_deferred_to_next_tick_comes_only_for_periods_without_a_pose():
     assert not {k for k, kind in answers if kind == "tick"} & with_pose
     # a tick for each period without a pose, no other (a tick per period: 3000 more)
     assert ticks == sum(kind == "tick" for _, kind in answers) == got[-1] + 1 - got[0] - len(with_pose) > 100
+
+
+def test_a_tick_dispatched_after_a_pose_re_armed_the_timer_leaves_no_period_without_an_answer():
+    """The EventsExecutor finds a tick due, then a pose of the new period is handled (it re-arms the timer to the end
+    of the next period), then the stale tick fires: rcl's call moves the timer one period past the deferred tick.
+    The node re-arms after a tick that claims nothing (`WorkspaceLogic._on_timer`), so when poses then stop every
+    period still ends with an answer; without that re-arm one period stays silent."""
+    period, start = 0.002, 0.0
+    for re_arm in (True, False):
+        periods = ControlPeriods(period, start)
+        assert periods.claim_pose(0.0005)  # period 0
+        tick = periods.next_tick(0.0005)  # deferred to the end of period 1 (0.004): period 1 has no pose
+        assert tick == 0.004
+        assert periods.claim_tick(tick + 1e-5)  # period 1 ends with its tick's answer
+        tick += period  # the next tick due at 0.006 (end of period 2) ...
+        assert periods.claim_pose(0.00601)  # ... but a pose of period 3 is handled first and re-arms it
+        tick = periods.next_tick(0.00601)
+        assert tick == 0.010
+        tick += period  # the stale dispatch: rcl_timer_call moves the next call time one period on (0.012)
+        assert not periods.claim_tick(0.00602)
+        if re_arm:
+            tick = periods.next_tick(0.00602)
+        answered = []  # no pose any more: the ticks of periods 4, 5, 6
+        while tick < 0.0145:
+            if periods.claim_tick(tick + 1e-5):
+                answered.append(periods.index(tick + 1e-5 - period))
+            tick += period
+        assert (answered == [4, 5, 6]) == re_arm, (re_arm, answered)
+
+
+def test_next_tick_stays_on_the_grid_after_a_late_answer():
+    """An answer that ran past the deferred tick: the next tick is the end of the current period, on the grid and
+    after now (not at once, which would put the ticks off the grid)."""
+    periods = ControlPeriods(0.002, 1.0)
+    assert periods.claim_pose(1.0005)  # period 0
+    assert periods.next_tick(1.0011) == 1.004  # the end of period 1
+    late = 1.0057  # the answer of period 0 ran into period 2
+    assert periods.next_tick(late) == 1.0 + 3 * 0.002  # the end of period 2, not 1.004 (past)
+    assert periods.next_tick(late) > late
