@@ -103,7 +103,6 @@ class WorkspaceLogic:
         self.counters = diagnostics.Counters(last_recompute_s=self._now())
         self._latest = None          # newest validated pose and its stamp message
         self._periods = None  # timer mode: ControlPeriods of the control timer
-        self._period_ns = 0  # timer mode: the control period in ns (restored after each deferral)
         self._missed_before = 0  # periods missed under earlier control timers
         self._hull_dirty = True
         self._hull_data = None       # serialised MarkerArray of the current model
@@ -184,9 +183,8 @@ class WorkspaceLogic:
         if self.p["publish_mode"] == "timer":  # on_pose: every answer is a pose's, no tick needed
             period = 1.0 / self.p["control_rate_hz"]
             self._own_timers["control"] = self.create_timer(period, self._on_timer, clock=steady)
-            self._period_ns = self._own_timers["control"].timer_period_ns
             # the timer ticks at its creation + n periods of its own (whole ns) length
-            self._periods = ControlPeriods(self._period_ns * 1e-9, time.monotonic())
+            self._periods = ControlPeriods(self._own_timers["control"].timer_period_ns * 1e-9, time.monotonic())
         if self.p["hull_republish_s"] > 0:
             self._own_timers["hull"] = self.create_timer(self.p["hull_republish_s"], self._republish_hull, clock=steady)
 
@@ -284,7 +282,7 @@ class WorkspaceLogic:
         now = time.monotonic()
         timer.timer_period_ns = max(1, round((self._periods.next_tick(now) - now) * 1e9))
         timer.reset()
-        timer.timer_period_ns = self._period_ns
+        timer.timer_period_ns = round(self._periods.period * 1e9)  # the control period, exact in whole ns
 
     def _on_timer(self) -> None:
         """End of a control period in timer mode: a period without a pose gets the newest answer

@@ -239,3 +239,20 @@ def test_timer_mode_ticks_only_in_periods_without_a_pose(executor):
     assert ticks1 - ticks0 <= 0.2 * streamed, (ticks1 - ticks0, streamed)  # a tick per period without deferral
     assert abs((answers2 - answers1) + (missed2 - missed1) - quiet) <= 1, (answers2 - answers1, quiet)
     assert abs((ticks2 - ticks1) - quiet) <= 1, (ticks2 - ticks1, quiet)  # no pose: a tick ends every period
+
+
+def test_a_tick_that_claims_nothing_re_arms_the_timer_past_the_next_period(timer_node):
+    """The node's own re-arm (`_on_timer`): a tick that finds its period answered (the EventsExecutor fired it after a
+    pose claimed the new period) puts the control timer at `next_tick`, the end of the period after the answered one,
+    not where rcl's call left it (at most a period away). Checked on the real rcl timer, at 1 Hz so that nothing
+    else ticks meanwhile."""
+    node = timer_node.node
+    assert node.set_parameters([Parameter("control_rate_hz", value=1.0)])[0].successful  # new timer and periods
+    periods, timer = node._periods, node._own_timers["control"]
+    now = time.monotonic()
+    assert periods.claim_pose(now)  # a pose answered the current period
+    node._on_timer()  # the stale tick: it claims nothing
+    assert node.counters.ticks >= 1
+    expected_ns = (periods.next_tick(time.monotonic()) - time.monotonic()) * 1e9
+    assert timer.time_until_next_call() > 1.0e9  # beyond the current period's end (rcl alone: at most 1 s away)
+    assert abs(timer.time_until_next_call() - expected_ns) < 0.05e9

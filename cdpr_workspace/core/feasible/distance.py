@@ -366,19 +366,17 @@ def distance_kernel(t, position, seeds, reach, out):
     return -best, -min(certified, best), False, True
 
 
-#: Per model (by id, dropped with the model), the compiled entry point of `distance_kernel` for its tables and seeds
-#: (`dispatch.entry_point`): a query skips Numba's type dispatch, about 4 us on spatial8.  Kept out of the model,
-#: which a worker process pickles (an entry point lives in one process).
-_ENTRIES: dict[int, Callable] = {}
+#: Per model (weakly, as the closure distance's `_PREPARED`), the compiled entry point of `distance_kernel` for its
+#: tables and seeds (`dispatch.entry_point`): a query skips Numba's type dispatch, about 4 us on spatial8.  Kept out
+#: of the model, which a worker process pickles (an entry point lives in one process).
+_ENTRIES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def _entry(model, pos, reach, out) -> Callable:
     """The entry point of `distance_kernel` for `model` and arguments of the types `feasible_distance` makes."""
-    key = id(model)
-    entry = _ENTRIES.get(key)
+    entry = _ENTRIES.get(model)
     if entry is None:
-        entry = _ENTRIES[key] = entry_point(distance_kernel, model.tables, pos, model.seed_points, reach, out)
-        weakref.finalize(model, _ENTRIES.pop, key, None)  # runs before the id can be reused
+        entry = _ENTRIES[model] = entry_point(distance_kernel, model.tables, pos, model.seed_points, reach, out)
     return entry
 
 

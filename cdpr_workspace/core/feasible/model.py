@@ -38,7 +38,7 @@ MARGIN_SCALING = ("capacity margin: distance in wrench space from the worst requ
                   "are in N")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # identity: a model keys its per-process caches (weakly)
 class FeasibleModel:
     """Everything needed to answer wrench-feasible queries at one orientation."""
 
