@@ -46,6 +46,8 @@ from .service_thread import ServiceThread
 
 NODE_NAME = "cdpr_workspace_node"
 DIAGNOSTICS_PERIOD_S = 1.0
+#: Destroying the node waits this long (s) for a volume in hand before it leaves the computation to end alone.
+VOLUME_CLOSE_WAIT_S = 2.0
 HULL_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -116,9 +118,14 @@ class WorkspaceLogic:
         self.hull_pub = self.create_publisher(MarkerArray, "workspace_hull", HULL_QOS)
         self.distance_pub = self.create_publisher(WorkspaceDistance, "workspace_distance", 10)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        # computed beside the answers, never on (or holding up) the executor that answers
-        self.volume_service = ServiceThread(self, GetWorkspaceVolume, "get_workspace_volume", self._on_volume, "volume")
-        self._volume_services = [s for s in self._volume_services if s.running] + [self.volume_service]
+        # computed beside the answers, never on (or holding up) the executor that answers; a companion still
+        # finishing a volume from before the last deactivation serves again (one companion of its name)
+        self._volume_services = [s for s in self._volume_services if s.running]
+        self.volume_service = next((s for s in self._volume_services if s.resume()), None)
+        if self.volume_service is None:
+            self.volume_service = ServiceThread(self, GetWorkspaceVolume, "get_workspace_volume", self._on_volume,
+                                                _refused_inactive, "volume")
+            self._volume_services.append(self.volume_service)
         self._publish_hull(force=True)
         self._make_timers()
         self._own_timers["diagnostics"] = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics,
@@ -135,7 +142,7 @@ class WorkspaceLogic:
 
     def _deactivate(self) -> None:
         """Stop answering: every publisher, subscription, service and timer is destroyed (a volume in hand is
-        answered first, by its thread, which then ends; the executor does not wait for it)."""
+        answered first, by its thread, and requests waiting behind it are refused; the executor does not wait)."""
         for name in list(self._own_timers):
             self.destroy_timer(self._own_timers.pop(name))
         if self.volume_service is not None:
@@ -158,10 +165,12 @@ class WorkspaceLogic:
             self.tracker = self.background = None
 
     def _close(self) -> None:
-        """Before the node is destroyed: clean up, and wait for the volumes in hand (answered first)."""
+        """Before the node is destroyed: clean up, and wait a little (VOLUME_CLOSE_WAIT_S) for a volume in hand."""
         self._cleanup()
         for service in self._volume_services:
-            service.close()
+            if not service.close(VOLUME_CLOSE_WAIT_S):
+                self.get_logger().warning(f"a volume request still computing after {VOLUME_CLOSE_WAIT_S} s is left "
+                                          "unanswered: the node is shutting down")
         self._volume_services = []
 
     @property
@@ -382,9 +391,8 @@ class WorkspaceLogic:
             raise CdprError(f"workspace {request.workspace} is unknown; use WORKSPACE_NODE "
                             f"({kinds.WORKSPACE_NODE}), WORKSPACE_CLOSURE ({kinds.WORKSPACE_CLOSURE}) or "
                             f"WORKSPACE_FEASIBLE ({kinds.WORKSPACE_FEASIBLE})")
-        level = int(request.subdivisions) or int(self.p["subdivisions"])
-        if level > 6:
-            raise CdprError(f"subdivisions {level} is above the maximum 6")
+        if request.subdivisions > 6:
+            raise CdprError(f"subdivisions {request.subdivisions} is above the maximum 6")
         if request.use_current_orientation:
             rotation = None
         else:
@@ -396,6 +404,7 @@ class WorkspaceLogic:
                 raise CdprError("the node is not active")
             kind = tracker.workspace if request.workspace == kinds.WORKSPACE_NODE else names[request.workspace]
             model = tracker.model
+            level = int(request.subdivisions) or tracker.subdivisions
             return kind, model.robot, model.rotation if rotation is None else rotation, tracker.center, level
 
 
@@ -405,6 +414,12 @@ def _refused(response, workspace: int, exc: CdprError):
     response.workspace = workspace
     response.message = str(exc)
     return response
+
+
+def _refused_inactive(request, response):
+    """The answer to a volume request that was waiting when the node was deactivated."""
+    return _refused(response, request.workspace, CdprError("the node was deactivated before this request was served; "
+                                                           "call again once it is active"))
 
 
 def _fill_volume(response, kind: str, robot, rotation, center, level: int):

@@ -181,3 +181,54 @@ def test_deactivate_while_a_volume_is_computed_answers_it_and_keeps_spinning(man
     req.workspace = GetWorkspaceVolume.Request.WORKSPACE_CLOSURE
     again = volume.call_async(req)
     assert h.wait_for(again.done, timeout=30.0) and again.result().success
+
+
+def _slow_volume(h, m):
+    """The node configured with spatial8 and active, a feasible volume request (seconds) in its hands: (client,
+    request, its future, the companion serving it)."""
+    node = h.node
+    assert node.set_parameters([Parameter("robot_file", value=str(CONFIG / "spatial8.yaml"))])[0].successful
+    assert m.transition(Transition.TRANSITION_CONFIGURE) and m.transition(Transition.TRANSITION_ACTIVATE)
+    volume = h.client.create_client(GetWorkspaceVolume, "get_workspace_volume")
+    assert volume.wait_for_service(timeout_sec=5.0)
+    req = GetWorkspaceVolume.Request()
+    req.orientation.w = 1.0
+    req.workspace = GetWorkspaceVolume.Request.WORKSPACE_FEASIBLE
+    pending = volume.call_async(req)
+    service = node.volume_service
+    assert h.wait_for(lambda: service.in_flight == 1)
+    return volume, req, pending, service
+
+
+def _companions(h) -> int:
+    return sum(name == "cdpr_workspace_node_volume" for name, _ in h.client.get_node_names_and_namespaces())
+
+
+def test_activated_again_while_a_volume_is_computed_the_same_companion_serves(managed):
+    """Deactivate and activate at once while a volume computes: the companion still finishing it serves again,
+    so the graph never holds two `<node>_volume` nodes, and both the old and a new request are answered."""
+    h, m = managed
+    volume, req, pending, service = _slow_volume(h, m)
+    assert m.transition(Transition.TRANSITION_DEACTIVATE) and m.transition(Transition.TRANSITION_ACTIVATE)
+    assert not pending.done()  # still the same computation
+    assert h.node.volume_service is service
+    assert h.wait_for(pending.done, timeout=60.0) and pending.result().success
+    req.workspace = GetWorkspaceVolume.Request.WORKSPACE_CLOSURE
+    again = volume.call_async(req)
+    assert h.wait_for(again.done, timeout=30.0) and again.result().success
+    assert service.running and _companions(h) == 1
+
+
+def test_requests_waiting_at_deactivation_are_refused_not_dropped(managed):
+    """A request queued behind the volume in hand when the node is deactivated gets a refusal that says why, once
+    the one in hand is answered; the companion then goes."""
+    h, m = managed
+    volume, req, pending, service = _slow_volume(h, m)
+    waiting = volume.call_async(GetWorkspaceVolume.Request(workspace=GetWorkspaceVolume.Request.WORKSPACE_CLOSURE,
+                                                           use_current_orientation=True))
+    assert m.transition(Transition.TRANSITION_DEACTIVATE)
+    assert service.in_flight == 1 and not service.close(timeout=0.0)  # a bounded wait gives up while it computes
+    assert h.wait_for(lambda: pending.done() and waiting.done(), timeout=60.0)
+    assert pending.result().success
+    assert not waiting.result().success and "deactivated" in waiting.result().message
+    assert h.wait_for(lambda: not service.running) and h.wait_for(lambda: _companions(h) == 0)
