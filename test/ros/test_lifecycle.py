@@ -156,33 +156,6 @@ def test_console_script_with_lifecycle_flag():
     assert "ready: robot planar4" in out
 
 
-def test_deactivate_while_a_volume_is_computed_answers_it_and_keeps_spinning(managed):
-    """A volume request in flight when the node is deactivated is still answered (its service and worker stay
-    until then, and go after); the executor keeps spinning, and the node can be activated and asked again."""
-    h, m = managed
-    node = h.node
-    assert node.set_parameters([Parameter("robot_file", value=str(CONFIG / "spatial8.yaml"))])[0].successful
-    assert m.transition(Transition.TRANSITION_CONFIGURE) and m.transition(Transition.TRANSITION_ACTIVATE)
-    volume = h.client.create_client(GetWorkspaceVolume, "get_workspace_volume")
-    assert volume.wait_for_service(timeout_sec=5.0)
-    req = GetWorkspaceVolume.Request()
-    req.orientation.w = 1.0
-    req.workspace = GetWorkspaceVolume.Request.WORKSPACE_FEASIBLE  # seconds on 8 cables
-    pending = volume.call_async(req)
-    service = node.volume_service
-    assert h.wait_for(lambda: service.in_flight == 1)
-    assert m.transition(Transition.TRANSITION_DEACTIVATE) and not node.active
-    assert not pending.done()  # deactivated while it computes
-    assert h.wait_for(pending.done, timeout=60.0)
-    assert pending.result().success and pending.result().volume_full > 0.0
-    assert h.wait_for(lambda: not service.running) and node.volume_service is None  # gone once it answered
-    assert h.thread.is_alive()
-    assert m.transition(Transition.TRANSITION_ACTIVATE) and node.active
-    req.workspace = GetWorkspaceVolume.Request.WORKSPACE_CLOSURE
-    again = volume.call_async(req)
-    assert h.wait_for(again.done, timeout=30.0) and again.result().success
-
-
 def _slow_volume(h, m):
     """The node configured with spatial8 and active, a feasible volume request (seconds) in its hands: (client,
     request, its future, the companion serving it)."""
@@ -202,6 +175,24 @@ def _slow_volume(h, m):
 
 def _companions(h) -> int:
     return sum(name == "cdpr_workspace_node_volume" for name, _ in h.client.get_node_names_and_namespaces())
+
+
+def test_deactivate_while_a_volume_is_computed_answers_it_and_keeps_spinning(managed):
+    """A volume request in flight when the node is deactivated is still answered (its service and worker stay
+    until then, and go after); the executor keeps spinning, and the node can be activated and asked again."""
+    h, m = managed
+    node = h.node
+    volume, req, pending, service = _slow_volume(h, m)
+    assert m.transition(Transition.TRANSITION_DEACTIVATE) and not node.active
+    assert not pending.done()  # deactivated while it computes
+    assert h.wait_for(pending.done, timeout=60.0)
+    assert pending.result().success and pending.result().volume_full > 0.0
+    assert h.wait_for(lambda: not service.running) and node.volume_service is None  # gone once it answered
+    assert h.thread.is_alive()
+    assert m.transition(Transition.TRANSITION_ACTIVATE) and node.active
+    req.workspace = GetWorkspaceVolume.Request.WORKSPACE_CLOSURE
+    again = volume.call_async(req)
+    assert h.wait_for(again.done, timeout=30.0) and again.result().success
 
 
 def test_activated_again_while_a_volume_is_computed_the_same_companion_serves(managed):
