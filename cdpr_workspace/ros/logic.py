@@ -250,6 +250,7 @@ class WorkspaceLogic:
             self.get_logger().warning(f"{text} (dropped so far: {self.tracker.rejects.total})")
 
     def _on_pose(self, msg: PoseStamped) -> None:
+        arrived = time.monotonic()  # the pose's period is the one it arrived in, not the one its checks end in
         raw = unpack_pose(msg)
         tracker = self.tracker
         self.counters.poses += 1
@@ -266,7 +267,7 @@ class WorkspaceLogic:
         self._latest = (pose, msg.header.stamp)
         if self.p["publish_mode"] == "on_pose":
             self._answer()
-        elif self._periods is not None and self._periods.claim_pose(time.monotonic()):
+        elif self._periods is not None and self._periods.claim_pose(arrived):
             # timer mode: the first pose of a control period is answered as it arrives (no wait
             # for the tick), and it is the period's only answer
             self._answer()

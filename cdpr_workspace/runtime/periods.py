@@ -4,6 +4,9 @@ A period is [start + k * period, start + (k + 1) * period) on the steady clock, 
 timer was created (rcl's timers tick at start + n * period). The first pose of a period is answered as it
 arrives; the tick at the end of a period answers only if that period had no answer. rcl skips the ticks a late
 timer missed; counting periods by time keeps a late tick from swallowing the answers of the periods after it.
+A period that has just ended without an answer takes the first one given within half a period after its end,
+whether a tick's or a pose's: which of the two the executor dispatches first (both are due when the process
+was held up across the end) then decides nothing, and the pose's period stays open for the pose or tick after.
 A period answered by a pose needs no tick at its end: the node defers the tick to `next_tick` (the end of the
 next period), so a steady pose stream wakes the node only for its poses.
 """
@@ -26,8 +29,13 @@ class ControlPeriods:
         return math.floor((t - self.start) / self.period)
 
     def claim_pose(self, t: float) -> bool:
-        """A pose arrived at `t`: True if it is the first of its period (answer it now)."""
-        return self._claim(self.index(t))
+        """A pose arrived at `t`: True if it is to be answered now, as the answer of the period just ended when that
+        one has none and `t` is less than half a period past its end (as a late tick's would be), else as the first
+        pose of its own period."""
+        k = self.index(t)
+        if k - 1 > self.answered and t - self.start - k * self.period < 0.5 * self.period:
+            k -= 1
+        return self._claim(k)
 
     def claim_tick(self, t: float) -> bool:
         """The timer ticked at `t` (at or after the end of a period): True if the period that just ended had no

@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 
+from cdpr_workspace.ros import logic
 from cdpr_workspace.ros.node import WorkspaceNode
 
 from flood import flood
@@ -256,3 +258,30 @@ def test_a_tick_that_claims_nothing_re_arms_the_timer_past_the_next_period(timer
     expected_ns = (periods.next_tick(time.monotonic()) - time.monotonic()) * 1e9
     assert timer.time_until_next_call() > 1.0e9  # beyond the current period's end (rcl alone: at most 1 s away)
     assert abs(timer.time_until_next_call() - expected_ns) < 0.05e9
+
+
+def test_a_pose_belongs_to_the_period_it_arrived_in_not_the_one_its_checks_end_in(timer_node, monkeypatch):
+    """The node takes a pose's arrival time at the start of `_on_pose`: a pose that arrives just before the end of a
+    period whose checks end past it (here 0.6 periods past, beyond the late-answer grace) answers its own period, not
+    the next one, which would leave its own without an answer. On a steady clock of the test's (the node's logic
+    reads it), at 1 Hz so that no real tick comes meanwhile."""
+    node = timer_node.node
+    assert node.set_parameters([Parameter("control_rate_hz", value=1.0)])[0].successful  # new timer and periods
+    periods = node._periods
+    now = [time.monotonic()]
+    monkeypatch.setattr(logic, "time", SimpleNamespace(monotonic=lambda: now[0], perf_counter=time.perf_counter))
+    k = periods.index(now[0])
+    assert periods.claim_pose(now[0])  # period k answered
+    end = periods.start + (k + 2) * periods.period  # the end of period k + 1
+    validate = node.tracker.validate
+
+    def slow_validate(*args):
+        now[0] = end + 0.6 * periods.period  # the checks end in period k + 2
+        return validate(*args)
+
+    monkeypatch.setattr(node.tracker, "validate", slow_validate)
+    answers = node.counters.answers
+    now[0] = end - 0.001  # the pose arrives 1 ms before the end of period k + 1
+    node._on_pose(_pose(timer_node.client))
+    assert node.counters.answers == answers + 1
+    assert (periods.answered, periods.missed) == (k + 1, 0)

@@ -103,13 +103,15 @@ def test_a_tick_dispatched_after_a_pose_re_armed_the_timer_leaves_no_period_with
         assert tick == 0.004
         assert periods.claim_tick(tick + 1e-5)  # period 1 ends with its tick's answer
         tick += period  # the next tick due at 0.006 (end of period 2) ...
-        assert periods.claim_pose(0.00601)  # ... but a pose of period 3 is handled first and re-arms it
-        tick = periods.next_tick(0.00601)
+        # ... but the process is held up past half of period 3: a pose of period 3 is handled first and re-arms it
+        # (period 2 ends without an answer)
+        assert periods.claim_pose(0.0071)
+        tick = periods.next_tick(0.0071)
         assert tick == 0.010
         tick += period  # the stale dispatch: rcl_timer_call moves the next call time one period on (0.012)
-        assert not periods.claim_tick(0.00602)
+        assert not periods.claim_tick(0.0072)
         if re_arm:
-            tick = periods.next_tick(0.00602)
+            tick = periods.next_tick(0.0072)
         answered = []  # no pose any more: the ticks of periods 4, 5, 6
         while tick < 0.0145:
             if periods.claim_tick(tick + 1e-5):
@@ -127,3 +129,33 @@ def test_next_tick_stays_on_the_grid_after_a_late_answer():
     late = 1.0057  # the answer of period 0 ran into period 2
     assert periods.next_tick(late) == 1.0 + 3 * 0.002  # the end of period 2, not 1.004 (past)
     assert periods.next_tick(late) > late
+
+
+def test_a_pose_just_after_a_period_without_answer_answers_it_whichever_the_executor_runs_first():
+    """The process was held up across the end of period 1 (no pose arrived in it): its tick and a pose of period 2
+    are both due when it runs again. Whichever the executor dispatches first, period 1 gets the first answer (late
+    by less than half a period) and period 2 the next: no period is missed, none has two answers."""
+    period = 0.002
+    for order in ("tick first", "pose first"):
+        periods = ControlPeriods(period, 0.0)
+        assert periods.claim_pose(0.0005)  # period 0
+        if order == "tick first":
+            assert periods.claim_tick(0.0041)  # the end of period 1, 0.05 periods late
+            assert periods.claim_pose(0.0042)  # the first pose of period 2
+            assert not periods.claim_pose(0.0051)
+        else:
+            assert periods.claim_pose(0.0041)  # period 1's answer
+            assert not periods.claim_tick(0.0042)  # the late tick of period 1: answered already
+            assert periods.claim_pose(0.0051)  # period 2's next pose
+        assert (periods.answered, periods.missed) == (2, 0), order
+        assert not periods.claim_pose(0.0059)  # period 2 has its answer
+
+
+def test_a_pose_answers_the_period_before_only_within_half_a_period_of_its_end():
+    """The grace is the late tick's: half a period. A pose 0.45 periods after the end of an unanswered period answers
+    it; one 0.55 periods after answers its own period, and the one before counts as missed."""
+    for late, answered, missed in ((0.45, 1, 0), (0.55, 2, 1)):
+        periods = ControlPeriods(0.002, 0.0)
+        assert periods.claim_pose(0.0005)  # period 0
+        assert periods.claim_pose(0.004 + late * 0.002)
+        assert (periods.answered, periods.missed) == (answered, missed), late
