@@ -120,6 +120,10 @@ def _probe_core(cpu: int, period_s: float, threshold_s: float, stop, out) -> Non
         if woke - due > threshold_s:
             stalls.append((due + offset, woke + offset))
         due = max(due + period_s, woke)
+    if realtime:
+        # back to SCHED_OTHER before reporting and exiting: a FIFO 99 process tearing down holds its core (tens of
+        # ms; on every core at once, the node could not run, and missed 80 to 110 periods after each flood)
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     out.put((cpu, realtime, stalls))
 
 
