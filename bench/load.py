@@ -10,7 +10,10 @@ newest pose, not a backlog), and the node's resident memory at start and end.
 the node); `--orientation-step-s` turns the platform every so many seconds, so
 each new orientation makes the node recompute. The node's own counts (poses it
 received, answers it sent, from its /diagnostics) tell where poses are lost:
-before the node (DDS, queue depth) or after it (the measuring client).
+before the node (DDS, queue depth) or after it (the measuring client). Whether the
+machine let the node run is measured too: the time its executor thread waited for
+a CPU, and the CPU every other process used meanwhile (a stall probe, `--probe`,
+sees the host's stalls only: at FIFO 99 it is never kept waiting by other work).
 """
 
 from __future__ import annotations
@@ -78,6 +81,26 @@ def thread_cpu_seconds(pid: int) -> dict[int, float]:
         except OSError:
             pass  # the thread ended meanwhile
     return times
+
+
+def run_seconds_of_other_tasks(exclude: set[int]) -> dict[int, float]:
+    """Run time so far of every thread on the machine outside the processes `exclude`, by thread id (s), from the
+    scheduler's own count (/proc/stat's tick samples miss much of a process that runs in short bursts)."""
+    times = {}
+    for pid in (int(p) for p in os.listdir("/proc") if p.isdigit()):
+        if pid in exclude:
+            continue
+        try:
+            for tid in os.listdir(f"/proc/{pid}/task"):
+                times[int(tid)] = int(open(f"/proc/{pid}/task/{tid}/schedstat").read().split()[0]) * 1e-9
+        except OSError:
+            pass  # the process or thread ended meanwhile
+    return times
+
+
+def runqueue_wait_seconds(pid: int) -> float:
+    """Time the main thread of `pid` (the node's executor) has spent runnable but waiting for a CPU (s)."""
+    return int(open(f"/proc/{pid}/task/{pid}/schedstat").read().split()[1]) * 1e-9
 
 
 def _stat_cpu(path: str) -> float:
@@ -218,6 +241,10 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
         counts_before = diagnostics[-1] if diagnostics else {}
         rss_start = rss_kib(proc.pid)
         cpu_start = cpu_seconds(proc.pid)
+        wait_start = runqueue_wait_seconds(proc.pid)
+        ours = {proc.pid, os.getpid(), *(p.pid for p in (machine.procs if machine is not None else [])),
+                *([busy.pid] if busy else [])}
+        others_start = run_seconds_of_other_tasks(ours)
         threads_start = thread_cpu_seconds(proc.pid)
         arrivals.clear()
         diagnostics.clear()
@@ -253,6 +280,9 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
         end_wall = time.time()
         # the node's CPU over the flood alone (not the wait for its last report below)
         cpu_used = cpu_seconds(proc.pid) - cpu_start
+        waited = runqueue_wait_seconds(proc.pid) - wait_start
+        # what the rest of the machine ran meanwhile (at least: a thread that ended during the flood is not counted)
+        others_used = sum(t - others_start.get(tid, 0.0) for tid, t in run_seconds_of_other_tasks(ours).items())
         threads_end = thread_cpu_seconds(proc.pid)
         probe_realtime, stalls = machine.finish() if machine is not None else (False, [])
         machine = None
@@ -318,6 +348,10 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             "node_control_ticks": _delta(node_counts, counts_before, "control_ticks_total"),
             "node_missed_periods": _delta(node_counts, counts_before, "control_periods_missed_total"),
             "node_cpu_fraction": cpu_used / (end_wall - start_wall),
+            # the node's executor thread runnable but without a CPU (the machine's share of the misses), and the CPU
+            # of every other process on the machine, in cores (a "quiet" machine may not be: other work shares it)
+            "node_executor_runqueue_wait_fraction": waited / (end_wall - start_wall),
+            "other_processes_cpu_cores": others_used / (end_wall - start_wall),
             # CPU per control cycle (timer) or per pose received (on_pose): the node's cost per unit of work,
             # less sensitive to other load on the machine than its latency; the busiest thread is the executor's
             "node_cpu_ms_per_cycle": 1e3 * cpu_used / ((end_wall - start_wall) * control_rate_hz),
