@@ -264,8 +264,10 @@ def test_a_pose_belongs_to_the_period_it_arrived_in_not_the_one_its_checks_end_i
     """The node takes a pose's arrival time at the start of `_on_pose`: a pose that arrives just before the end of a
     period whose checks end past it (here 0.6 periods past, beyond the late-answer grace) answers its own period, not
     the next one, which would leave its own without an answer. On a steady clock of the test's (the node's logic
-    reads it), at 1 Hz so that no real tick comes meanwhile."""
+    reads it). The new control timer gets a tick that does nothing: a real tick would claim a period on the test's
+    clock (on a loaded machine the test may take longer than the 1 s period)."""
     node = timer_node.node
+    monkeypatch.setattr(node, "_on_timer", lambda: None)
     assert node.set_parameters([Parameter("control_rate_hz", value=1.0)])[0].successful  # new timer and periods
     periods = node._periods
     now = [time.monotonic()]
