@@ -247,6 +247,10 @@ def node_cases(seconds: float) -> dict:
         res[f"node_cpu_ms_per_pose{key}"] = fig["node_cpu_ms_per_pose"]
         res[f"node_busiest_thread_cpu_fraction{key}"] = fig["node_busiest_thread_cpu_fraction"]
         res[f"node_stale_answers{key}"] = fig["stale_answers"]
+        # whether the machine let the node run: its executor thread runnable without a CPU (fraction of the flood),
+        # and the CPU (cores) every other process on the machine used meanwhile
+        res[f"node_executor_runqueue_wait_fraction{key}"] = fig["node_executor_runqueue_wait_fraction"]
+        res[f"node_other_processes_cpu_cores{key}"] = fig["other_processes_cpu_cores"]
         if kwargs["publish_mode"] == "timer":
             res[f"node_missed_cycles{key}"] = fig["missed_cycles"]  # seen by the client
             res[f"node_missed_periods{key}"] = fig["node_missed_periods"]  # counted by the node
