@@ -181,3 +181,77 @@ def test_certified_length_is_the_root_of_its_bound_from_below(case):
     assert len(ratios) >= 80 and ratios.min() > 1.0 - 2.0 * LENGTH_TOL
     assert np.mean(1.05 * ratios > 1.0) > 0.5  # the check above would catch a 5 % overstatement
 
+
+
+def _remainder_reference(t, r, lengths):
+    """The remainder bound sum_i f_max_i stretch_i REMAINDER (r / (l_i - r))^2, in the kernel's order of operations."""
+    acc = 0.0
+    for i in range(len(lengths)):
+        x = r / (max(float(lengths[i]), 1e-9) - r)
+        acc += float(t.f_max[i]) * float(t.stretch[i]) * (0.5 * (2.0 / np.sqrt(3.0))) * x * x
+    return acc
+
+
+def _length_over_every_row(t, rows, lengths):
+    """Independent reference: the certified length's search written out over every row (the closed-form root of
+    each row bounds hi, then secant steps with Illinois' halving), none of `certified_length`'s skips."""
+    def lowest(r):
+        return min(float(s) - r * float(q) for s, q in rows) - _remainder_reference(t, r, lengths)
+
+    value = lowest(0.0)
+    if not value > 0.0:
+        return 0.0, 0
+    ls = np.maximum(lengths, 1e-9)
+    curve = 0.0
+    for i in range(len(ls)):
+        curve += (0.5 * (2.0 / np.sqrt(3.0))) * float(t.f_max[i]) * float(t.stretch[i]) / (float(ls[i]) * float(ls[i]))
+    hi = 0.999 * float(ls.min())
+    roots = [2.0 * float(s) / (float(q) + np.sqrt(float(q) * float(q) + 4.0 * curve * float(s))) for s, q in rows]
+    hi = min([hi] + roots)
+    low = int(np.argmin(roots))
+    above = int(np.sum((rows[:, 0] > rows[low, 0]) & (rows[:, 0] - hi * rows[:, 1] > rows[low, 0] - hi * rows[low, 1])))
+    lo, v_lo, v_hi, side = 0.0, value, lowest(hi), 0
+    if v_hi > 0.0:
+        return hi, above
+    for _ in range(12):
+        x = lo + v_lo * (hi - lo) / (v_lo - v_hi)
+        if not (lo < x < hi):
+            x = 0.5 * (lo + hi)
+        v = lowest(x)
+        if v > 0.0:
+            if side == 1:
+                v_hi *= 0.5
+            lo, v_lo, side = x, v, 1
+        else:
+            if side == -1:
+                v_lo *= 0.5
+            hi, v_hi, side = x, v, -1
+        if hi - lo <= LENGTH_TOL * hi:
+            break
+    return lo, above
+
+
+@pytest.mark.parametrize("case", ["spatial8", "suspended8"])
+def test_ray_lengths_are_those_of_every_row(case):
+    """`ray_length` forwards and backwards after `ray_margin`, at random points and directions: bit for bit the
+    length of the search over every (slack, rate) row (the reference above), though `certified_length` skips the
+    roots of rows clearly positive at hi and drops the rows that lie above the row of the smallest root (most of
+    them: checked, so that the skips are exercised)."""
+    robot, rotation = CASES[case]()
+    t = build_tables(robot, rotation)
+    scratch = new_scratch(t)
+    rng = np.random.default_rng(31)
+    compared, above, rows_seen = 0, 0, 0
+    for p, e in zip(_positions(robot, 400, 9), _unit(rng, 400, robot.dim)):
+        if ray_margin(t, p, e, scratch) <= 0.0:
+            continue
+        for sign in (1.0, -1.0):
+            rows = _rows_along(t, scratch, sign)
+            reference, dominated = _length_over_every_row(t, rows, scratch[1])
+            assert ray_length(t, scratch, sign) == reference
+            compared += 1
+            above += dominated
+            rows_seen += rows.shape[0]
+        if compared >= 120:
+            break
+    assert compared >= 120 and above > 0.5 * rows_seen

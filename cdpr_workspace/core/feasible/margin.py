@@ -62,6 +62,9 @@ REMAINDER = 0.5 * UNIT_CURVATURE
 #: A certified length is solved to this relative tolerance (from below), in at most this many steps.
 LENGTH_TOL = 1e-2
 MAX_ITERATIONS_LENGTH = 12
+#: Comparisons that skip work without changing a result must win by this much (relative to the terms compared):
+#: far above the rounding of the few operations behind either side.
+ROUNDING = 1e-12
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -528,31 +531,80 @@ def _lowest(t, pairs, count, r, lengths):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def remainder_curve(t, lengths):
+    """(curve, shortest): the remainder is at least curve r^2 (r / (l - r) >= r / l); the shortest cable length
+    (`lengths` at p, at least MIN_CABLE)."""
+    shortest = np.inf
+    curve = 0.0
+    for i in range(lengths.shape[0]):
+        length = max(lengths[i], MIN_CABLE)
+        shortest = min(shortest, length)
+        curve += REMAINDER * t.f_max[i] * t.stretch[i] / (length * length)
+    return curve, shortest
+
+
+@njit(cache=True, nogil=True, inline="always")
+def row_root(slack, rate, curve):
+    """The positive root of slack - r rate - curve r^2 (slack > 0, curve >= 0): a certified length ends before it."""
+    if curve > 0.0:
+        return 2.0 * slack / (rate + math.sqrt(rate * rate + 4.0 * curve * slack))
+    return slack / rate if rate > 0.0 else np.inf
+
+
+@njit(cache=True, nogil=True, inline="always")
+def clearly_above(a, b, scale):
+    """a > b by more than rounding (ROUNDING relative to `scale`, the size of the terms a and b came from)."""
+    return a - b > ROUNDING * scale
+
+
+@njit(cache=True, nogil=True, inline="always")
 def certified_length(t, pairs, count, lengths):
     """Largest r found (from below) with every slack - r rate - remainder > 0; 0 when none is positive at r = 0.
 
     The function is concave, so a secant from a point where it is positive never overshoots far;
     each accepted r has been checked.  r stays below the shortest cable length, and below each row's root
-    with the remainder's quadratic lower bound (a bracket near the root even where rates are negative).
+    with the remainder's quadratic lower bound (a bracket near the root even where rates are negative): hi, the
+    smallest.  A row whose bound is still clearly positive at the current hi has its root beyond it (concave,
+    positive at 0): its root is not computed.  The search then never leaves [0, hi], where a row that lies clearly
+    above the row of the smallest root at 0 and at hi (two lines) lies above it throughout: it never sets the
+    minimum, and is dropped from `pairs` (the caller's scratch, reordered).  Both skips leave every value the search
+    computes bit for bit as over all rows (ROUNDING keeps the comparisons far from rounding).
     """
-    value = _lowest(t, pairs, count, 0.0, lengths)
-    if not value > 0.0:
-        return 0.0
-    hi = np.inf
-    curve = 0.0  # the remainder is at least curve r^2 (r / (l - r) >= r / l)
-    for i in range(lengths.shape[0]):
-        length = max(lengths[i], MIN_CABLE)
-        hi = min(hi, length)
-        curve += REMAINDER * t.f_max[i] * t.stretch[i] / (length * length)
-    hi *= 0.999
+    curve, shortest = remainder_curve(t, lengths)
+    hi = 0.999 * shortest
+    low = -1  # the row whose root is hi (-1: the cables' bound)
+    least = np.inf
     for k in range(count):  # each row's slack - r rate - curve r^2 must stay positive: its root bounds r
         slack, rate = pairs[k, 0], pairs[k, 1]
-        if curve > 0.0:
-            hi = min(hi, 2.0 * slack / (rate + math.sqrt(rate * rate + 4.0 * curve * slack)))
-        elif rate > 0.0:
-            hi = min(hi, slack / rate)
+        least = min(least, slack)
+        if clearly_above(slack, hi * (rate + curve * hi), slack + hi * (abs(rate) + curve * hi)):
+            continue
+        root = row_root(slack, rate, curve)
+        if root < hi:
+            hi = root
+            low = k
+    value = least - _remainder(t, 0.0, lengths)  # (`_lowest` at 0)
+    if not value > 0.0:
+        return 0.0
+    if low >= 0:  # drop the rows above row `low` on [0, hi]; the minimum at hi on the way (`_lowest` at hi)
+        s_low, r_low = pairs[low, 0], pairs[low, 1]
+        at_low = s_low - hi * r_low
+        kept = 0
+        least = np.inf
+        for k in range(count):
+            slack, rate = pairs[k, 0], pairs[k, 1]
+            at_hi = slack - hi * rate
+            least = min(least, at_hi)
+            scale = slack + s_low + hi * (abs(rate) + abs(r_low))
+            if k == low or not (clearly_above(slack, s_low, scale) and clearly_above(at_hi, at_low, scale)):
+                pairs[kept, 0] = slack
+                pairs[kept, 1] = rate
+                kept += 1
+        count = kept
+        v_hi = least - _remainder(t, hi, lengths)
+    else:
+        v_hi = _lowest(t, pairs, count, hi, lengths)
     lo, v_lo = 0.0, value
-    v_hi = _lowest(t, pairs, count, hi, lengths)
     if v_hi > 0.0:
         return hi
     side = 0
@@ -595,12 +647,7 @@ def negative_ray_length(t, scratch, sign):
     q = 1/2, 1/4, 1/10 and every facet side with a negative slack; the longest valid r is kept.
     """
     _, lengths, _, _, facets, _ = scratch
-    shortest = np.inf
-    k = 0.0
-    for i in range(lengths.shape[0]):
-        length = max(lengths[i], MIN_CABLE)
-        shortest = min(shortest, length)
-        k += REMAINDER * t.f_max[i] * t.stretch[i] / (length * length)
+    k, shortest = remainder_curve(t, lengths)
     best = 0.0
     for s in range(facets.shape[0]):
         if facets[s, 0] == np.inf:
