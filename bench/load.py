@@ -98,6 +98,12 @@ def run_seconds_of_other_tasks(exclude: set[int]) -> dict[int, float]:
     return times
 
 
+def steal_seconds() -> float:
+    """CPU time the hypervisor took from this VM's cores so far (s, summed over the cores; /proc/stat's steal)."""
+    fields = open("/proc/stat").readline().split()
+    return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+
+
 def runqueue_wait_seconds(pid: int) -> float:
     """Time the main thread of `pid` (the node's executor) has spent runnable but waiting for a CPU (s)."""
     return int(open(f"/proc/{pid}/task/{pid}/schedstat").read().split()[1]) * 1e-9
@@ -242,6 +248,7 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
         rss_start = rss_kib(proc.pid)
         cpu_start = cpu_seconds(proc.pid)
         wait_start = runqueue_wait_seconds(proc.pid)
+        steal_start = steal_seconds()
         ours = {proc.pid, os.getpid(), *(p.pid for p in (machine.procs if machine is not None else [])),
                 *([busy.pid] if busy else [])}
         others_start = run_seconds_of_other_tasks(ours)
@@ -281,6 +288,7 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
         # the node's CPU over the flood alone (not the wait for its last report below)
         cpu_used = cpu_seconds(proc.pid) - cpu_start
         waited = runqueue_wait_seconds(proc.pid) - wait_start
+        stolen = steal_seconds() - steal_start
         # what the rest of the machine ran meanwhile (at least: a thread that ended during the flood is not counted)
         others_used = sum(t - others_start.get(tid, 0.0) for tid, t in run_seconds_of_other_tasks(ours).items())
         threads_end = thread_cpu_seconds(proc.pid)
@@ -348,10 +356,14 @@ def flood(seconds: float = 30.0, rate_hz: float = 10_000.0, control_rate_hz: flo
             "node_control_ticks": _delta(node_counts, counts_before, "control_ticks_total"),
             "node_missed_periods": _delta(node_counts, counts_before, "control_periods_missed_total"),
             "node_cpu_fraction": cpu_used / (end_wall - start_wall),
-            # the node's executor thread runnable but without a CPU (the machine's share of the misses), and the CPU
-            # of every other process on the machine, in cores (a "quiet" machine may not be: other work shares it)
+            # the node's executor thread runnable but without a CPU, for any cause (other processes, the client, the
+            # busy core, the probes, the node's own other threads); the CPU of every other process of this PID
+            # namespace, in cores (a lower bound: threads that ended meanwhile are not counted); the CPU time the
+            # hypervisor took from the VM, in cores (neither figure above sees it)
             "node_executor_runqueue_wait_fraction": waited / (end_wall - start_wall),
             "other_processes_cpu_cores": others_used / (end_wall - start_wall),
+            "machine_steal_cores": stolen / (end_wall - start_wall),
+            "node_answers_late": _delta(node_counts, counts_before, "control_answers_late_total"),
             # CPU per control cycle (timer) or per pose received (on_pose): the node's cost per unit of work,
             # less sensitive to other load on the machine than its latency; the busiest thread is the executor's
             "node_cpu_ms_per_cycle": 1e3 * cpu_used / ((end_wall - start_wall) * control_rate_hz),

@@ -247,13 +247,15 @@ def node_cases(seconds: float) -> dict:
         res[f"node_cpu_ms_per_pose{key}"] = fig["node_cpu_ms_per_pose"]
         res[f"node_busiest_thread_cpu_fraction{key}"] = fig["node_busiest_thread_cpu_fraction"]
         res[f"node_stale_answers{key}"] = fig["stale_answers"]
-        # whether the machine let the node run: its executor thread runnable without a CPU (fraction of the flood),
-        # and the CPU (cores) every other process on the machine used meanwhile
+        # whether the machine let the node run: its executor thread runnable without a CPU for any cause (fraction
+        # of the flood), the CPU (cores) the other processes used meanwhile, and what the hypervisor took (cores)
         res[f"node_executor_runqueue_wait_fraction{key}"] = fig["node_executor_runqueue_wait_fraction"]
         res[f"node_other_processes_cpu_cores{key}"] = fig["other_processes_cpu_cores"]
+        res[f"node_machine_steal_cores{key}"] = fig["machine_steal_cores"]
         if kwargs["publish_mode"] == "timer":
             res[f"node_missed_cycles{key}"] = fig["missed_cycles"]  # seen by the client
             res[f"node_missed_periods{key}"] = fig["node_missed_periods"]  # counted by the node
+            res[f"node_answers_late{key}"] = fig["node_answers_late"]  # more than half a period after their period
             res[f"node_cycles{key}"] = fig["control_cycles"]
             res[f"node_cpu_ms_per_cycle{key}"] = fig["node_cpu_ms_per_cycle"]
             res[f"node_empty_cycle_slots{key}"] = fig["empty_cycle_slots"]

@@ -42,9 +42,10 @@ def _kv(key: str, value) -> KeyValue:
 
 
 def report(counters: Counters, tracker: WorkspaceTracker | None, now: float, period: float,
-           hardware: str, periods_missed: int = 0) -> DiagnosticStatus:
+           hardware: str, periods_missed: int = 0, answers_late: int = 0) -> DiagnosticStatus:
     """One status for the last `period` seconds; updates `counters.since`. `periods_missed`: control periods
-    (timer mode) that ended without an answer, so far."""
+    (timer mode) that got no answer, so far; `answers_late`: answers that went out more than half a period after
+    the end of the period they answer."""
     prev = counters.since
     rejects = vars(tracker.rejects).copy() if tracker is not None else {}
     totals = {"answers": counters.answers, "stale": counters.stale, "behind": counters.behind, **rejects}
@@ -79,6 +80,7 @@ def report(counters: Counters, tracker: WorkspaceTracker | None, now: float, per
         _kv("poses_received_total", counters.poses),
         _kv("control_ticks_total", counters.ticks),
         _kv("control_periods_missed_total", periods_missed),
+        _kv("control_answers_late_total", answers_late),
         _kv("stale_answers", delta["stale"]),
         _kv("stale_answers_total", counters.stale),
         _kv("answers_from_previous_model", delta["behind"]),

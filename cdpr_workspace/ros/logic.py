@@ -105,7 +105,7 @@ class WorkspaceLogic:
         self.counters = diagnostics.Counters(last_recompute_s=self._now())
         self._latest = None          # newest validated pose and its stamp message
         self._periods = None  # timer mode: ControlPeriods of the control timer
-        self._missed_before = 0  # periods missed under earlier control timers
+        self._missed_before = self._late_before = 0  # periods missed, answers late, under earlier control timers
         self._hull_dirty = True
         self._hull_data = None       # serialised MarkerArray of the current model
         self._hull_topology = None
@@ -123,9 +123,11 @@ class WorkspaceLogic:
         self._volume_services = [s for s in self._volume_services if s.running]
         self.volume_service = next((s for s in self._volume_services if s.resume()), None)
         if self.volume_service is None:
+            for service in self._volume_services:  # ending (no volume in hand): refusing what waits, then gone
+                service.close()
             self.volume_service = ServiceThread(self, GetWorkspaceVolume, "get_workspace_volume", self._on_volume,
                                                 _refused_inactive, "volume")
-            self._volume_services.append(self.volume_service)
+            self._volume_services = [self.volume_service]
         self._publish_hull(force=True)
         self._make_timers()
         self._own_timers["diagnostics"] = self.create_timer(DIAGNOSTICS_PERIOD_S, self._on_diagnostics,
@@ -188,6 +190,7 @@ class WorkspaceLogic:
                 self.destroy_timer(self._own_timers.pop(name))
         if self._periods is not None:
             self._missed_before += self._periods.missed
+            self._late_before += self._periods.late
         self._periods = None
         if self.p["publish_mode"] == "timer":  # on_pose: every answer is a pose's, no tick needed
             period = 1.0 / self.p["control_rate_hz"]
@@ -339,6 +342,8 @@ class WorkspaceLogic:
         out = distance_message(answer, stamp_msg, self.p["frame_id"], self._now(), self.p["pose_timeout_s"],
                                self._distance_msg)
         self.distance_pub.publish(out)
+        if self._periods is not None:
+            self._periods.published(time.monotonic())
         self.counters.count(out.stale, answer.model_behind)
         self._publish_hull()
 
@@ -367,9 +372,11 @@ class WorkspaceLogic:
         self._publish_hull(force=True)
 
     def _on_diagnostics(self) -> None:
-        missed = self._missed_before + (self._periods.missed if self._periods is not None else 0)
+        periods = self._periods
+        missed = self._missed_before + (periods.missed if periods is not None else 0)
+        late = self._late_before + (periods.late if periods is not None else 0)
         status = diagnostics.report(self.counters, self.tracker, self._now(), DIAGNOSTICS_PERIOD_S,
-                                    self.tracker.robot.name, missed)
+                                    self.tracker.robot.name, missed, late)
         self.diagnostics_pub.publish(diagnostics.array(status, self.get_clock().now().to_msg()))
 
     def _on_volume(self, request, response):

@@ -24,6 +24,7 @@ class ControlPeriods:
         self.start = float(start)
         self.answered = -1  # index of the last period that had its answer
         self.missed = 0  # periods that ended without an answer (the process was held up for a whole period)
+        self.late = 0  # answers published more than half a period after the end of the period they answer
 
     def index(self, t: float) -> int:
         return math.floor((t - self.start) / self.period)
@@ -47,6 +48,13 @@ class ControlPeriods:
         or, when `t` (now) is already past that (an answer that ran late), the end of the period `t` is in; always
         on the grid and after `t`."""
         return self.start + max(self.answered + 2, self.index(t) + 1) * self.period
+
+    def published(self, t: float) -> None:
+        """The answer of the last claimed period went out at `t`: counted in `late` when that is more than half a
+        period after the period's end. A claim is judged when its callback starts; this says when the answer left
+        (checks, a held-up process or the GIL may come between)."""
+        if t - self.start > (self.answered + 1.5) * self.period:
+            self.late += 1
 
     def _claim(self, k: int) -> bool:
         if k <= self.answered:

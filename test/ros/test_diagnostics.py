@@ -86,6 +86,7 @@ def test_levels_and_values_follow_what_happens(ros):
         assert ok.level == DiagnosticStatus.OK, ok.message
         assert 50.0 <= float(v["distance_messages_per_s"]) <= 150.0  # 100 Hz control rate, a 1 s window
         assert int(v["distance_messages_total"]) > 100
+        assert int(v["control_periods_missed_total"]) >= 0 and int(v["control_answers_late_total"]) >= 0
         # rejected poses, by reason: one in a foreign frame, one with a zero quaternion
         h.pub.publish(_pose(h, frame="map"))
         h.pub.publish(_pose(h, q=(0.0, 0.0, 0.0, 0.0)))

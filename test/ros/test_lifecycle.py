@@ -203,6 +203,7 @@ def test_activated_again_while_a_volume_is_computed_the_same_companion_serves(ma
     assert m.transition(Transition.TRANSITION_DEACTIVATE) and m.transition(Transition.TRANSITION_ACTIVATE)
     assert not pending.done()  # still the same computation
     assert h.node.volume_service is service
+    assert not h.wait_for(lambda: _companions(h) > 1, timeout=1.0)  # the old code started a second one here
     assert h.wait_for(pending.done, timeout=60.0) and pending.result().success
     req.workspace = GetWorkspaceVolume.Request.WORKSPACE_CLOSURE
     again = volume.call_async(req)

@@ -159,3 +159,16 @@ def test_a_pose_answers_the_period_before_only_within_half_a_period_of_its_end()
         assert periods.claim_pose(0.0005)  # period 0
         assert periods.claim_pose(0.004 + late * 0.002)
         assert (periods.answered, periods.missed) == (answered, missed), late
+
+
+def test_answers_published_more_than_half_a_period_after_their_period_are_counted_late():
+    periods = ControlPeriods(0.002, 0.0)
+    assert periods.claim_pose(0.0031)  # period 1
+    periods.published(0.0039)  # within it
+    periods.published(0.0049)  # 0.45 of a period after its end
+    assert periods.late == 0
+    periods.published(0.0051)  # 0.55 after
+    assert periods.late == 1
+    assert periods.claim_tick(0.0069)  # a late tick answers period 2 at 0.45 past its end
+    periods.published(0.0069)
+    assert periods.late == 1
