@@ -6,7 +6,8 @@ a result of an old epoch is dropped, so a swap never installs a model of setting
 
 The worker is a thread (default) or a process. The core's Numba kernels release the GIL (`nogil=True`), so a
 worker thread holds it only for the Python parts of a build. A worker process shares no GIL at all: it gets the
-robot and rotation pickled (under 1 kB) and returns the model pickled (about 130 kB, 0.3 ms to load).
+robot and rotation pickled (under 1 kB) and returns the model pickled (about 130 kB, 0.3 ms to load), which a
+thread of this process takes in (`adopted`) before the answering thread sees it.
 """
 
 from __future__ import annotations
@@ -34,6 +35,14 @@ def build_timed(args: dict) -> tuple[WorkspaceModel, float]:
     # the answering thread, where their first use held up the control loop for about 10 and 13 ms
     model = prepared(build_workspace_model(**args))
     return model, time.perf_counter() - start
+
+
+def adopted(remote: Future) -> tuple[WorkspaceModel, float]:
+    """The model a worker process built (`remote`'s result), made ready in this process too, and the seconds of
+    its build. A kernel's entry point lives in one process: the first query of an unpickled model resolves it
+    (0.3 to 0.5 ms, under Numba's compiler lock), so `prepared` runs here, off the answering thread."""
+    model, seconds = remote.result()
+    return prepared(model), seconds
 
 
 def _demote(tid: int) -> None:
@@ -97,8 +106,11 @@ class BackgroundRecompute:
             self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
                                              initializer=_warm_worker)
             self._pool.submit(int).result()  # start and warm the process now, not at the first recompute
+            # a thread here takes each model in from the process (`adopted`), one priority below the answers
+            self._adopt = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cdpr_adopt")
         else:
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cdpr_recompute")
+            self._adopt = None
         self._future: Future | None = None
         self._future_epoch = -1
         self.epoch = 0
@@ -123,7 +135,8 @@ class BackgroundRecompute:
         if self.worker == "thread":
             self._future = self._pool.submit(in_background_thread, answering_policy(), build_timed, args)
         else:
-            self._future = self._pool.submit(build_timed, args)
+            remote = self._pool.submit(build_timed, args)
+            self._future = self._adopt.submit(in_background_thread, answering_policy(), adopted, remote)
         return True
 
     def take(self) -> WorkspaceModel | None:
@@ -143,4 +156,6 @@ class BackgroundRecompute:
     def close(self) -> None:
         """Stop the worker (a build in flight finishes first)."""
         self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._adopt is not None:
+            self._adopt.shutdown(wait=True, cancel_futures=True)
         self._future = None

@@ -13,6 +13,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 
+from cdpr_workspace.core import distance as closure_distance
 from cdpr_workspace.core.robot import load_robot
 from cdpr_workspace.core.rotation import quaternion_to_matrix
 from cdpr_workspace.core.workspaces import build_workspace_model, signed_distance_of
@@ -48,6 +49,9 @@ def test_old_model_answers_until_the_swap_and_the_swapped_model_is_the_inline_on
         # the worker built the distance tables too (its first query did): the answering thread's first answer
         # with the new model does not (13 ms on IPAnema 1: the closure node missed about ten periods a swap)
         assert "query_tables" in vars(model.base)  # spatial8 has bounds: its closure model is clipped
+        # and its distance kernel's entry point is resolved in this process, a worker process's model too
+        # (`background.adopted`): the first answer does not resolve it under Numba's compiler lock
+        assert model.base in closure_distance._PREPARED
         tracker.swap(model)
         after = tracker.answer(pose, recompute=False)
         assert not after.model_behind and after.generation == 2
