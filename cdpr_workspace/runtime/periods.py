@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import math
 
+#: A period's answer may come this fraction of a period after its end (a late tick's, or a pose's) and count as its.
+GRACE = 0.5
+
 
 class ControlPeriods:
     """Which control period a moment falls in, and the last period that has its answer."""
@@ -29,19 +32,22 @@ class ControlPeriods:
     def index(self, t: float) -> int:
         return math.floor((t - self.start) / self.period)
 
+    def due(self, t: float) -> int:
+        """The period whose answer is due at `t`: the one that ended less than GRACE of a period before, in the first
+        part of a period, else `t`'s own."""
+        return self.index(t - GRACE * self.period)
+
     def claim_pose(self, t: float) -> bool:
         """A pose arrived at `t`: True if it is to be answered now, as the answer of the period just ended when that
-        one has none and `t` is less than half a period past its end (as a late tick's would be), else as the first
-        pose of its own period."""
-        k = self.index(t)
-        if k - 1 > self.answered and t - self.start - k * self.period < 0.5 * self.period:
-            k -= 1
-        return self._claim(k)
+        one has none and `t` is within the grace after its end (as a late tick's would be), else as the first pose of
+        its own period."""
+        due = self.due(t)
+        return self._claim(due if due > self.answered else self.index(t))
 
     def claim_tick(self, t: float) -> bool:
         """The timer ticked at `t` (at or after the end of a period): True if the period that just ended had no
         answer (answer now with the newest pose)."""
-        return self._claim(self.index(t - 0.5 * self.period))
+        return self._claim(self.due(t))
 
     def next_tick(self, t: float) -> float:
         """The tick needed if no pose answers the next period: the end of the period after the last answered one,
@@ -50,10 +56,10 @@ class ControlPeriods:
         return self.start + max(self.answered + 2, self.index(t) + 1) * self.period
 
     def published(self, t: float) -> None:
-        """The answer of the last claimed period went out at `t`: counted in `late` when that is more than half a
-        period after the period's end. A claim is judged when its callback starts; this says when the answer left
-        (checks, a held-up process or the GIL may come between)."""
-        if t - self.start > (self.answered + 1.5) * self.period:
+        """The answer of the last claimed period went out at `t`: counted in `late` when that is past the grace after
+        the period's end. A claim is judged when its callback starts; this says when the answer left (checks, a
+        held-up process or the GIL may come between)."""
+        if self.due(t) > self.answered:
             self.late += 1
 
     def _claim(self, k: int) -> bool:

@@ -657,10 +657,7 @@ def negative_ray_length(t, scratch, sign):
                 depth = -facets[s, side]
                 rate = facets[s, 2] + (sign if side == 0 else -sign) * facets[s, 3]
                 for q in (0.5, 0.25, 0.1):
-                    kq = k / ((1.0 - q) * (1.0 - q))
-                    den = rate + math.sqrt(rate * rate + 4.0 * kq * depth)
-                    r = q * shortest if den <= 0.0 else min(2.0 * depth / den, q * shortest)
-                    best = max(best, r)
+                    best = max(best, min(row_root(depth, rate, k / ((1.0 - q) * (1.0 - q))), q * shortest))
     return best
 
 
